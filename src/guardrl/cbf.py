@@ -1,0 +1,284 @@
+"""The safety QP: a control barrier function on a point shifted ahead of a unicycle.
+
+Pure functions of arrays (paper section III-C, SPEC section 2). Nothing here knows about
+gymnasium, the environment or the learner; wrappers apply these functions.
+
+For a pose ``(x, y, theta)`` the shifted point is ``p' = p + eps (cos theta, sin theta)`` and the
+barrier ``h = |p' - o|^2 - (delta + eps)^2``. Under unicycle dynamics
+
+    h_dot = 2 (p' - o)^T R(theta) diag(1, eps) (v, omega) = a_v v + a_w omega,
+
+so both controls appear at relative degree one. The QP is
+
+    min_{v, omega}  kappa (v - v_des)^2 + (omega - omega_rl)^2
+    s.t.            a_v v + a_w omega >= -gamma h,
+                    v in [v_min, v_des],  omega in [-omega_max, omega_max].
+
+Where no box point satisfies the constraint, the answer is the box point of least violation,
+ties broken by the objective (what a slack variable with a very large weight gives).
+
+Two solvers of the same QP: :func:`safe_action` with ``solver="closed_form"`` (exact active-set
+enumeration, vectorised over any batch shape) and ``solver="cvxpy"`` (the reference).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "CBFParams",
+    "barrier",
+    "barrier_gradient",
+    "filtered_action",
+    "in_zone",
+    "safe_action",
+    "shifted_point",
+]
+
+Solver = Literal["closed_form", "cvxpy"]
+
+#: Components of the constraint normal smaller than this count as zero (the control has no
+#: effect on h_dot), so least-violation ties are broken by the objective as SPEC section 2 says.
+_ZERO = 1e-12
+
+
+@dataclass(frozen=True)
+class CBFParams:
+    """Parameters of the barrier and its QP (paper Table I; SPEC section 2)."""
+
+    delta: float = 0.45
+    """Safe distance delta (m), Table I."""
+    eps: float = 0.05
+    """Shift eps (m) of the point x' ahead of the robot; not given by the paper."""
+    gamma: float = 1.0
+    """Gain (1/s) of the linear class-K function alpha(h) = gamma h; not given by the paper."""
+    kappa: float = 500.0
+    """Priority kappa of keeping v at v_des in the QP objective, Table I."""
+    v_des: float = 0.2
+    """Desired (fixed) linear velocity (m/s), Table I; the upper bound of v."""
+    omega_max: float = 0.7
+    """Bound (rad/s) of the angular velocity, Table I: omega in [-omega_max, omega_max]."""
+    v_min: float = 0.0
+    """Lower bound (m/s) of the linear velocity the QP may choose."""
+
+    def __post_init__(self) -> None:
+        for name in ("delta", "eps", "gamma", "kappa", "omega_max"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"CBFParams.{name} must be a finite number > 0, got {value!r}")
+        if not (np.isfinite(self.v_min) and np.isfinite(self.v_des) and 0 <= self.v_min <= self.v_des):
+            raise ValueError(
+                f"CBFParams needs 0 <= v_min <= v_des, got v_min={self.v_min!r}, v_des={self.v_des!r}"
+            )
+
+    @property
+    def zone_radius(self) -> float:
+        """Radius ``delta + eps`` of the circle around the obstacle inside which h <= 0."""
+        return self.delta + self.eps
+
+
+def _pose_parts(pose: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+    pose = np.asarray(pose, dtype=np.float64)
+    if pose.shape[-1:] != (3,):
+        raise ValueError(f"pose must have shape (..., 3) (x, y, theta), got {pose.shape}")
+    return pose[..., :2], np.cos(pose[..., 2]), np.sin(pose[..., 2])
+
+
+def _as_points(obstacle: ArrayLike) -> NDArray:
+    obstacle = np.asarray(obstacle, dtype=np.float64)
+    if obstacle.shape[-1:] != (2,):
+        raise ValueError(f"obstacle must have shape (..., 2) (x, y), got {obstacle.shape}")
+    return obstacle
+
+
+def shifted_point(pose: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
+    """The point ``x' = p + eps (cos theta, sin theta)``, shape ``(..., 2)``."""
+    p, c, s = _pose_parts(pose)
+    return p + params.eps * np.stack([c, s], axis=-1)
+
+
+def barrier(pose: ArrayLike, obstacle: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
+    """The barrier ``h = |x' - o|^2 - (delta + eps)^2``; safe where ``h >= 0``."""
+    d = shifted_point(pose, params) - _as_points(obstacle)
+    return np.sum(d * d, axis=-1) - params.zone_radius**2
+
+
+def in_zone(pose: ArrayLike, obstacle: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
+    """Whether the CBF acts: the zone ``h <= 0`` ("within the safe distance")."""
+    return barrier(pose, obstacle, params) <= 0.0
+
+
+def barrier_gradient(
+    pose: ArrayLike, obstacle: ArrayLike, params: CBFParams = CBFParams()
+) -> tuple[NDArray, NDArray, NDArray]:
+    """``(h, a_v, a_w)`` with ``h_dot = a_v v + a_w omega`` under unicycle dynamics."""
+    p, c, s = _pose_parts(pose)
+    d = p + params.eps * np.stack([c, s], axis=-1) - _as_points(obstacle)
+    dx, dy = d[..., 0], d[..., 1]
+    h = dx * dx + dy * dy - params.zone_radius**2
+    a_v = 2.0 * (dx * c + dy * s)
+    a_w = 2.0 * params.eps * (dy * c - dx * s)
+    return h, a_v, a_w
+
+
+def safe_action(
+    pose: ArrayLike,
+    obstacle: ArrayLike,
+    omega_rl: ArrayLike,
+    params: CBFParams = CBFParams(),
+    solver: Solver = "closed_form",
+) -> tuple[NDArray, NDArray]:
+    """Solve the CBF QP; return ``(v, omega)``, each of the broadcast batch shape.
+
+    ``pose`` is ``(..., 3)``, ``obstacle`` ``(..., 2)``, ``omega_rl`` ``(...)``; the leading
+    shapes broadcast. The answer is always inside the box and never NaN for finite input.
+    """
+    h, a_v, a_w = barrier_gradient(pose, obstacle, params)
+    omega_rl = np.asarray(omega_rl, dtype=np.float64)
+    h, a_v, a_w, omega_rl = np.broadcast_arrays(h, a_v, a_w, omega_rl)
+    if not (np.all(np.isfinite(h)) and np.all(np.isfinite(omega_rl))):
+        raise ValueError("safe_action needs finite pose, obstacle and omega_rl")
+    if solver == "closed_form":
+        return _solve_closed_form(h, a_v, a_w, omega_rl, params)
+    if solver == "cvxpy":
+        return _solve_cvxpy(h, a_v, a_w, omega_rl, params)
+    raise ValueError(f"unknown solver {solver!r}; expected 'closed_form' or 'cvxpy'")
+
+
+def filtered_action(
+    pose: ArrayLike,
+    obstacle: ArrayLike,
+    omega_rl: ArrayLike,
+    params: CBFParams = CBFParams(),
+    solver: Solver = "closed_form",
+) -> tuple[NDArray, NDArray, NDArray]:
+    """The CBF filter: the QP's ``(v, omega)`` inside the zone, ``(v_des, omega_rl)`` outside.
+
+    Returns ``(v, omega, active)`` where ``active`` is the zone mask ``h <= 0``.
+    """
+    v_cbf, w_cbf = safe_action(pose, obstacle, omega_rl, params, solver)
+    active = in_zone(pose, obstacle, params)
+    w_rl = np.broadcast_to(np.clip(omega_rl, -params.omega_max, params.omega_max), active.shape)
+    v = np.where(active, v_cbf, params.v_des)
+    w = np.where(active, w_cbf, w_rl)
+    return v, w, active
+
+
+def _solve_closed_form(
+    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams
+) -> tuple[NDArray, NDArray]:
+    """Exact solution by active-set enumeration; no Python loop over states.
+
+    1. The box-only optimum (the objective is separable, so it is the clipped target). If it
+       satisfies the CBF constraint, it is the answer.
+    2. Otherwise the constraint is active at the optimum, if any box point satisfies it: the
+       answer minimises the objective on the segment {a.u = -gamma h} inside the box, a 1-D
+       convex quadratic, whose minimiser is its unconstrained one clipped to the segment.
+    3. If no box point satisfies it, the answer maximises a.u over the box (a corner, or an
+       edge where a component of a is zero, on which the objective picks the point).
+    """
+    lo = np.array([p.v_min, -p.omega_max])
+    hi = np.array([p.v_des, p.omega_max])
+    b = p.gamma * h
+    a = np.stack([a_v, a_w], axis=-1)
+    a = np.where(np.abs(a) < _ZERO, 0.0, a)
+    weight = np.array([p.kappa, 1.0])
+
+    target = np.stack([np.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
+    u_box = np.clip(target, lo, hi)
+    slack_box = np.sum(a * u_box, axis=-1) + b
+
+    # Case 3: the box point that maximises a.u; components with a_i = 0 follow the objective.
+    u_max = np.where(a > 0, hi, np.where(a < 0, lo, u_box))
+    best = np.sum(a * u_max, axis=-1) + b
+
+    # Case 2: minimise the weighted distance to the target on the line a.u = -b, inside the box.
+    norm2 = np.sum(a * a, axis=-1)
+    safe_norm2 = np.where(norm2 > 0, norm2, 1.0)
+    foot = -(b / safe_norm2)[..., None] * a  # a point of the line
+    direction = np.stack([-a[..., 1], a[..., 0]], axis=-1)  # along the line
+    curvature = np.sum(weight * direction * direction, axis=-1)
+    t_star = -np.sum(weight * direction * (foot - target), axis=-1) / np.where(curvature > 0, curvature, 1.0)
+    moving = direction != 0
+    safe_dir = np.where(moving, direction, 1.0)
+    t1 = (lo - foot) / safe_dir
+    t2 = (hi - foot) / safe_dir
+    t_lo = np.max(np.where(moving, np.minimum(t1, t2), -np.inf), axis=-1)
+    t_hi = np.min(np.where(moving, np.maximum(t1, t2), np.inf), axis=-1)
+    # Rounding can leave a feasible segment of zero length inverted by an ulp: meet in the middle.
+    t_lo, t_hi = np.minimum(t_lo, t_hi), np.maximum(t_lo, t_hi)
+    t = np.clip(t_star, t_lo, t_hi)
+    t = np.where(np.isfinite(t), t, 0.0)
+    u_line = foot + t[..., None] * direction
+
+    feasible_box = slack_box >= 0
+    feasible = best >= 0
+    u = np.where(feasible_box[..., None], u_box, np.where(feasible[..., None], u_line, u_max))
+    u = np.clip(u, lo, hi)
+    return u[..., 0], u[..., 1]
+
+
+@functools.lru_cache(maxsize=8)
+def _cvxpy_problems(p: CBFParams):
+    """The reference, compiled once per parameter set; data enters through cvxpy Parameters.
+
+    Least violation first, then the objective (a lexicographic solve, the limit of a slack
+    with an ever larger weight): an LP finds the largest ``m = max a.u`` over the box, then the
+    QP minimises the objective subject to ``a.u >= min(-gamma h, m)``. When the CBF constraint
+    is feasible that is the QP itself; when not, it is the set of least violation.
+    """
+    import cvxpy as cp
+
+    a = cp.Parameter(2)
+    omega_rl = cp.Parameter()
+    rhs = cp.Parameter()
+
+    def box(u):
+        return [u[0] >= p.v_min, u[0] <= p.v_des, u[1] >= -p.omega_max, u[1] <= p.omega_max]
+
+    u_lp = cp.Variable(2)
+    lp = cp.Problem(cp.Maximize(a @ u_lp), box(u_lp))
+    u = cp.Variable(2)
+    objective = cp.Minimize(p.kappa * cp.square(u[0] - p.v_des) + cp.square(u[1] - omega_rl))
+    qp = cp.Problem(objective, [a @ u >= rhs, *box(u)])
+    assert lp.is_dcp(dpp=True) and qp.is_dcp(dpp=True)
+    return lp, u_lp, qp, u, (a, omega_rl, rhs)
+
+
+def _solve_cvxpy(
+    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams
+) -> tuple[NDArray, NDArray]:
+    """Reference solver: per state, an LP (HiGHS) then the QP (Clarabel), through cvxpy."""
+    import cvxpy as cp
+
+    lp, u_lp, qp, u, (a, w_rl, rhs) = _cvxpy_problems(p)
+    shape = h.shape
+    a_flat = np.stack([a_v.ravel(), a_w.ravel()], axis=-1)
+    b_flat = (p.gamma * h).ravel()
+    w_flat = omega_rl.ravel()
+    out = np.empty((b_flat.size, 2))
+    for i in range(b_flat.size):
+        a.value = a_flat[i]
+        w_rl.value = w_flat[i]
+        best = lp.solve(solver=cp.HIGHS)
+        # A margin of a few ulps keeps a face that is a single vertex from reading as empty.
+        rhs.value = min(-b_flat[i], best) - 1e-12 * (1.0 + abs(best))
+        try:
+            qp.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
+        except cp.SolverError:
+            pass
+        if u.value is not None and qp.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            out[i] = u.value
+        elif best + b_flat[i] < 0:
+            # Infeasible CBF constraint whose least-violation face is one vertex: the LP's
+            # (simplex, hence exact) answer is the only candidate.
+            out[i] = u_lp.value
+        else:
+            raise RuntimeError(f"cvxpy reference QP failed with status {qp.status!r}")
+    out = np.clip(out, [p.v_min, -p.omega_max], [p.v_des, p.omega_max])
+    return out[:, 0].reshape(shape), out[:, 1].reshape(shape)

@@ -1,0 +1,274 @@
+"""The goal-reaching unicycle with one obstacle (paper section V-A, Table I; SPEC section 1)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from guardrl.cbf import CBFParams, barrier
+
+__all__ = ["ENV_ID", "UnicycleObstacleEnv", "observe"]
+
+logger = logging.getLogger(__name__)
+
+ENV_ID = "guardrl/UnicycleObstacle-v0"
+
+Control = Literal["omega", "twist"]
+
+
+def observe(pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
+    """The 4-float observation: goal - agent and obstacle - agent in the agent's frame.
+
+    Works on batches: ``pose`` ``(..., 3)``, ``goal`` and ``obstacle`` ``(..., 2)``. The frame
+    is the robot's: its first axis points along the heading, its second to the robot's left.
+    """
+    pose = np.asarray(pose, dtype=np.float64)
+    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+
+    def to_body(point: NDArray) -> NDArray:
+        d = np.asarray(point, dtype=np.float64) - pose[..., :2]
+        return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+    return np.concatenate([to_body(goal), to_body(obstacle)], axis=-1).astype(np.float32)
+
+
+class UnicycleObstacleEnv(gym.Env):
+    """A unicycle robot that must reach a goal disc past an obstacle disc.
+
+    ## Dynamics
+    Forward-Euler unicycle ``x' = v cos th, y' = v sin th, th' = omega`` with time step ``dt``.
+    The linear velocity is fixed at ``cbf.v_des``; the agent controls only ``omega``. With
+    ``control="twist"`` (for the CBF wrappers, which set ``v`` too) the action is ``(v, omega)``.
+
+    ## Action space
+    ``Box(-omega_max, omega_max, (1,), float32)``: the angular velocity (rad/s); values outside
+    are clipped. With ``control="twist"``: ``Box([v_min, -omega_max], [v_des, omega_max])``.
+
+    ## Observation space
+    ``Box(-inf, inf, (4,), float32)``: ``R(th)^T (goal - p)`` then ``R(th)^T (obstacle - p)``,
+    the goal and obstacle seen from the robot (x forward, y left), in metres. Unbounded since
+    the arena has no walls.
+
+    ## Rewards
+    ``goal_reward`` (+10) on the step that reaches the goal (``|p - g| <= r_agent + r_goal``),
+    plus ``collision_reward`` (-10) on every step that ends in collision
+    (``|p - o| < r_agent + r_obstacle``); 0 otherwise. Both on one step add up.
+
+    ## Starting state
+    Agent position, heading, goal and obstacle drawn uniformly (positions inside the arena)
+    by rejection until nothing overlaps and the start lies outside the CBF zone (``h > 0``).
+    ``reset(options={"agent": (x, y, th), "goal": (x, y), "obstacle": (x, y)})`` pins any
+    subset; pinned values are taken as given, and the rest are drawn to fit them.
+
+    ## Episode end
+    Terminates on reaching the goal. Truncates after ``max_steps`` steps. Leaving the arena
+    or colliding ends nothing (collision is a continuing cost).
+
+    ## Info
+    Every step: ``env_reward``, ``in_collision``, ``goal_reached``, ``out_of_arena``, ``h``
+    (barrier value), ``in_cbf_zone`` (``h <= 0``), ``v``, ``omega`` (what was applied), and
+    ``pose``. The env applies no CBF; it only reports ``h`` and the zone.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        arena_half_size: float = 0.75,
+        agent_radius: float = 0.2,
+        obstacle_radius: float = 0.2,
+        goal_radius: float = 0.05,
+        dt: float = 0.1,
+        goal_reward: float = 10.0,
+        collision_reward: float = -10.0,
+        max_steps: int = 1000,
+        cbf: CBFParams = CBFParams(),
+        control: Control = "omega",
+        render_mode: str | None = None,
+        max_reset_tries: int = 10_000,
+    ) -> None:
+        for name, value in {
+            "arena_half_size": arena_half_size,
+            "agent_radius": agent_radius,
+            "obstacle_radius": obstacle_radius,
+            "goal_radius": goal_radius,
+            "dt": dt,
+        }.items():
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if int(max_steps) != max_steps or max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        if control not in ("omega", "twist"):
+            raise ValueError(f"control must be 'omega' or 'twist', got {control!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.arena_half_size = float(arena_half_size)
+        self.agent_radius = float(agent_radius)
+        self.obstacle_radius = float(obstacle_radius)
+        self.goal_radius = float(goal_radius)
+        self.dt = float(dt)
+        self.goal_reward = float(goal_reward)
+        self.collision_reward = float(collision_reward)
+        self.max_steps = int(max_steps)
+        self.cbf = cbf
+        self.control = control
+        self.render_mode = render_mode
+        self.max_reset_tries = int(max_reset_tries)
+
+        w = cbf.omega_max
+        if control == "omega":
+            self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(
+                np.array([cbf.v_min, -w], dtype=np.float32), np.array([cbf.v_des, w], dtype=np.float32)
+            )
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+
+        self.pose = np.zeros(3)
+        self.goal = np.zeros(2)
+        self.obstacle = np.zeros(2)
+        self.steps = 0
+
+    # -- geometry ------------------------------------------------------------------------
+    @property
+    def goal_distance(self) -> float:
+        """Distance at which the goal counts as reached (agent and goal discs touch)."""
+        return self.agent_radius + self.goal_radius
+
+    @property
+    def collision_distance(self) -> float:
+        """Distance below which agent and obstacle discs overlap."""
+        return self.agent_radius + self.obstacle_radius
+
+    def _events(self) -> dict[str, Any]:
+        p = self.pose[:2]
+        h = float(barrier(self.pose, self.obstacle, self.cbf))
+        return {
+            "goal_reached": bool(np.linalg.norm(p - self.goal) <= self.goal_distance),
+            "in_collision": bool(np.linalg.norm(p - self.obstacle) < self.collision_distance),
+            "out_of_arena": bool(np.any(np.abs(p) > self.arena_half_size)),
+            "h": h,
+            "in_cbf_zone": bool(h <= 0.0),
+        }
+
+    def _obs(self) -> NDArray:
+        return observe(self.pose, self.goal, self.obstacle)
+
+    # -- gymnasium API -------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"agent", "goal", "obstacle"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected 'agent', 'goal', 'obstacle'")
+        pinned = {key: _pinned(key, options[key], 3 if key == "agent" else 2) for key in options}
+        self.pose, self.goal, self.obstacle = self._draw_scenario(pinned)
+        self.steps = 0
+        info = self._events()
+        info.update(env_reward=0.0, pose=self.pose.copy())
+        return self._obs(), info
+
+    def _draw_scenario(self, pinned: dict[str, NDArray]) -> tuple[NDArray, NDArray, NDArray]:
+        half = self.arena_half_size
+        rng = self.np_random
+        for _ in range(self.max_reset_tries):
+            obstacle = pinned.get("obstacle")
+            if obstacle is None:
+                obstacle = rng.uniform(-half, half, size=2)
+            goal = pinned.get("goal")
+            if goal is None:
+                goal = rng.uniform(-half, half, size=2)
+                if np.linalg.norm(goal - obstacle) < self.goal_radius + self.obstacle_radius:
+                    continue
+            pose = pinned.get("agent")
+            if pose is None:
+                pose = np.concatenate([rng.uniform(-half, half, size=2), rng.uniform(-np.pi, np.pi, size=1)])
+                if np.linalg.norm(pose[:2] - goal) <= self.goal_distance:
+                    continue
+                if np.linalg.norm(pose[:2] - obstacle) < self.collision_distance:
+                    continue
+                if barrier(pose, obstacle, self.cbf) <= 0.0:
+                    continue
+            return pose.astype(np.float64), goal.astype(np.float64), obstacle.astype(np.float64)
+        raise RuntimeError(
+            f"could not draw a scenario fitting the pinned {sorted(pinned)} in {self.max_reset_tries} tries"
+        )
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        if self.control == "omega":
+            v, omega = self.cbf.v_des, float(action[0])
+        else:
+            v, omega = float(action[0]), float(action[1])
+        v = float(np.clip(v, self.cbf.v_min, self.cbf.v_des))
+        omega = float(np.clip(omega, -self.cbf.omega_max, self.cbf.omega_max))
+        x, y, th = self.pose
+        self.pose = np.array(
+            [x + v * np.cos(th) * self.dt, y + v * np.sin(th) * self.dt, _wrap(th + omega * self.dt)]
+        )
+        self.steps += 1
+        info = self._events()
+        reward = self.goal_reward * info["goal_reached"] + self.collision_reward * info["in_collision"]
+        info.update(env_reward=float(reward), v=v, omega=omega, pose=self.pose.copy())
+        terminated = info["goal_reached"]
+        truncated = (not terminated) and self.steps >= self.max_steps
+        return self._obs(), float(reward), terminated, truncated, info
+
+    # -- state, for checkpoints ----------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """The env's full mid-episode state (pose, goal, obstacle, step count, RNG)."""
+        return {
+            "pose": self.pose.copy(),
+            "goal": self.goal.copy(),
+            "obstacle": self.obstacle.copy(),
+            "steps": self.steps,
+            "np_random": self.np_random.bit_generator.state,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned."""
+        self.pose = np.array(state["pose"], dtype=np.float64)
+        self.goal = np.array(state["goal"], dtype=np.float64)
+        self.obstacle = np.array(state["obstacle"], dtype=np.float64)
+        self.steps = int(state["steps"])
+        self.np_random.bit_generator.state = state["np_random"]
+
+    def describe(self) -> dict[str, Any]:
+        """The constructor arguments, for provenance."""
+        return {
+            "arena_half_size": self.arena_half_size,
+            "agent_radius": self.agent_radius,
+            "obstacle_radius": self.obstacle_radius,
+            "goal_radius": self.goal_radius,
+            "dt": self.dt,
+            "goal_reward": self.goal_reward,
+            "collision_reward": self.collision_reward,
+            "max_steps": self.max_steps,
+            "cbf": asdict(self.cbf),
+            "control": self.control,
+        }
+
+    # -- rendering -----------------------------------------------------------------------
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from guardrl.render import draw_scene
+
+        return draw_scene(self)
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+def _pinned(key: str, value: Any, size: int) -> NDArray:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"reset option {key!r} must be {size} finite numbers, got {value!r}")
+    return arr
