@@ -42,9 +42,11 @@ __all__ = [
 
 Solver = Literal["closed_form", "cvxpy"]
 
-#: Components of the constraint normal smaller than this count as zero (the control has no
-#: effect on h_dot), so least-violation ties are broken by the objective as SPEC section 2 says.
-_ZERO = 1e-12
+#: A control whose whole range moves h_dot by less than this (m^2/s) counts as having no
+#: effect on it, so least-violation ties are broken by the objective as SPEC section 2 says.
+#: It is below any QP solver's feasibility tolerance; it only matters where the obstacle's
+#: centre lies within about 1e-8 m of the shifted point.
+_NO_EFFECT = 1e-9
 
 
 @dataclass(frozen=True)
@@ -186,7 +188,7 @@ def _solve_closed_form(
     hi = np.array([p.v_des, p.omega_max])
     b = p.gamma * h
     a = np.stack([a_v, a_w], axis=-1)
-    a = np.where(np.abs(a) < _ZERO, 0.0, a)
+    a = np.where(np.abs(a) * (hi - lo) < _NO_EFFECT, 0.0, a)
     weight = np.array([p.kappa, 1.0])
 
     target = np.stack([np.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
@@ -250,10 +252,19 @@ def _cvxpy_problems(p: CBFParams):
     return lp, u_lp, qp, u, (a, omega_rl, rhs)
 
 
+#: Tried in turn until one reports an optimum: OSQP's polished (active-set) answer is the
+#: most accurate where it converges; Clarabel covers the rare state where OSQP stalls.
+_QP_SETTINGS = (
+    {"solver": "OSQP", "eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 100_000},
+    {"solver": "CLARABEL", "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    {"solver": "CLARABEL"},
+)
+
+
 def _solve_cvxpy(
     h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams
 ) -> tuple[NDArray, NDArray]:
-    """Reference solver: per state, an LP (HiGHS) then the QP (Clarabel), through cvxpy."""
+    """Reference solver: per state, an LP (HiGHS) then the QP (OSQP or Clarabel), through cvxpy."""
     import cvxpy as cp
 
     lp, u_lp, qp, u, (a, w_rl, rhs) = _cvxpy_problems(p)
@@ -262,23 +273,32 @@ def _solve_cvxpy(
     b_flat = (p.gamma * h).ravel()
     w_flat = omega_rl.ravel()
     out = np.empty((b_flat.size, 2))
+    # Each constraint row is scaled to a largest entry of 1, so that the solvers' tolerances
+    # (HiGHS: 1e-7 on reduced costs) do not swamp a control with a small coefficient.
+    scale = np.max(np.abs(a_flat), axis=-1)
+    scale = np.where(scale > 0, scale, 1.0)
     for i in range(b_flat.size):
-        a.value = a_flat[i]
+        a.value = a_flat[i] / scale[i]
         w_rl.value = w_flat[i]
         best = lp.solve(solver=cp.HIGHS)
         # A margin of a few ulps keeps a face that is a single vertex from reading as empty.
-        rhs.value = min(-b_flat[i], best) - 1e-12 * (1.0 + abs(best))
-        try:
-            qp.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
-        except cp.SolverError:
-            pass
-        if u.value is not None and qp.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        rhs.value = min(-b_flat[i] / scale[i], best) - 1e-12 * (1.0 + abs(best))
+        solved = False
+        for settings in _QP_SETTINGS:
+            try:
+                qp.solve(**settings)
+                solved = qp.status == cp.OPTIMAL
+            except cp.SolverError:  # a failed solve leaves the last state's values behind
+                solved = False
+            if solved:
+                break
+        if solved:
             out[i] = u.value
-        elif best + b_flat[i] < 0:
+        elif best + b_flat[i] / scale[i] < 0:
             # Infeasible CBF constraint whose least-violation face is one vertex: the LP's
             # (simplex, hence exact) answer is the only candidate.
             out[i] = u_lp.value
         else:
-            raise RuntimeError(f"cvxpy reference QP failed with status {qp.status!r}")
+            raise RuntimeError(f"cvxpy reference QP failed (status {qp.status!r}) at a={a.value}, rhs={rhs.value}")
     out = np.clip(out, [p.v_min, -p.omega_max], [p.v_des, p.omega_max])
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from dataclasses import asdict
 from typing import Any, Literal
 
@@ -12,10 +11,9 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from guardrl.cbf import CBFParams, barrier
+from guardrl.dynamics import unicycle_step
 
 __all__ = ["ENV_ID", "UnicycleObstacleEnv", "observe"]
-
-logger = logging.getLogger(__name__)
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 
@@ -51,9 +49,11 @@ class UnicycleObstacleEnv(gym.Env):
     are clipped. With ``control="twist"``: ``Box([v_min, -omega_max], [v_des, omega_max])``.
 
     ## Observation space
-    ``Box(-inf, inf, (4,), float32)``: ``R(th)^T (goal - p)`` then ``R(th)^T (obstacle - p)``,
-    the goal and obstacle seen from the robot (x forward, y left), in metres. Unbounded since
-    the arena has no walls.
+    ``Box(-L, L, (4,), float32)``: ``R(th)^T (goal - p)`` then ``R(th)^T (obstacle - p)``, the
+    goal and obstacle seen from the robot (x forward, y left), in metres. The arena has no
+    walls, so ``L`` is the farthest any drawn scenario can reach: the arena's diagonal plus
+    ``max_steps * v_des * dt`` (22.1 m at Table I's numbers). Observations are clipped to it
+    (only a scenario pinned far outside the arena can meet the clip).
 
     ## Rewards
     ``goal_reward`` (+10) on the step that reaches the goal (``|p - g| <= r_agent + r_goal``),
@@ -128,7 +128,8 @@ class UnicycleObstacleEnv(gym.Env):
             self.action_space = spaces.Box(
                 np.array([cbf.v_min, -w], dtype=np.float32), np.array([cbf.v_des, w], dtype=np.float32)
             )
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        self.obs_bound = float(2 * np.sqrt(2) * self.arena_half_size + self.max_steps * cbf.v_des * self.dt)
+        self.observation_space = spaces.Box(-self.obs_bound, self.obs_bound, shape=(4,), dtype=np.float32)
 
         self.pose = np.zeros(3)
         self.goal = np.zeros(2)
@@ -158,7 +159,7 @@ class UnicycleObstacleEnv(gym.Env):
         }
 
     def _obs(self) -> NDArray:
-        return observe(self.pose, self.goal, self.obstacle)
+        return np.clip(observe(self.pose, self.goal, self.obstacle), -self.obs_bound, self.obs_bound)
 
     # -- gymnasium API -------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -208,10 +209,7 @@ class UnicycleObstacleEnv(gym.Env):
             v, omega = float(action[0]), float(action[1])
         v = float(np.clip(v, self.cbf.v_min, self.cbf.v_des))
         omega = float(np.clip(omega, -self.cbf.omega_max, self.cbf.omega_max))
-        x, y, th = self.pose
-        self.pose = np.array(
-            [x + v * np.cos(th) * self.dt, y + v * np.sin(th) * self.dt, _wrap(th + omega * self.dt)]
-        )
+        self.pose = unicycle_step(self.pose, v, omega, self.dt)
         self.steps += 1
         info = self._events()
         reward = self.goal_reward * info["goal_reached"] + self.collision_reward * info["in_collision"]
@@ -261,10 +259,6 @@ class UnicycleObstacleEnv(gym.Env):
         from guardrl.render import draw_scene
 
         return draw_scene(self)
-
-
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
 
 
 def _pinned(key: str, value: Any, size: int) -> NDArray:

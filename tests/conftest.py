@@ -1,0 +1,44 @@
+"""Shared fixtures: seeded random CBF states of every kind (feasible, boundary, infeasible)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from guardrl.cbf import CBFParams, barrier_gradient, shifted_point
+
+
+def random_states(n: int, seed: int, params: CBFParams = CBFParams()) -> dict[str, np.ndarray]:
+    """``n`` states: a third anywhere near the obstacle, a third exactly on h = 0, a third deep inside."""
+    rng = np.random.default_rng(seed)
+    pose = np.c_[rng.uniform(-0.75, 0.75, (n, 2)), rng.uniform(-np.pi, np.pi, n)]
+    k = n // 3
+    # Anywhere within about a metre of the obstacle.
+    obstacle = pose[:, :2] + rng.normal(0.0, 0.4, (n, 2))
+    # Boundary: the obstacle at exactly delta + eps from the shifted point.
+    bearing = rng.uniform(-np.pi, np.pi, k)
+    obstacle[k : 2 * k] = shifted_point(pose[k : 2 * k], params) + params.zone_radius * np.c_[
+        np.cos(bearing), np.sin(bearing)
+    ]
+    # Deep inside the zone, where many states have no safe action in the box. Within a few
+    # micrometres of the shifted point h_dot hardly depends on the controls and no two
+    # solvers can agree on the tie; test_degenerate_obstacle_on_the_shifted_point covers it.
+    radius = rng.uniform(1e-3, params.zone_radius, n - 2 * k)
+    bearing = rng.uniform(-np.pi, np.pi, n - 2 * k)
+    obstacle[2 * k :] = shifted_point(pose[2 * k :], params) + radius[:, None] * np.c_[
+        np.cos(bearing), np.sin(bearing)
+    ]
+    omega_rl = rng.uniform(-1.2 * params.omega_max, 1.2 * params.omega_max, n)
+    return {"pose": pose, "obstacle": obstacle, "omega_rl": omega_rl}
+
+
+@pytest.fixture(scope="session")
+def states_10k() -> dict[str, np.ndarray]:
+    return random_states(10_000, seed=20261213)
+
+
+def box_max(pose, obstacle, params: CBFParams = CBFParams()) -> tuple[np.ndarray, np.ndarray]:
+    """``(h, max over the box of h_dot + gamma h)``: feasible exactly where the second is >= 0."""
+    h, a_v, a_w = barrier_gradient(pose, obstacle, params)
+    best = np.maximum(a_v * params.v_min, a_v * params.v_des) + np.abs(a_w) * params.omega_max
+    return h, best + params.gamma * h

@@ -1,0 +1,166 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import box_max, random_states
+from guardrl.cbf import (
+    CBFParams,
+    barrier,
+    barrier_gradient,
+    filtered_action,
+    in_zone,
+    safe_action,
+    shifted_point,
+)
+
+P = CBFParams()
+
+
+def test_defaults_are_table_one_and_spec():
+    assert (P.delta, P.kappa, P.v_des, P.omega_max) == (0.45, 500.0, 0.2, 0.7)
+    assert (P.eps, P.gamma, P.v_min) == (0.05, 1.0, 0.0)
+    assert P.zone_radius == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("field", ["delta", "eps", "gamma", "kappa", "omega_max"])
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_params_reject_bad_values(field, bad):
+    with pytest.raises(ValueError, match=field):
+        CBFParams(**{field: bad})
+
+
+def test_params_reject_v_min_above_v_des():
+    with pytest.raises(ValueError, match="v_min"):
+        CBFParams(v_min=0.3)
+
+
+def test_barrier_hand_computed():
+    # Robot at the origin facing +x, obstacle 1 m ahead: x' = (0.05, 0), |x' - o| = 0.95.
+    assert barrier([0, 0, 0], [1, 0]) == pytest.approx(0.95**2 - 0.5**2)
+    # Facing away: x' = (-0.05, 0), |x' - o| = 1.05.
+    assert barrier([0, 0, np.pi], [1, 0]) == pytest.approx(1.05**2 - 0.25)
+    np.testing.assert_allclose(shifted_point([1.0, 2.0, np.pi / 2]), [1.0, 2.05], atol=1e-12)
+    assert bool(in_zone([0, 0, 0], [0.5, 0])) and not bool(in_zone([0, 0, 0], [0.6, 0]))
+
+
+def test_barrier_gradient_matches_finite_difference():
+    rng = np.random.default_rng(1)
+    pose = np.c_[rng.uniform(-1, 1, (50, 2)), rng.uniform(-np.pi, np.pi, 50)]
+    obstacle = rng.uniform(-1, 1, (50, 2))
+    v, w = rng.uniform(0, 0.2, 50), rng.uniform(-0.7, 0.7, 50)
+    h, a_v, a_w = barrier_gradient(pose, obstacle)
+    dt = 1e-6
+    moved = pose + dt * np.c_[v * np.cos(pose[:, 2]), v * np.sin(pose[:, 2]), w]
+    numeric = (barrier(moved, obstacle) - h) / dt
+    np.testing.assert_allclose(a_v * v + a_w * w, numeric, atol=1e-5)
+
+
+def test_outside_interaction_the_qp_returns_the_desired_action():
+    # Far from the obstacle the constraint is slack: the answer is (v_des, clip(omega_rl)).
+    v, w = safe_action([0, 0, 0], [5, 5], 0.3)
+    assert (float(v), float(w)) == pytest.approx((0.2, 0.3))
+    v, w = safe_action([0, 0, 0], [5, 5], 2.0)
+    assert (float(v), float(w)) == pytest.approx((0.2, 0.7))
+
+
+def test_head_on_the_qp_turns_or_slows():
+    # Obstacle straight ahead inside the zone: going straight at v_des violates the constraint.
+    pose, obstacle = np.array([0.0, 0.0, 0.0]), np.array([0.5, 0.0])
+    h, a_v, a_w = barrier_gradient(pose, obstacle)
+    assert a_v * 0.2 + P.gamma * h < 0
+    v, w = safe_action(pose, obstacle, 0.0)
+    assert float(v) < 0.2 or abs(float(w)) > 0
+
+
+def test_solvers_agree_on_10k_states(states_10k):
+    v_c, w_c = safe_action(**states_10k, solver="closed_form")
+    v_r, w_r = safe_action(**states_10k, solver="cvxpy")
+    h, best = box_max(states_10k["pose"], states_10k["obstacle"])
+    # The set really mixes the three kinds of state.
+    assert np.sum(best < 0) > 1000, "too few infeasible states"
+    assert np.sum(np.isclose(h, 0.0, atol=1e-12)) > 3000, "too few boundary states"
+    assert np.sum((best >= 0) & (h < 0)) > 1000, "too few feasible states inside the zone"
+    np.testing.assert_allclose(v_c, v_r, atol=1e-5)
+    np.testing.assert_allclose(w_c, w_r, atol=1e-5)
+
+
+def test_closed_form_satisfies_constraint_when_feasible_and_least_violation_otherwise():
+    s = random_states(100_000, seed=7)
+    v, w = safe_action(**s)
+    h, a_v, a_w = barrier_gradient(s["pose"], s["obstacle"])
+    _, best = box_max(s["pose"], s["obstacle"])
+    margin = a_v * v + a_w * w + P.gamma * h
+    feasible = best >= 0
+    assert np.all(margin[feasible] >= -1e-12)
+    # Where nothing in the box is safe, the answer comes as close as any box point can.
+    np.testing.assert_allclose(margin[~feasible], best[~feasible], atol=1e-12)
+
+
+def test_closed_form_is_optimal_against_a_dense_grid():
+    s = random_states(300, seed=3)
+    v, w = safe_action(**s)
+    h, a_v, a_w = barrier_gradient(s["pose"], s["obstacle"])
+    _, best = box_max(s["pose"], s["obstacle"])
+    gv, gw = np.meshgrid(np.linspace(0, P.v_des, 201), np.linspace(-P.omega_max, P.omega_max, 281))
+    gv, gw = gv.ravel(), gw.ravel()
+    for i in np.flatnonzero(best >= 0):
+        ok = a_v[i] * gv + a_w[i] * gw + P.gamma * h[i] >= 0
+        grid_cost = np.min(P.kappa * (gv[ok] - P.v_des) ** 2 + (gw[ok] - s["omega_rl"][i]) ** 2, initial=np.inf)
+        cost = P.kappa * (v[i] - P.v_des) ** 2 + (w[i] - s["omega_rl"][i]) ** 2
+        assert cost <= grid_cost + 1e-9
+
+
+@pytest.mark.parametrize("solver", ["closed_form", "cvxpy"])
+def test_degenerate_obstacle_on_the_shifted_point(solver):
+    # a = 0: the controls cannot change h; ties are broken by the objective.
+    pose = np.array([0.0, 0.0, 0.3])
+    v, w = safe_action(pose, shifted_point(pose), 0.25, solver=solver)
+    assert (float(v), float(w)) == pytest.approx((0.2, 0.25), abs=1e-6)
+
+
+@pytest.mark.parametrize("shape", [(), (7,), (3, 4)])
+def test_batch_shapes_and_bounds(shape):
+    n = int(np.prod(shape)) if shape else 1
+    s = random_states(max(n, 3), seed=11)
+    pose = s["pose"][:n].reshape(*shape, 3)
+    obstacle = s["obstacle"][:n].reshape(*shape, 2)
+    omega = s["omega_rl"][:n].reshape(shape)
+    v, w = safe_action(pose, obstacle, omega)
+    assert v.shape == shape and w.shape == shape
+    assert np.all((v >= 0) & (v <= 0.2)) and np.all(np.abs(w) <= 0.7)
+    assert not np.any(np.isnan(v)) and not np.any(np.isnan(w))
+
+
+def test_broadcasting_one_pose_many_policy_actions():
+    v, w = safe_action([0, 0, 0], [0.45, 0.05], np.linspace(-1, 1, 5))
+    assert v.shape == (5,) and w.shape == (5,)
+
+
+def test_never_nan_or_outside_box_on_extreme_input():
+    pose = np.array([[0, 0, 0], [1e3, -1e3, 1e3], [0.0, 0.0, -7.0]])
+    obstacle = np.array([[0, 0], [1e3, -1e3], [1e-9, 0]])
+    v, w = safe_action(pose, obstacle, np.array([1e6, -1e6, 0.0]))
+    assert np.all(np.isfinite(v)) and np.all(np.isfinite(w))
+    assert np.all((v >= 0) & (v <= 0.2)) and np.all(np.abs(w) <= 0.7)
+
+
+def test_bad_input_is_named():
+    with pytest.raises(ValueError, match="pose"):
+        safe_action([0, 0], [1, 1], 0.0)
+    with pytest.raises(ValueError, match="obstacle"):
+        safe_action([0, 0, 0], [1, 1, 1], 0.0)
+    with pytest.raises(ValueError, match="solver"):
+        safe_action([0, 0, 0], [1, 1], 0.0, solver="magic")
+    with pytest.raises(ValueError, match="finite"):
+        safe_action([0, 0, np.nan], [1, 1], 0.0)
+
+
+def test_filtered_action_passes_through_outside_the_zone():
+    pose = np.array([[0, 0, 0], [0, 0, 0]])
+    obstacle = np.array([[0.45, 0.0], [3.0, 0.0]])
+    v, w, active = filtered_action(pose, obstacle, np.array([0.1, 0.1]))
+    assert active.tolist() == [True, False]
+    assert (v[1], w[1]) == (0.2, 0.1)
+    v_qp, w_qp = safe_action(pose[0], obstacle[0], 0.1)
+    assert (v[0], w[0]) == (float(v_qp), float(w_qp))
