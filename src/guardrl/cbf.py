@@ -24,6 +24,7 @@ enumeration, vectorised over any batch shape) and ``solver="cvxpy"`` (the refere
 from __future__ import annotations
 
 import functools
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -286,7 +287,9 @@ def _solve_cvxpy(
         solved = False
         for settings in _QP_SETTINGS:
             try:
-                qp.solve(**settings)
+                with warnings.catch_warnings():  # the status below is what counts
+                    warnings.simplefilter("ignore", UserWarning)
+                    qp.solve(**settings)
                 solved = qp.status == cp.OPTIMAL
             except cp.SolverError:  # a failed solve leaves the last state's values behind
                 solved = False
