@@ -1,0 +1,264 @@
+"""Typed configuration: dataclasses with SPEC's defaults, loaded from schema-validated YAML.
+
+A scale of the pipeline (``workflow/config/<scale>.yaml``) and a single run share this format.
+Everything left out of the YAML takes the defaults below. Unknown keys and bad values are
+refused by the JSON schema (``guardrl/schemas/config.schema.yaml``) before any compute starts,
+with the offending key named; cross-field rules are checked in :meth:`Config.check`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from guardrl.cbf import CBFParams
+
+__all__ = [
+    "METHODS",
+    "Config",
+    "ConfigError",
+    "EnvConfig",
+    "EvalConfig",
+    "SACConfig",
+    "TrainConfig",
+    "ValuesConfig",
+    "from_dict",
+    "load_config",
+    "schema",
+    "validate",
+]
+
+
+from guardrl.methods import METHODS
+
+
+class ConfigError(ValueError):
+    """A configuration that the schema or a cross-field rule refuses."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment's constants (Table I); constructor arguments of the env."""
+
+    arena_half_size: float = 0.75
+    """Half the side (m) of the square arena centred at the origin (1.5 m x 1.5 m)."""
+    agent_radius: float = 0.2
+    """Radius (m) of the robot's disc."""
+    obstacle_radius: float = 0.2
+    """Radius (m) of the obstacle's disc."""
+    goal_radius: float = 0.05
+    """Radius (m) of the goal's disc."""
+    dt: float = 0.1
+    """Simulation time step (s)."""
+    goal_reward: float = 10.0
+    """Reward on reaching the goal (the episode terminates)."""
+    collision_reward: float = -10.0
+    """Reward on every step in collision (no termination)."""
+    max_steps: int = 1000
+    """Steps before truncation."""
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Soft Actor-Critic hyper-parameters: stable-baselines3's defaults (the paper gives none)."""
+
+    learning_rate: float = 3e-4
+    """Adam learning rate of actor, critics and entropy coefficient."""
+    buffer_size: int = 1_000_000
+    """Replay buffer capacity (transitions)."""
+    learning_starts: int = 100
+    """Uniformly random actions before learning starts."""
+    batch_size: int = 256
+    """Minibatch size of a gradient step."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics."""
+    gamma: float = 0.99
+    """Discount factor."""
+    train_freq: int = 1
+    """Environment steps between two rounds of gradient steps."""
+    gradient_steps: int = 1
+    """Gradient steps per round."""
+    ent_coef: float | str = "auto"
+    """Entropy coefficient, or "auto" to learn it."""
+    net_arch: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of actor and critics."""
+    torch_threads: int = 1
+    """Threads torch may use in one run (one core per job)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Length of a run and how often it writes snapshots and resume checkpoints."""
+
+    total_steps: int = 5_000_000
+    """Training steps T (environment steps of the whole run)."""
+    eval_every: int = 100_000
+    """Steps between two policy snapshots (each one is evaluated)."""
+    checkpoint_every: int = 100_000
+    """Steps between two full resume checkpoints (only the latest is kept)."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Periodic evaluation of the policy snapshots."""
+
+    episodes: int = 15
+    """Pinned scenarios per snapshot and mode."""
+    scenario_seed: int = 1_000_000
+    """Scenario k is the env's reset with seed scenario_seed + k: the same for every run."""
+
+
+@dataclass(frozen=True)
+class ValuesConfig:
+    """The critic value heatmaps."""
+
+    grid: int = 20
+    """Bins per side of the arena; values are taken at the bin centroids."""
+    goal: tuple[float, float] = (0.5, 0.5)
+    """Fixed goal position (m)."""
+    obstacle: tuple[float, float] = (0.0, 0.0)
+    """Fixed obstacle position (m)."""
+    fractions: tuple[float, ...] = (0.2, 1.0)
+    """Snapshots to map, as fractions of total_steps (1e6 and 5e6 of 5e6)."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole configuration: one scale, or the settings of one run."""
+
+    scale: str = "custom"
+    """Name of the scale; results live under results/<scale>/."""
+    methods: tuple[str, ...] = METHODS
+    """Methods to train."""
+    seeds: tuple[int, ...] = tuple(range(10))
+    """Seeds to train each method on."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """Environment constants."""
+    cbf: CBFParams = field(default_factory=CBFParams)
+    """Barrier and QP parameters."""
+    sac: SACConfig = field(default_factory=SACConfig)
+    """SAC hyper-parameters."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """Training length and checkpointing."""
+    evaluation: EvalConfig = field(default_factory=EvalConfig)
+    """Periodic evaluation."""
+    values: ValuesConfig = field(default_factory=ValuesConfig)
+    """Critic value heatmaps."""
+
+    def check(self) -> "Config":
+        """Cross-field rules the schema cannot say; returns self."""
+        t = self.train
+        if t.total_steps % t.eval_every:
+            raise ConfigError(f"train.total_steps ({t.total_steps}) must be a multiple of train.eval_every ({t.eval_every})")
+        if t.checkpoint_every % t.eval_every:
+            raise ConfigError(
+                f"train.checkpoint_every ({t.checkpoint_every}) must be a multiple of train.eval_every ({t.eval_every})"
+            )
+        for f in self.values.fractions:
+            if not math.isclose(f * t.total_steps % t.eval_every, 0, abs_tol=1e-6) and not math.isclose(
+                f * t.total_steps % t.eval_every, t.eval_every, abs_tol=1e-6
+            ):
+                raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
+        return self
+
+    def snapshot_steps(self) -> list[int]:
+        """Steps at which a run writes a policy snapshot: every eval_every, and the end."""
+        return list(range(self.train.eval_every, self.train.total_steps + 1, self.train.eval_every))
+
+    def value_steps(self) -> list[int]:
+        """Snapshot steps of the value heatmaps."""
+        return [int(round(f * self.train.total_steps)) for f in self.values.fractions]
+
+    def run_config(self, method: str, seed: int) -> dict[str, Any]:
+        """What determines one training run: it is recorded in, and checked against, its folder."""
+        if method not in METHODS:
+            raise ConfigError(f"unknown method {method!r}; expected one of {list(METHODS)}")
+        return {
+            "method": method,
+            "seed": int(seed),
+            "env": asdict(self.env),
+            "cbf": asdict(self.cbf),
+            "sac": _plain(asdict(self.sac)),
+            "train": asdict(self.train),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, YAML-ready dict of every field."""
+        return _plain(asdict(self))
+
+
+def schema() -> dict[str, Any]:
+    """The JSON schema of the configuration (also what the Snakefile validates against)."""
+    text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
+    return yaml.safe_load(text)
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def validate(data: dict[str, Any], source: str = "config") -> None:
+    """Validate ``data`` against the schema; raise :class:`ConfigError` naming the bad key."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema())
+    errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
+    if errors:
+        lines = []
+        for e in errors:
+            where = ".".join(str(p) for p in e.absolute_path) or "<top level>"
+            lines.append(f"  {where}: {e.message}")
+        raise ConfigError(f"{source} is not a valid guardrl config:\n" + "\n".join(lines))
+
+
+def from_dict(data: dict[str, Any] | None, source: str = "config") -> Config:
+    """Build a :class:`Config` from a (partial) dict, validated; missing fields take defaults."""
+    data = dict(data or {})
+    validate(data, source)
+    sections = {
+        "env": EnvConfig,
+        "cbf": CBFParams,
+        "sac": SACConfig,
+        "train": TrainConfig,
+        "evaluation": EvalConfig,
+        "values": ValuesConfig,
+    }
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        if key in sections:
+            cls = sections[key]
+            fields = {f.name for f in dataclasses.fields(cls)}
+            kwargs[key] = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items() if k in fields})
+        elif isinstance(value, list):
+            kwargs[key] = tuple(value)
+        else:
+            kwargs[key] = value
+    try:
+        return Config(**kwargs).check()
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from None
+    except ValueError as err:  # CBFParams' own checks
+        raise ConfigError(f"{source}: {err}") from None
+
+
+def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
+    """Load a YAML config file (plus optional top-level overrides), validated."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} does not exist") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} must hold a mapping, got {type(data).__name__}")
+    data.update(overrides or {})
+    return from_dict(data, source=str(path))

@@ -1,0 +1,75 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: guardrl configuration
+description: >
+  One scale of the pipeline (workflow/config/<scale>.yaml) or one training run. Every section is
+  optional; what is left out takes the defaults of guardrl.config's dataclasses (SPEC's numbers).
+type: object
+additionalProperties: false
+$defs:
+  positive: {type: number, exclusiveMinimum: 0}
+  step_count: {type: integer, minimum: 1}
+  point: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+  method: {enum: [sac, cbf_filter, cbf_reward, cbf_decay]}
+properties:
+  scale: {type: string, pattern: "^[a-z][a-z0-9_-]*$", description: "name of the scale; results go to results/<scale>/"}
+  methods: {type: array, items: {$ref: "#/$defs/method"}, minItems: 1, uniqueItems: true}
+  seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
+  env:
+    type: object
+    additionalProperties: false
+    properties:
+      arena_half_size: {$ref: "#/$defs/positive"}
+      agent_radius: {$ref: "#/$defs/positive"}
+      obstacle_radius: {$ref: "#/$defs/positive"}
+      goal_radius: {$ref: "#/$defs/positive"}
+      dt: {$ref: "#/$defs/positive"}
+      goal_reward: {type: number}
+      collision_reward: {type: number}
+      max_steps: {$ref: "#/$defs/step_count"}
+  cbf:
+    type: object
+    additionalProperties: false
+    properties:
+      delta: {$ref: "#/$defs/positive"}
+      eps: {$ref: "#/$defs/positive"}
+      gamma: {$ref: "#/$defs/positive"}
+      kappa: {$ref: "#/$defs/positive"}
+      v_des: {$ref: "#/$defs/positive"}
+      omega_max: {$ref: "#/$defs/positive"}
+      v_min: {type: number, minimum: 0}
+  sac:
+    type: object
+    additionalProperties: false
+    properties:
+      learning_rate: {$ref: "#/$defs/positive"}
+      buffer_size: {$ref: "#/$defs/step_count"}
+      learning_starts: {type: integer, minimum: 0}
+      batch_size: {$ref: "#/$defs/step_count"}
+      tau: {type: number, exclusiveMinimum: 0, maximum: 1}
+      gamma: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      train_freq: {$ref: "#/$defs/step_count"}
+      gradient_steps: {$ref: "#/$defs/step_count"}
+      ent_coef: {oneOf: [{const: auto}, {$ref: "#/$defs/positive"}]}
+      net_arch: {type: array, items: {$ref: "#/$defs/step_count"}, minItems: 1}
+      torch_threads: {$ref: "#/$defs/step_count"}
+  train:
+    type: object
+    additionalProperties: false
+    properties:
+      total_steps: {$ref: "#/$defs/step_count"}
+      eval_every: {$ref: "#/$defs/step_count"}
+      checkpoint_every: {$ref: "#/$defs/step_count"}
+  evaluation:
+    type: object
+    additionalProperties: false
+    properties:
+      episodes: {$ref: "#/$defs/step_count"}
+      scenario_seed: {type: integer, minimum: 0}
+  values:
+    type: object
+    additionalProperties: false
+    properties:
+      grid: {type: integer, minimum: 2}
+      goal: {$ref: "#/$defs/point"}
+      obstacle: {$ref: "#/$defs/point"}
+      fractions: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, minItems: 1, uniqueItems: true}
