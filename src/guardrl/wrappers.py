@@ -92,7 +92,12 @@ class Guardrail(gym.Wrapper):
         return {"steps_done": self.steps_done, "env": self.env.unwrapped.get_state()}
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`get_state` returned."""
+        """Restore what :meth:`get_state` returned, mid-episode included.
+
+        The env is first reset, so that gymnasium's order checks accept the next ``step``;
+        the state then overwrites everything that reset drew, its RNG included.
+        """
+        self.env.reset()
         self.steps_done = int(state["steps_done"])
         self.env.unwrapped.set_state(state["env"])
 

@@ -1,0 +1,121 @@
+"""``guardrl``: one command per pipeline step. ``guardrl --help`` lists them."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+logger = logging.getLogger("guardrl")
+
+
+def _config(args: argparse.Namespace):
+    from guardrl.config import Config, load_config
+
+    return load_config(args.config) if args.config else Config()
+
+
+def _cmd_train(args: argparse.Namespace) -> None:
+    from guardrl.train import train
+
+    cfg = _config(args)
+    progress = False if args.quiet else None
+    train(cfg, args.method, args.seed, args.out, progress=progress, command=sys.argv)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> None:
+    from guardrl.evaluate import evaluate_run
+
+    cfg = _config(args)
+    table = evaluate_run(args.run, cfg, progress=not args.quiet)
+    _write_table(table, args.out)
+
+
+def _cmd_values(args: argparse.Namespace) -> None:
+    from guardrl.values import run_values
+
+    cfg = _config(args)
+    table = run_values(args.run, cfg, steps=args.step)
+    _write_table(table, args.out)
+
+
+def _cmd_demo(args: argparse.Namespace) -> None:
+    from guardrl.demo import filter_demo_rollouts
+    from guardrl.plots import filter_demo
+
+    table = filter_demo_rollouts(range(args.episodes), steps=args.steps)
+    if args.table:
+        _write_table(table, args.table)
+    filter_demo.plot(table, args.out, caption=f"guardrl demo: {args.episodes} seeded starts, no training")
+
+
+def _write_table(table, out: str) -> None:
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    table.to_csv(tmp, index=False)
+    tmp.replace(path)
+    logger.info("wrote %s (%d rows)", path, len(table))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from guardrl.methods import METHODS
+
+    parser = argparse.ArgumentParser(prog="guardrl", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("train", help="train one (method, seed) with SAC; resumes from its checkpoint")
+    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--seed", required=True, type=int)
+    p.add_argument("--config", help="YAML config (a scale's, or any subset); defaults: the paper's")
+    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("evaluate", help="evaluate every policy snapshot of a run, w/ and w/o CBF")
+    p.add_argument("--run", required=True, help="run folder written by 'guardrl train'")
+    p.add_argument("--config", help="YAML config (its evaluation and env sections are used)")
+    p.add_argument("--out", required=True, help="CSV table, one row per episode")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("values", help="critic values min(Q1, Q2)(s, mu(s)) on a grid over the arena")
+    p.add_argument("--run", required=True, help="run folder written by 'guardrl train'")
+    p.add_argument("--config", help="YAML config (its values section is used)")
+    p.add_argument("--step", type=int, action="append", help="snapshot step (repeatable); default: the config's")
+    p.add_argument("--out", required=True, help="CSV table, one row per grid cell and step")
+    p.set_defaults(func=_cmd_values)
+
+    p = sub.add_parser("demo", help="no training: a policy steering at the obstacle, w/o and w/ the CBF filter")
+    p.add_argument("--out", required=True, help="figure (PDF; a PNG is written beside it)")
+    p.add_argument("--table", help="also write the trajectories as CSV")
+    p.add_argument("--episodes", type=int, default=12)
+    p.add_argument("--steps", type=int, default=300)
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``guardrl`` command."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    from guardrl.checkpoints import RunConfigMismatch
+    from guardrl.config import ConfigError
+
+    try:
+        args.func(args)
+    except (ConfigError, RunConfigMismatch) as err:
+        logger.error("%s", err)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m guardrl.cli
+    sys.exit(main())

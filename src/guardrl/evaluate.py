@@ -1,0 +1,137 @@
+"""Periodic evaluation: every policy snapshot of a run on pinned scenarios, w/ and w/o the CBF.
+
+Scenario k is what the env's ``reset(seed=scenario_seed + k)`` draws, so all methods, seeds
+and snapshots meet the same scenarios. The policy is deterministic. "with_cbf" applies the
+CBF filter at deployment; "without_cbf" applies the policy's action as it is.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pandas as pd
+import yaml
+from stable_baselines3.sac.policies import SACPolicy
+
+from guardrl.checkpoints import snapshot_steps_on_disk, snapshot_path
+from guardrl.config import Config, ConfigError
+from guardrl.train import make_env
+from guardrl.wrappers import CBFFilter
+
+__all__ = ["MODES", "COLUMNS", "evaluate_policy", "evaluate_run", "load_policy", "read_run", "scenarios"]
+
+logger = logging.getLogger(__name__)
+
+MODES = ("with_cbf", "without_cbf")
+
+#: The evaluation table's columns, one row per episode.
+COLUMNS = (
+    "method", "seed", "step", "mode", "episode", "return", "length", "goal_reached",
+    "collision_steps", "zone_share", "out_of_arena",
+)
+
+
+def scenarios(cfg: Config) -> list[dict[str, tuple[float, ...]]]:
+    """The pinned evaluation scenarios, as ``reset`` options."""
+    env = make_env(cfg).unwrapped
+    out = []
+    for k in range(cfg.evaluation.episodes):
+        env.reset(seed=cfg.evaluation.scenario_seed + k)
+        out.append({"agent": tuple(env.pose), "goal": tuple(env.goal), "obstacle": tuple(env.obstacle)})
+    return out
+
+
+def load_policy(path: str | Path) -> SACPolicy:
+    """A policy snapshot, ready to act (eval mode, CPU)."""
+    policy = SACPolicy.load(str(path), device="cpu")
+    policy.set_training_mode(False)
+    return policy
+
+
+def evaluate_policy(
+    act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode: str, cases: list[dict] | None = None
+) -> list[dict[str, Any]]:
+    """Play every scenario once in lockstep; ``act`` maps a batch of observations to omegas.
+
+    Returns one dict per episode: return (env reward only), length, goal_reached,
+    collision_steps, zone_share (share of steps taken from a state with h <= 0), out_of_arena.
+    """
+    if mode not in MODES:
+        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}")
+    cases = scenarios(cfg) if cases is None else cases
+    envs = [CBFFilter(make_env(cfg, control="twist")) if mode == "with_cbf" else make_env(cfg) for _ in cases]
+    obs, zone = [], []
+    for env, case in zip(envs, cases):
+        o, info = env.reset(options=case)
+        obs.append(o)
+        zone.append(info["in_cbf_zone"])
+    n = len(envs)
+    stats = {k: np.zeros(n) for k in ("return", "length", "collision_steps", "zone_steps")}
+    goal = np.zeros(n, dtype=bool)
+    out = np.zeros(n, dtype=bool)
+    alive = np.ones(n, dtype=bool)
+    obs = np.array(obs)
+    while alive.any():
+        idx = np.flatnonzero(alive)
+        actions = np.asarray(act(obs[idx]), dtype=np.float32).reshape(len(idx), -1)
+        for j, i in enumerate(idx):
+            o, _, terminated, truncated, info = envs[i].step(actions[j])
+            obs[i] = o
+            stats["return"][i] += info["env_reward"]
+            stats["length"][i] += 1
+            stats["collision_steps"][i] += info["in_collision"]
+            stats["zone_steps"][i] += zone[i]
+            zone[i] = info["in_cbf_zone"]
+            goal[i] |= info["goal_reached"]
+            out[i] |= info["out_of_arena"]
+            if terminated or truncated:
+                alive[i] = False
+    return [
+        {
+            "mode": mode,
+            "episode": k,
+            "return": float(stats["return"][k]),
+            "length": int(stats["length"][k]),
+            "goal_reached": bool(goal[k]),
+            "collision_steps": int(stats["collision_steps"][k]),
+            "zone_share": float(stats["zone_steps"][k] / stats["length"][k]),
+            "out_of_arena": bool(out[k]),
+        }
+        for k in range(n)
+    ]
+
+
+def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
+    """A run's recorded config; refuses a run trained in another env or with another CBF."""
+    recorded = yaml.safe_load((Path(run_dir) / "run.yaml").read_text())
+    wanted = cfg.run_config(recorded["method"], recorded["seed"])
+    for key in ("env", "cbf"):
+        if recorded[key] != wanted[key]:
+            raise ConfigError(f"{run_dir} was trained with {key}={recorded[key]}, but the config says {wanted[key]}")
+    return recorded
+
+
+def evaluate_run(run_dir: str | Path, cfg: Config, progress: bool = True) -> pd.DataFrame:
+    """Evaluate every snapshot of a finished run; the tidy table of :data:`COLUMNS`."""
+    from tqdm.auto import tqdm
+
+    recorded = read_run(run_dir, cfg)
+    steps = snapshot_steps_on_disk(run_dir)
+    missing = sorted(set(cfg.snapshot_steps()) - set(steps))
+    if missing:
+        raise FileNotFoundError(f"{run_dir} lacks the snapshots of steps {missing}: is its training finished?")
+    cases = scenarios(cfg)
+    rows = []
+    for step in tqdm(cfg.snapshot_steps(), desc=f"evaluate {run_dir}", disable=not progress):
+        policy = load_policy(snapshot_path(run_dir, step))
+
+        def act(batch: np.ndarray) -> np.ndarray:
+            return policy.predict(batch, deterministic=True)[0]
+
+        for mode in MODES:
+            for row in evaluate_policy(act, cfg, mode, cases):
+                rows.append({"method": recorded["method"], "seed": recorded["seed"], "step": step, **row})
+    return pd.DataFrame(rows, columns=list(COLUMNS))

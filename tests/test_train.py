@@ -1,0 +1,199 @@
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from guardrl.checkpoints import RunConfigMismatch, latest_checkpoint, snapshot_path
+from guardrl.config import from_dict
+from guardrl.evaluate import COLUMNS, evaluate_run
+from guardrl.train import make_training_env, train
+from guardrl.values import grid_states, run_values
+
+TINY = {
+    "env": {"max_steps": 150},
+    "sac": {"net_arch": [16, 16], "learning_starts": 50, "batch_size": 32, "buffer_size": 5000},
+    "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 200},
+    "evaluation": {"episodes": 3},
+    "values": {"grid": 6, "fractions": [0.2, 1.0]},
+}
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return from_dict(TINY)
+
+
+@pytest.fixture(scope="module")
+def config_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cfg") / "tiny.yaml"
+    path.write_text(yaml.safe_dump(TINY))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference_run(cfg, tmp_path_factory):
+    """An uninterrupted tiny cbf_decay run."""
+    return train(cfg, "cbf_decay", 3, tmp_path_factory.mktemp("runs") / "ref", progress=False)
+
+
+def weights(path: Path) -> dict[str, torch.Tensor]:
+    return torch.load(path, weights_only=False)["state_dict"]
+
+
+def assert_same_snapshots(a: Path, b: Path, steps: list[int]) -> None:
+    for step in steps:
+        wa, wb = weights(snapshot_path(a, step)), weights(snapshot_path(b, step))
+        assert wa.keys() == wb.keys()
+        for key in wa:
+            assert torch.equal(wa[key], wb[key]), f"step {step}: {key} differs"
+
+
+def test_run_folder_contents(reference_run, cfg):
+    assert yaml.safe_load((reference_run / "run.yaml").read_text()) == cfg.run_config("cbf_decay", 3)
+    prov = (reference_run / "provenance.json").read_text()
+    assert "stable_baselines3" in prov and "torch" in prov and "command" in prov
+    for step in cfg.snapshot_steps():
+        assert snapshot_path(reference_run, step).exists()
+    assert latest_checkpoint(reference_run) is None  # a finished run drops its resume state
+
+
+def test_snapshots_change_as_training_goes(reference_run):
+    first, last = weights(snapshot_path(reference_run, 200)), weights(snapshot_path(reference_run, 1000))
+    assert any(not torch.equal(first[k], last[k]) for k in first)
+
+
+def test_same_seed_same_snapshots_and_tables(reference_run, cfg, tmp_path):
+    again = train(cfg, "cbf_decay", 3, tmp_path / "again", progress=False)
+    assert_same_snapshots(reference_run, again, cfg.snapshot_steps())
+    pd.testing.assert_frame_equal(evaluate_run(reference_run, cfg, progress=False),
+                                  evaluate_run(again, cfg, progress=False))
+
+
+def test_another_seed_differs(reference_run, cfg, tmp_path):
+    other = train(cfg, "cbf_decay", 4, tmp_path / "other", progress=False)
+    a, b = weights(snapshot_path(reference_run, 1000)), weights(snapshot_path(other, 1000))
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_run_resumes_to_the_same_snapshots(reference_run, cfg, config_file, tmp_path, sig):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "3",
+           "--config", str(config_file), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while latest_checkpoint(out) is None and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(sig)
+    proc.wait(timeout=30)
+    assert not snapshot_path(out, 1000).exists()
+    resumed_from = latest_checkpoint(out)
+    assert resumed_from is not None
+    subprocess.run(cmd, check=True, timeout=300)
+    assert len(yaml.safe_load((out / "run.yaml").read_text())) > 0
+    assert_same_snapshots(reference_run, out, cfg.snapshot_steps())
+    pd.testing.assert_frame_equal(evaluate_run(reference_run, cfg, progress=False),
+                                  evaluate_run(out, cfg, progress=False))
+
+
+def test_restart_with_another_config_is_refused(reference_run, cfg):
+    changed = from_dict({**TINY, "cbf": {"gamma": 2.0}})
+    before = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file()}
+    with pytest.raises(RunConfigMismatch, match="cbf.gamma"):
+        train(changed, "cbf_decay", 3, reference_run, progress=False)
+    with pytest.raises(RunConfigMismatch, match="method"):
+        train(cfg, "sac", 3, reference_run, progress=False)
+    after = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file()}
+    assert before == after
+
+
+def test_cli_refuses_a_mismatch_with_a_clear_message(reference_run, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**TINY, "sac": {**TINY["sac"], "gamma": 0.9}}))
+    res = subprocess.run([sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "3",
+                          "--config", str(bad), "--out", str(reference_run)], capture_output=True, text=True)
+    assert res.returncode == 2 and "sac.gamma" in res.stderr
+
+
+def test_cli_names_a_bad_config_key_before_training(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"train": {"totl_steps": 10}}))
+    res = subprocess.run([sys.executable, "-m", "guardrl.cli", "train", "--method", "sac", "--seed", "0",
+                          "--config", str(bad), "--out", str(tmp_path / "run")], capture_output=True, text=True)
+    assert res.returncode == 2 and "totl_steps" in res.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_evaluation_table_schema(reference_run, cfg):
+    table = evaluate_run(reference_run, cfg, progress=False)
+    assert tuple(table.columns) == COLUMNS
+    assert len(table) == len(cfg.snapshot_steps()) * 2 * cfg.evaluation.episodes
+    assert set(table["mode"]) == {"with_cbf", "without_cbf"}
+    assert table["zone_share"].between(0, 1).all() and (table["length"] >= 1).all()
+    assert (table["length"] <= cfg.env.max_steps).all()
+    with_cbf = table[table["mode"] == "with_cbf"]
+    assert (with_cbf["collision_steps"] == 0).all()  # the filter holds at deployment
+    # return is the env's reward only: goal +10 and -10 per collision step, nothing else
+    np.testing.assert_array_equal(table["return"], 10 * table["goal_reached"] - 10 * table["collision_steps"])
+
+
+def test_evaluation_needs_a_finished_run(cfg, tmp_path):
+    longer = from_dict({**TINY, "train": {"total_steps": 2000, "eval_every": 200, "checkpoint_every": 200}})
+    run = train(cfg, "sac", 0, tmp_path / "short", progress=False)
+    (run / "run.yaml").write_text(yaml.safe_dump(longer.run_config("sac", 0)))
+    with pytest.raises(FileNotFoundError, match="2000"):
+        evaluate_run(run, longer, progress=False)
+
+
+def test_critic_grid_shape_and_facing(reference_run, cfg):
+    table = run_values(reference_run, cfg)
+    n = cfg.values.grid
+    assert len(table) == n * n * len(cfg.values.fractions)
+    assert sorted(table["step"].unique()) == [200, 1000]
+    assert np.isfinite(table["value"]).all()
+    np.testing.assert_array_equal(table["value"], np.minimum(table["q1"], table["q2"]))
+    grid = grid_states(cfg)
+    ox, oy = cfg.values.obstacle
+    heading = np.c_[np.cos(grid["theta"]), np.sin(grid["theta"])]
+    to_obstacle = np.c_[ox - grid["x"], oy - grid["y"]]
+    to_obstacle /= np.linalg.norm(to_obstacle, axis=1, keepdims=True)
+    np.testing.assert_allclose(np.sum(heading * to_obstacle, axis=1), 1.0, atol=1e-12)
+    assert grid["in_obstacle"].any() and not grid["in_obstacle"].all()  # kept, and flagged
+    centres = np.sort(grid["x"].unique())
+    np.testing.assert_allclose(centres, np.linspace(-0.75, 0.75, n + 1)[:-1] + 0.75 / n)
+
+
+def test_replay_buffer_holds_the_policys_action(cfg):
+    """In cbf_filter the applied omega differs from the policy's in the zone; the buffer keeps the policy's."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    wrapper = make_training_env(cfg, "cbf_filter")
+    asked, applied = [], []
+
+    env = DummyVecEnv([lambda: wrapper])
+    model = SAC("MlpPolicy", env, learning_starts=3000, seed=0, policy_kwargs={"net_arch": [8]}, verbose=0)
+    original_step = wrapper.step
+
+    def spy(action):
+        out = original_step(action)
+        asked.append(out[4]["omega_rl"])
+        applied.append(out[4]["omega"])
+        return out
+
+    wrapper.step = spy
+    model.learn(3000)
+    stored = model.replay_buffer.actions[:3000, 0, 0] * 0.7  # SB3 stores actions scaled to [-1, 1]
+    np.testing.assert_allclose(stored, asked, atol=1e-6)
+    assert np.max(np.abs(np.array(applied) - np.array(asked))) > 1e-3  # the filter did act
