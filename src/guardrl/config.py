@@ -8,7 +8,6 @@ with the offending key named; cross-field rules are checked in :meth:`Config.che
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import asdict, dataclass, field
 from importlib import resources
@@ -27,6 +26,7 @@ __all__ = [
     "EvalConfig",
     "SACConfig",
     "TrainConfig",
+    "TrajectoryConfig",
     "ValuesConfig",
     "from_dict",
     "load_config",
@@ -129,6 +129,20 @@ class ValuesConfig:
 
 
 @dataclass(frozen=True)
+class TrajectoryConfig:
+    """The trajectory figure: one trained policy per method from starts facing the obstacle."""
+
+    seed: int = 0
+    """Which seed's final policy each method shows."""
+    starts: int = 10
+    """Number of starts."""
+    radius: float = 0.65
+    """Distance (m) of the starts from the obstacle (values.obstacle); the goal is values.goal."""
+    arc_deg: float = 270.0
+    """The starts spread over this arc (degrees), centred opposite the goal."""
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole configuration: one scale, or the settings of one run."""
 
@@ -149,7 +163,9 @@ class Config:
     evaluation: EvalConfig = field(default_factory=EvalConfig)
     """Periodic evaluation."""
     values: ValuesConfig = field(default_factory=ValuesConfig)
-    """Critic value heatmaps."""
+    """Critic value heatmaps (and the fixed goal and obstacle of the figures)."""
+    trajectories: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    """The trajectory figure."""
 
     def check(self) -> "Config":
         """Cross-field rules the schema cannot say; returns self."""
@@ -165,6 +181,8 @@ class Config:
                 f * t.total_steps % t.eval_every, t.eval_every, abs_tol=1e-6
             ):
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
+        if self.trajectories.seed not in self.seeds:
+            raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
         return self
 
     def snapshot_steps(self) -> list[int]:
@@ -221,8 +239,12 @@ def validate(data: dict[str, Any], source: str = "config") -> None:
         raise ConfigError(f"{source} is not a valid guardrl config:\n" + "\n".join(lines))
 
 
-def from_dict(data: dict[str, Any] | None, source: str = "config") -> Config:
-    """Build a :class:`Config` from a (partial) dict, validated; missing fields take defaults."""
+def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool = True) -> Config:
+    """Build a :class:`Config` from a (partial) dict, validated; missing fields take defaults.
+
+    ``check=False`` skips the cross-field rules (for a rule that gets only the sections it
+    uses, the whole config having been checked once when the workflow was parsed).
+    """
     data = dict(data or {})
     validate(data, source)
     sections = {
@@ -232,19 +254,19 @@ def from_dict(data: dict[str, Any] | None, source: str = "config") -> Config:
         "train": TrainConfig,
         "evaluation": EvalConfig,
         "values": ValuesConfig,
+        "trajectories": TrajectoryConfig,
     }
     kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in sections:
-            cls = sections[key]
-            fields = {f.name for f in dataclasses.fields(cls)}
-            kwargs[key] = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items() if k in fields})
-        elif isinstance(value, list):
-            kwargs[key] = tuple(value)
-        else:
-            kwargs[key] = value
     try:
-        return Config(**kwargs).check()
+        for key, value in data.items():
+            if key in sections:
+                kwargs[key] = sections[key](**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
+            elif isinstance(value, list):
+                kwargs[key] = tuple(value)
+            else:
+                kwargs[key] = value
+        cfg = Config(**kwargs)
+        return cfg.check() if check else cfg
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
     except ValueError as err:  # CBFParams' own checks

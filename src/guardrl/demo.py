@@ -43,3 +43,32 @@ def filter_demo_rollouts(seeds: range | list[int], steps: int = 300) -> pd.DataF
                 if terminated or truncated:
                     break
     return pd.DataFrame(rows)
+
+
+def front_page_rollouts(cfg, steps: int = 60, decay_beta: float = 0.5) -> pd.DataFrame:
+    """The overview figure's data: the steering policy from one start, under each guardrail.
+
+    CBF Decay is shown with ``beta`` near ``decay_beta`` (mid-training). One row per step:
+    ``method, t, x, y, theta, omega_rl, v, omega, cbf_active, in_cbf_zone, shaping``.
+    """
+    from guardrl.train import make_env
+    from guardrl.wrappers import Guardrail
+
+    ox, oy = cfg.values.obstacle
+    start = (ox - 0.65, oy - 0.15, 0.0)
+    rows = []
+    for method in ("cbf_filter", "cbf_reward", "cbf_decay"):
+        total = 10 * steps
+        env = Guardrail(make_env(cfg, control="twist"), method, total_steps=total)
+        obs, info = env.reset(options={"agent": start, "goal": (ox + 0.6, oy + 0.3), "obstacle": (ox, oy)})
+        env.steps_done = int(round((1 - decay_beta) * total))
+        for t in range(steps):
+            pose = env.unwrapped.pose.copy()
+            zone = info["in_cbf_zone"]
+            obs, _, terminated, truncated, info = env.step(steer_at_obstacle(obs)[None].astype(np.float32))
+            rows.append(dict(method=method, t=t, x=pose[0], y=pose[1], theta=pose[2], omega_rl=info["omega_rl"],
+                             v=info["v"], omega=info["omega"], cbf_active=info["cbf_active"], in_cbf_zone=zone,
+                             shaping=info["shaping"], obstacle_x=ox, obstacle_y=oy))
+            if terminated or truncated:
+                break
+    return pd.DataFrame(rows)

@@ -144,6 +144,7 @@ def train(
     snapshots = cfg.snapshot_steps()
     if all(snapshot_path(run_dir, s).exists() for s in snapshots):
         logger.info("%s: complete (%d snapshots), nothing to do", run_dir, len(snapshots))
+        _write_done(run_dir, snapshots)
         return run_dir
 
     torch.set_num_threads(cfg.sac.torch_threads)
@@ -178,4 +179,15 @@ def train(
     for name in ("checkpoint", "checkpoint.old"):  # a finished run needs no resume state
         if (run_dir / name).exists():
             shutil.rmtree(run_dir / name)
+    _write_done(run_dir, snapshots)
     return run_dir
+
+
+def _write_done(run_dir: Path, snapshots: list[int]) -> None:
+    """``done.json``: the marker of a finished run (the workflow's output of the train rule)."""
+    import json
+
+    done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1]}
+    tmp = run_dir / "done.json.tmp"
+    tmp.write_text(json.dumps(done, indent=2))
+    tmp.replace(run_dir / "done.json")

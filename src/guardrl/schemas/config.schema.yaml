@@ -73,3 +73,11 @@ properties:
       goal: {$ref: "#/$defs/point"}
       obstacle: {$ref: "#/$defs/point"}
       fractions: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, minItems: 1, uniqueItems: true}
+  trajectories:
+    type: object
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0}
+      starts: {type: integer, minimum: 1}
+      radius: {$ref: "#/$defs/positive"}
+      arc_deg: {type: number, exclusiveMinimum: 0, maximum: 360}

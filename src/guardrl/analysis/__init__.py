@@ -1,0 +1,1 @@
+"""Tables in, tables out: pandas only (no torch, no gymnasium)."""

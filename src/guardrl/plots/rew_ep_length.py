@@ -1,0 +1,32 @@
+"""Fig. rew_ep_length: reward w/ CBF, reward w/o CBF and % CBF activations against training steps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from guardrl.plots.style import COLOURS, LABELS, plt, save
+
+PANELS = (("with_cbf", "return", "Average reward w/ CBF"),
+          ("without_cbf", "return", "Average reward w/o CBF"),
+          ("with_cbf", "zone_share", "% CBF activations (w/ CBF)"))
+
+
+def plot(summary: pd.DataFrame, out: str | Path, scale: str | None = None) -> None:
+    """``summary``: the method summary table (method, step, mode, metric, mean, ci_low, ci_high)."""
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
+    for ax, (mode, metric, title) in zip(axes, PANELS):
+        part = summary[(summary["mode"] == mode) & (summary["metric"] == metric)]
+        factor = 100.0 if metric == "zone_share" else 1.0
+        for method in [m for m in LABELS if m in set(part["method"])]:
+            line = part[part["method"] == method].sort_values("step")
+            ax.plot(line["step"], factor * line["mean"], color=COLOURS[method], label=LABELS[method], lw=1.4)
+            ax.fill_between(line["step"], factor * line["ci_low"], factor * line["ci_high"],
+                            color=COLOURS[method], alpha=0.2, lw=0)
+        ax.set_title(title)
+        ax.set_xlabel("training steps")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best")
+    fig.tight_layout()
+    save(fig, out, scale)

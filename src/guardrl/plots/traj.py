@@ -1,0 +1,41 @@
+"""Fig. traj: one policy per method from starts facing the obstacle, coloured by outcome.
+
+Simulated runs are dotted; "real" runs (when the table has them) solid.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle
+
+from guardrl.plots.style import LABELS, OUTCOME_COLOURS, plt, save
+
+
+def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstacle: tuple[float, float],
+         obstacle_radius: float, collision_distance: float, goal_radius: float, half: float,
+         scale: str | None = None) -> None:
+    methods = [m for m in LABELS if m in set(table["method"])]
+    fig, axes = plt.subplots(1, len(methods), figsize=(3.0 * len(methods), 3.2), squeeze=False)
+    for ax, method in zip(axes[0], methods):
+        part = table[table["method"] == method]
+        for (plant, _), run in part.groupby(["plant", "start"]):
+            ax.plot(run["x"], run["y"], ls=":" if plant == "sim" else "-", lw=1.1,
+                    color=OUTCOME_COLOURS[run["outcome"].iloc[0]])
+        ax.add_patch(Circle(obstacle, obstacle_radius, color="tab:red", alpha=0.7))
+        ax.add_patch(Circle(obstacle, collision_distance, fill=False, ls="--", color="purple"))
+        ax.add_patch(Circle(goal, goal_radius, color="tab:green"))
+        ax.plot([-half, half, half, -half, -half], [-half, -half, half, half, -half], color="0.6", lw=0.8)
+        ax.set_xlim(-half - 0.1, half + 0.1)
+        ax.set_ylim(-half - 0.1, half + 0.1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{LABELS[method]} (seed {part['seed'].iloc[0]})")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    handles = [Line2D([], [], color=c, label=k) for k, c in OUTCOME_COLOURS.items()]
+    handles += [Line2D([], [], color="k", ls=":", label="sim"), Line2D([], [], color="k", label="real")]
+    fig.legend(handles=handles, loc="lower center", ncol=5, frameon=False, bbox_to_anchor=(0.5, -0.06))
+    fig.tight_layout()
+    save(fig, out, scale)

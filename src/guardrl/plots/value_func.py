@@ -1,0 +1,37 @@
+"""Fig. value_func: seed-averaged critic value heatmaps, one shared colour scale."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.patches import Circle
+
+from guardrl.plots.style import LABELS, plt, save
+
+
+def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, goal: tuple[float, float],
+         obstacle: tuple[float, float], obstacle_radius: float, goal_radius: float, half: float,
+         total_steps: int, scale: str | None = None, columns: int | None = None) -> None:
+    """``values``: seed-averaged grid (method, step, x, y, value); ``panels``: (method, step) pairs."""
+    columns = columns or len(panels)
+    rows = int(np.ceil(len(panels) / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(3.3 * columns, 3.1 * rows), squeeze=False)
+    chosen = pd.concat([values[(values["method"] == m) & (values["step"] == s)] for m, s in panels])
+    vmin, vmax = chosen["value"].min(), chosen["value"].max()
+    image = None
+    for ax, (method, step) in zip(axes.flat, panels):
+        cell = values[(values["method"] == method) & (values["step"] == step)]
+        grid = cell.pivot(index="y", columns="x", values="value").sort_index()
+        image = ax.imshow(grid.to_numpy(), origin="lower", extent=(-half, half, -half, half),
+                          vmin=vmin, vmax=vmax, cmap="viridis")
+        ax.add_patch(Circle(obstacle, obstacle_radius, fill=False, color="tab:red", lw=1.5))
+        ax.add_patch(Circle(goal, goal_radius, color="tab:green"))
+        ax.set_title(f"{LABELS[method]}, {step:,} steps ({100 * step / total_steps:.0f}%)")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.85, label="min(Q1, Q2)(s, mu(s))")
+    save(fig, out, scale)

@@ -1,0 +1,92 @@
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+import yaml
+
+from guardrl.cbf import CBFParams
+from guardrl.config import Config, ConfigError, from_dict, load_config, schema
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_defaults_are_the_papers_protocol():
+    cfg = Config()
+    assert cfg.methods == ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+    assert cfg.seeds == tuple(range(10))
+    assert (cfg.train.total_steps, cfg.train.eval_every, cfg.evaluation.episodes) == (5_000_000, 100_000, 15)
+    assert cfg.value_steps() == [1_000_000, 5_000_000]
+    assert cfg.cbf == CBFParams()
+    assert len(cfg.snapshot_steps()) == 50
+
+
+@pytest.mark.parametrize(
+    "data, named",
+    [
+        ({"trian": {}}, "trian"),
+        ({"train": {"totl_steps": 10}}, "totl_steps"),
+        ({"train": {"total_steps": -5}}, "train.total_steps"),
+        ({"train": {"total_steps": 0}}, "train.total_steps"),
+        ({"methods": ["sac", "ppo"]}, "ppo"),
+        ({"cbf": {"gama": 1.0}}, "gama"),
+        ({"cbf": {"gamma": -1.0}}, "cbf.gamma"),
+        ({"sac": {"gamma": 1.5}}, "sac.gamma"),
+        ({"seeds": [1, 1]}, "seeds"),
+        ({"scale": "Bad Name"}, "scale"),
+        ({"train": {"total_steps": 1000, "eval_every": 300}}, "eval_every"),
+        ({"train": {"total_steps": 1000, "eval_every": 100, "checkpoint_every": 150}}, "checkpoint_every"),
+        ({"train": {"total_steps": 1000, "eval_every": 500}, "values": {"fractions": [0.3]}}, "values.fractions"),
+        ({"seeds": [1, 2], "trajectories": {"seed": 0}}, "trajectories.seed"),
+        ({"cbf": {"v_min": 0.5}}, "v_min"),
+    ],
+)
+def test_bad_configs_are_refused_naming_the_key(data, named):
+    with pytest.raises(ConfigError, match=named.replace(".", r"\.")):
+        from_dict(data)
+
+
+def test_partial_config_keeps_defaults():
+    cfg = from_dict({"cbf": {"gamma": 2.0}, "train": {"total_steps": 2000, "eval_every": 200, "checkpoint_every": 400}})
+    assert cfg.cbf.gamma == 2.0 and cfg.cbf.kappa == 500.0
+    assert cfg.sac.batch_size == 256 and cfg.snapshot_steps()[-1] == 2000
+
+
+def test_run_config_holds_what_determines_a_run():
+    run = Config().run_config("cbf_decay", 3)
+    assert set(run) == {"method", "seed", "env", "cbf", "sac", "train"}
+    assert run["cbf"]["delta"] == 0.45 and run["sac"]["net_arch"] == [256, 256]
+    with pytest.raises(ConfigError, match="ppo"):
+        Config().run_config("ppo", 0)
+
+
+def test_schema_covers_every_dataclass_field():
+    props = schema()["properties"]
+    cfg = Config()
+    for section in ("env", "cbf", "sac", "train", "evaluation", "values", "trajectories"):
+        dataclass_fields = {f.name for f in fields(getattr(cfg, section))}
+        assert dataclass_fields == set(props[section]["properties"]), section
+
+
+@pytest.mark.parametrize("scale", ["smoke", "laptop", "paper"])
+def test_scale_files_load(scale):
+    cfg = load_config(ROOT / "workflow" / "config" / f"{scale}.yaml")
+    assert cfg.scale == scale
+    assert set(cfg.methods) == {"sac", "cbf_filter", "cbf_reward", "cbf_decay"}
+
+
+def test_paper_scale_is_spec_section_four():
+    cfg = load_config(ROOT / "workflow" / "config" / "paper.yaml")
+    assert len(cfg.seeds) == 10 and cfg.train.total_steps == 5_000_000
+    assert cfg.train.eval_every == 100_000 and cfg.evaluation.episodes == 15
+    assert cfg.value_steps() == [1_000_000, 5_000_000]
+
+
+def test_load_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load_config(tmp_path / "nope.yaml")
+    bad = tmp_path / "list.yaml"
+    bad.write_text(yaml.safe_dump([1, 2]))
+    with pytest.raises(ConfigError, match="mapping"):
+        load_config(bad)

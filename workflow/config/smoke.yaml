@@ -1,0 +1,16 @@
+# CI's scale: every rule, all four methods, 2 seeds, a thousand steps; minutes on 2 cores.
+# Numbers are meaningless at this length: it checks that the DAG runs end to end.
+scale: smoke
+methods: [sac, cbf_filter, cbf_reward, cbf_decay]
+seeds: [0, 1]
+sac:
+  learning_starts: 100
+train:
+  total_steps: 1000
+  eval_every: 200
+  checkpoint_every: 400
+evaluation:
+  episodes: 3
+values:
+  grid: 8
+  fractions: [0.2, 1.0]

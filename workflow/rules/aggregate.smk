@@ -1,0 +1,52 @@
+rule aggregate_eval:
+    input:
+        per_seed(f"{RES}/eval/{{method}}/seed{{seed}}.csv"),
+    output:
+        runs=f"{RES}/tables/eval_runs.csv",
+        summary=f"{RES}/tables/eval_summary.csv",
+        final=f"{RES}/tables/final_summary.csv",
+        final_md=f"{RES}/tables/final_summary.md",
+    log:
+        f"{RES}/logs/aggregate_eval.log",
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=15,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/aggregate_eval.py"
+
+
+rule aggregate_values:
+    input:
+        lambda wc: per_seed(f"{RES}/values/{{method}}/seed{{seed}}.csv", methods=[wc.method]),
+    output:
+        f"{RES}/tables/values_{{method}}.csv",
+    log:
+        f"{RES}/logs/aggregate_values/{{method}}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/aggregate_values.py"
+
+
+rule trajectory_table:
+    input:
+        expand(f"{RES}/trajectories/{{method}}.csv", method=METHOD_NAMES),
+    output:
+        f"{RES}/tables/traj.csv",
+    log:
+        f"{RES}/logs/trajectory_table.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/concat_tables.py"

@@ -1,0 +1,6 @@
+"""Rule values: the critic's value grid at the config's heatmap steps."""
+from guardrl.pipeline import config_from_params, setup_logging
+from guardrl.values import run_values
+
+setup_logging(snakemake.log[0])
+run_values(snakemake.params.run_dir, config_from_params(snakemake.params.cfg)).to_csv(snakemake.output[0], index=False)
