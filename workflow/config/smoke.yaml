@@ -1,8 +1,12 @@
 # CI's scale: every rule, all four methods, 2 seeds, a thousand steps; minutes on 2 cores.
-# Numbers are meaningless at this length: it checks that the DAG runs end to end.
+# Numbers are meaningless at this length: it checks that the DAG runs end to end. Episodes are
+# cut at 200 steps (not 1000) so that a run meets several scenarios and, with them, the CBF
+# zone; with one 1000-step episode of random actions the four methods never differ.
 scale: smoke
 methods: [sac, cbf_filter, cbf_reward, cbf_decay]
 seeds: [0, 1]
+env:
+  max_steps: 200
 sac:
   learning_starts: 100
 train:

@@ -1,0 +1,31 @@
+"""CI: every figure of the DAG exists as a valid, non-empty PDF (with its PNG), every table as a non-empty CSV."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "unicycle", "front_page"]
+
+
+def main(scale: str) -> int:
+    bad = []
+    for name in FIGURES:
+        pdf, png = Path("figures") / f"{name}.pdf", Path("figures") / f"{name}.png"
+        data = pdf.read_bytes() if pdf.exists() else b""
+        if not (data.startswith(b"%PDF-") and b"%%EOF" in data[-1024:] and len(data) > 2000):
+            bad.append(f"{pdf}: missing or not a valid PDF ({len(data)} bytes)")
+        if not (png.exists() and png.read_bytes().startswith(b"\x89PNG")):
+            bad.append(f"{png}: missing or not a PNG")
+    for table in ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md"]:
+        path = Path("results") / scale / "tables" / table
+        if not path.exists() or path.stat().st_size < 100:
+            bad.append(f"{path}: missing or empty")
+    for line in bad:
+        print("FAIL", line)
+    print(f"checked {len(FIGURES)} figures and 4 tables of scale {scale!r}: {len(bad)} problems")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1] if len(sys.argv) > 1 else "smoke"))
