@@ -137,6 +137,7 @@ def test_cli_names_a_bad_config_key_before_training(tmp_path):
 
 def test_evaluation_table_schema(reference_run, cfg):
     table = evaluate_run(reference_run, cfg, progress=False)
+    pd.testing.assert_frame_equal(table, evaluate_run(reference_run, cfg, progress=False))  # twice, same table
     assert tuple(table.columns) == COLUMNS
     assert len(table) == len(cfg.snapshot_steps()) * 2 * cfg.evaluation.episodes
     assert set(table["mode"]) == {"with_cbf", "without_cbf"}
