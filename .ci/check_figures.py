@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "unicycle", "front_page"]
+FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page"]
+TABLES = ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv", "sim2real_gap.md"]
 
 
 def main(scale: str) -> int:
@@ -17,13 +18,13 @@ def main(scale: str) -> int:
             bad.append(f"{pdf}: missing or not a valid PDF ({len(data)} bytes)")
         if not (png.exists() and png.read_bytes().startswith(b"\x89PNG")):
             bad.append(f"{png}: missing or not a PNG")
-    for table in ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md"]:
+    for table in TABLES:
         path = Path("results") / scale / "tables" / table
         if not path.exists() or path.stat().st_size < 100:
             bad.append(f"{path}: missing or empty")
     for line in bad:
         print("FAIL", line)
-    print(f"checked {len(FIGURES)} figures and 4 tables of scale {scale!r}: {len(bad)} problems")
+    print(f"checked {len(FIGURES)} figures and {len(TABLES)} tables of scale {scale!r}: {len(bad)} problems")
     return 1 if bad else 0
 
 

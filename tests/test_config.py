@@ -64,7 +64,7 @@ def test_run_config_holds_what_determines_a_run():
 def test_schema_covers_every_dataclass_field():
     props = schema()["properties"]
     cfg = Config()
-    for section in ("env", "cbf", "sac", "train", "evaluation", "values", "trajectories"):
+    for section in ("env", "cbf", "sac", "train", "evaluation", "values", "trajectories", "robot"):
         dataclass_fields = {f.name for f in fields(getattr(cfg, section))}
         assert dataclass_fields == set(props[section]["properties"]), section
 

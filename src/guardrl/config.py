@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from guardrl.cbf import CBFParams
+from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
     "METHODS",
@@ -166,6 +167,8 @@ class Config:
     """Critic value heatmaps (and the fixed goal and obstacle of the figures)."""
     trajectories: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     """The trajectory figure."""
+    robot: SkidSteerParams = field(default_factory=SkidSteerParams)
+    """The "real" robot of the sim2real runs (the Limo as a skid-steer plant)."""
 
     def check(self) -> "Config":
         """Cross-field rules the schema cannot say; returns self."""
@@ -255,6 +258,7 @@ def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool =
         "evaluation": EvalConfig,
         "values": ValuesConfig,
         "trajectories": TrajectoryConfig,
+        "robot": SkidSteerParams,
     }
     kwargs: dict[str, Any] = {}
     try:

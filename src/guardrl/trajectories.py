@@ -1,6 +1,7 @@
 """Trajectories of one trained policy from starts facing the obstacle (paper Fig. "traj").
 
-Simulated runs use the training unicycle without CBF and stop at ``max_steps`` (or at the goal).
+Simulated runs ("sim") use the training unicycle and stop at ``max_steps`` (or at the goal);
+"real" runs use the skid-steer plant (``guardrl.sim2real``) and stop on leaving the arena.
 Each row of the tidy table is one pose: ``method, seed, plant, mode, start, t, x, y, theta``,
 and the run's ``outcome``: "hit" (touched the obstacle), "goal", or "out" (left the arena or
 ran out of steps).
@@ -14,9 +15,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from guardrl.checkpoints import snapshot_path
 from guardrl.config import Config
-from guardrl.evaluate import load_policy, read_run
+from guardrl.evaluate import read_run
 from guardrl.train import make_env
 from guardrl.wrappers import CBFFilter
 
@@ -62,11 +62,18 @@ def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode:
     return pd.concat(rows, ignore_index=True)
 
 
-def run_trajectories(run_dir: str | Path, cfg: Config) -> pd.DataFrame:
-    """Simulated trajectories of a run's final snapshot, w/o CBF."""
+def run_trajectories(run_dir: str | Path, cfg: Config, policy_file: str | Path, mode: str = "without_cbf") -> pd.DataFrame:
+    """Simulated and "real" trajectories of a run's exported final policy, from the same starts.
+
+    Both use the exported TorchScript file (``guardrl.deploy``), as the robot would.
+    """
+    from guardrl.deploy import load_exported
+    from guardrl.sim2real import plant_trajectories
+
     recorded = read_run(run_dir, cfg)
-    policy = load_policy(snapshot_path(run_dir, cfg.train.total_steps))
-    table = sim_trajectories(lambda o: policy.predict(o, deterministic=True)[0], cfg)
+    act = load_exported(policy_file)
+    table = pd.concat([sim_trajectories(act, cfg, mode), plant_trajectories(act, cfg, mode, seed=recorded["seed"])],
+                      ignore_index=True)
     table.insert(0, "seed", recorded["seed"])
     table.insert(0, "method", recorded["method"])
     return table

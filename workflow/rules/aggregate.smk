@@ -37,11 +37,11 @@ rule aggregate_values:
 
 rule trajectory_table:
     input:
-        expand(f"{RES}/trajectories/{{method}}.csv", method=METHOD_NAMES),
+        expand(f"{RES}/trajectories/{{{{mode}}}}/{{method}}.csv", method=METHOD_NAMES),
     output:
-        f"{RES}/tables/traj.csv",
+        f"{RES}/tables/traj_{{mode}}.csv",
     log:
-        f"{RES}/logs/trajectory_table.log",
+        f"{RES}/logs/trajectory_table_{{mode}}.log",
     threads: 1
     resources:
         mem_mb=1000,
@@ -50,3 +50,21 @@ rule trajectory_table:
         "../envs/guardrl.yaml"
     script:
         "../scripts/concat_tables.py"
+
+
+rule sim2real_gap:
+    input:
+        expand(f"{RES}/tables/traj_{{mode}}.csv", mode=["without_cbf", "with_cbf"]),
+    output:
+        csv=f"{RES}/tables/sim2real_gap.csv",
+        md=f"{RES}/tables/sim2real_gap.md",
+    log:
+        f"{RES}/logs/sim2real_gap.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/sim2real_gap.py"

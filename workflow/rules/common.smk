@@ -36,11 +36,13 @@ def value_panels(all_methods):
     return [("cbf_decay", first), ("cbf_filter", last), ("cbf_decay", last)]
 
 
-FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "unicycle", "front_page"]
+FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page"]
 FIGURES = expand("figures/{name}.pdf", name=FIGURE_NAMES)
 TABLES = [
     f"{RES}/tables/eval_runs.csv",
     f"{RES}/tables/eval_summary.csv",
     f"{RES}/tables/final_summary.csv",
     f"{RES}/tables/final_summary.md",
+    f"{RES}/tables/sim2real_gap.csv",
+    f"{RES}/tables/sim2real_gap.md",
 ]

@@ -40,13 +40,14 @@ rule values:
 
 rule trajectories:
     input:
-        lambda wc: run_done(wc.method, CFG.trajectories.seed),
+        run=lambda wc: run_done(wc.method, CFG.trajectories.seed),
+        policy=f"{RES}/policies/{{method}}.pt",
     output:
-        f"{RES}/trajectories/{{method}}.csv",
+        f"{RES}/trajectories/{{mode}}/{{method}}.csv",
     log:
-        f"{RES}/logs/trajectories/{{method}}.log",
+        f"{RES}/logs/trajectories/{{mode}}/{{method}}.log",
     params:
-        cfg=sections("env", "cbf", "train", "values", "trajectories"),
+        cfg=sections("env", "cbf", "train", "values", "trajectories", "robot"),
         run_dir=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}",
     threads: 1
     resources:
@@ -73,3 +74,22 @@ rule front_page_table:
         "../envs/guardrl.yaml"
     script:
         "../scripts/front_page_table.py"
+
+
+rule export_policy:
+    input:
+        lambda wc: run_done(wc.method, CFG.trajectories.seed),
+    output:
+        f"{RES}/policies/{{method}}.pt",
+    log:
+        f"{RES}/logs/export_policy/{{method}}.log",
+    params:
+        snapshot=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}/snapshots/step_{CFG.train.total_steps:09d}.zip",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/export_policy.py"

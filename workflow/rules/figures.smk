@@ -57,12 +57,29 @@ rule fig_value_func_all:
 
 rule fig_traj:
     input:
-        f"{RES}/tables/traj.csv",
+        f"{RES}/tables/traj_without_cbf.csv",
     output:
         pdf="figures/traj.pdf",
         png=report("figures/traj.png", caption="../report/traj.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/traj.log",
+    params:
+        scale=SCALE,
+        cfg=sections("env", "values"),
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/fig_traj.py"
+
+
+rule fig_traj_cbf:
+    input:
+        f"{RES}/tables/traj_with_cbf.csv",
+    output:
+        pdf="figures/traj_cbf.pdf",
+        png=report("figures/traj_cbf.png", caption="../report/traj_cbf.rst", category="Figures"),
+    log:
+        f"{RES}/logs/figures/traj_cbf.log",
     params:
         scale=SCALE,
         cfg=sections("env", "values"),

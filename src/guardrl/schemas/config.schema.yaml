@@ -81,3 +81,19 @@ properties:
       starts: {type: integer, minimum: 1}
       radius: {$ref: "#/$defs/positive"}
       arc_deg: {type: number, exclusiveMinimum: 0, maximum: 360}
+  robot:
+    type: object
+    additionalProperties: false
+    description: the skid-steer plant of the "real" runs (guardrl.robots.skid_steer)
+    properties:
+      track: {$ref: "#/$defs/positive"}
+      wheelbase: {$ref: "#/$defs/positive"}
+      max_wheel_speed: {$ref: "#/$defs/positive"}
+      motor_tau: {type: number, minimum: 0}
+      icr_expansion: {type: number, minimum: 1}
+      icr_x: {type: number}
+      latency_steps: {type: integer, minimum: 0}
+      pose_noise_xy: {type: number, minimum: 0}
+      pose_noise_theta: {type: number, minimum: 0}
+      control_dt: {$ref: "#/$defs/positive"}
+      internal_dt: {$ref: "#/$defs/positive"}
