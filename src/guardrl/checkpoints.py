@@ -43,25 +43,27 @@ class RunConfigMismatch(RuntimeError):
 
 
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
-    """Package versions, interpreter, platform, git commit and the command line."""
+    """Package versions, interpreter, platform, git commit (and whether the tree had edits), the command."""
     versions = {}
     for name in _PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
+    here = Path(__file__).resolve().parent
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                                cwd=here).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                    text=True, check=True, cwd=here).stdout.strip())
     except (OSError, subprocess.CalledProcessError):
-        commit = None
+        commit, dirty = None, None
     return {
         "command": list(command if command is not None else sys.argv),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "git_commit": commit,
+        "git_dirty": dirty,
         "packages": versions,
     }
 
