@@ -39,6 +39,6 @@ def plot(table: pd.DataFrame, out: str | Path, collision_distance: float = 0.4,
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    fig.savefig(out, metadata={"CreationDate": None})
     fig.savefig(out.with_suffix(".png"), dpi=120)
     plt.close(fig)

@@ -23,6 +23,7 @@ def save(fig: plt.Figure, out: str | Path, scale: str | None = None) -> None:
         fig.text(0.995, 0.005, f"scale: {scale}", ha="right", va="bottom", fontsize=7, color="0.45")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, bbox_inches="tight")
+    # No creation date: the same table gives the same bytes (CI compares local and SLURM runs).
+    fig.savefig(out, bbox_inches="tight", metadata={"CreationDate": None})
     fig.savefig(out.with_suffix(".png"), dpi=130, bbox_inches="tight")
     plt.close(fig)

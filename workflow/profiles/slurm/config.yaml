@@ -15,3 +15,5 @@ default-resources:
   mem_mb: 2000
   runtime: 30
   cpus_per_task: 1
+# Keep every job's SLURM log (the plugin deletes successful ones by default).
+slurm-keep-successful-logs: true
