@@ -8,6 +8,8 @@ rule aggregate_eval:
         final_md=f"{RES}/tables/final_summary.md",
     log:
         f"{RES}/logs/aggregate_eval.log",
+    benchmark:
+        f"{RES}/benchmarks/aggregate_eval.tsv",
     threads: 1
     resources:
         mem_mb=2000,
@@ -25,6 +27,8 @@ rule aggregate_values:
         f"{RES}/tables/values_{{method}}.csv",
     log:
         f"{RES}/logs/aggregate_values/{{method}}.log",
+    benchmark:
+        f"{RES}/benchmarks/aggregate_values/{{method}}.tsv",
     threads: 1
     resources:
         mem_mb=1000,
@@ -42,6 +46,8 @@ rule trajectory_table:
         f"{RES}/tables/traj_{{mode}}.csv",
     log:
         f"{RES}/logs/trajectory_table_{{mode}}.log",
+    benchmark:
+        f"{RES}/benchmarks/trajectory_table_{{mode}}.tsv",
     threads: 1
     resources:
         mem_mb=1000,
@@ -60,6 +66,8 @@ rule sim2real_gap:
         md=f"{RES}/tables/sim2real_gap.md",
     log:
         f"{RES}/logs/sim2real_gap.log",
+    benchmark:
+        f"{RES}/benchmarks/sim2real_gap.tsv",
     threads: 1
     resources:
         mem_mb=1000,

@@ -5,6 +5,8 @@ rule evaluate:
         f"{RES}/eval/{{method}}/seed{{seed}}.csv",
     log:
         f"{RES}/logs/evaluate/{{method}}/seed{{seed}}.log",
+    benchmark:
+        f"{RES}/benchmarks/evaluate/{{method}}/seed{{seed}}.tsv",
     params:
         cfg=sections("env", "cbf", "train", "evaluation"),
         run_dir=run_dir,
@@ -25,6 +27,8 @@ rule values:
         f"{RES}/values/{{method}}/seed{{seed}}.csv",
     log:
         f"{RES}/logs/values/{{method}}/seed{{seed}}.log",
+    benchmark:
+        f"{RES}/benchmarks/values/{{method}}/seed{{seed}}.tsv",
     params:
         cfg=sections("env", "cbf", "train", "values"),
         run_dir=run_dir,
@@ -46,6 +50,8 @@ rule trajectories:
         f"{RES}/trajectories/{{mode}}/{{method}}.csv",
     log:
         f"{RES}/logs/trajectories/{{mode}}/{{method}}.log",
+    benchmark:
+        f"{RES}/benchmarks/trajectories/{{mode}}/{{method}}.tsv",
     params:
         cfg=sections("env", "cbf", "train", "values", "trajectories", "robot"),
         run_dir=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}",
@@ -64,6 +70,8 @@ rule front_page_table:
         f"{RES}/tables/front_page.csv",
     log:
         f"{RES}/logs/front_page_table.log",
+    benchmark:
+        f"{RES}/benchmarks/front_page_table.tsv",
     params:
         cfg=sections("env", "cbf", "values"),
     threads: 1
@@ -83,6 +91,8 @@ rule export_policy:
         f"{RES}/policies/{{method}}.pt",
     log:
         f"{RES}/logs/export_policy/{{method}}.log",
+    benchmark:
+        f"{RES}/benchmarks/export_policy/{{method}}.tsv",
     params:
         snapshot=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}/snapshots/step_{CFG.train.total_steps:09d}.zip",
     threads: 1

@@ -9,6 +9,8 @@ rule fig_rew_ep_length:
         png=report("figures/rew_ep_length.png", caption="../report/rew_ep_length.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/rew_ep_length.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/rew_ep_length.tsv",
     params:
         scale=SCALE,
     conda:
@@ -25,6 +27,8 @@ rule fig_value_func:
         png=report("figures/value_func.png", caption="../report/value_func.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/value_func.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/value_func.tsv",
     params:
         scale=SCALE,
         panels=value_panels(False),
@@ -44,6 +48,8 @@ rule fig_value_func_all:
         png=report("figures/value_func_all.png", caption="../report/value_func_all.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/value_func_all.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/value_func_all.tsv",
     params:
         scale=SCALE,
         panels=value_panels(True),
@@ -63,6 +69,8 @@ rule fig_traj:
         png=report("figures/traj.png", caption="../report/traj.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/traj.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/traj.tsv",
     params:
         scale=SCALE,
         cfg=sections("env", "values"),
@@ -80,6 +88,8 @@ rule fig_traj_cbf:
         png=report("figures/traj_cbf.png", caption="../report/traj_cbf.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/traj_cbf.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/traj_cbf.tsv",
     params:
         scale=SCALE,
         cfg=sections("env", "values"),
@@ -95,6 +105,8 @@ rule fig_unicycle:
         png=report("figures/unicycle.png", caption="../report/unicycle.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/unicycle.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/unicycle.tsv",
     params:
         scale=SCALE,
         cfg=sections("env", "cbf"),
@@ -112,6 +124,8 @@ rule fig_front_page:
         png=report("figures/front_page.png", caption="../report/front_page.rst", category="Figures"),
     log:
         f"{RES}/logs/figures/front_page.log",
+    benchmark:
+        f"{RES}/benchmarks/figures/front_page.tsv",
     params:
         scale=SCALE,
         cfg=sections("env", "cbf"),

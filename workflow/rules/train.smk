@@ -3,6 +3,8 @@ rule train:
         f"{RES}/runs/{{method}}/seed{{seed}}/done.json",
     log:
         f"{RES}/logs/train/{{method}}/seed{{seed}}.log",
+    benchmark:
+        f"{RES}/benchmarks/train/{{method}}/seed{{seed}}.tsv",
     params:
         cfg=sections("env", "cbf", "sac", "train"),
         run_dir=run_dir,
