@@ -12,8 +12,14 @@ from guardrl.plots.style import plt, save
 
 
 def plot(params: CBFParams, agent_radius: float, obstacle_radius: float, out: str | Path,
-         scale: str | None = None, pose: tuple[float, float, float] = (0.0, 0.0, np.radians(25)),
-         obstacle: tuple[float, float] = (0.75, 0.45)) -> None:
+         scale: str | None = None) -> None:
+    """Draw :func:`figure` to ``out``."""
+    save(figure(params, agent_radius, obstacle_radius), out, scale)
+
+
+def figure(params: CBFParams, agent_radius: float, obstacle_radius: float,
+           pose: tuple[float, float, float] = (0.0, 0.0, np.radians(25)),
+           obstacle: tuple[float, float] = (0.75, 0.45)) -> plt.Figure:
     """Every length is the code's own: eps, delta + eps, r_agent + r_obstacle."""
     pose = np.asarray(pose, dtype=float)
     shifted = shifted_point(pose, params)
@@ -38,4 +44,4 @@ def plot(params: CBFParams, agent_radius: float, obstacle_radius: float, out: st
     ax.set_ylim(-0.35, obstacle[1] + params.zone_radius + 0.1)
     ax.legend(loc="upper left", fontsize=7)
     ax.set_title("Unicycle and the shifted-point CBF")
-    save(fig, out, scale)
+    return fig
