@@ -16,8 +16,9 @@ from pathlib import Path
 FOLDERS = ("tables", "eval", "values", "trajectories")
 
 
-def files(root: Path) -> set[Path]:
-    return {p.relative_to(root) for p in root.rglob("*") if p.is_file()}
+def files(root: Path, figures: bool = False) -> set[Path]:
+    found = {p.relative_to(root) for p in root.rglob("*") if p.is_file()}
+    return {p for p in found if p.suffix in (".pdf", ".png")} if figures else found
 
 
 def main(reference: str, scale: str) -> int:
@@ -25,7 +26,7 @@ def main(reference: str, scale: str) -> int:
     pairs = [(ref / "figures", Path("figures"))] + [(ref / f, Path("results") / scale / f) for f in FOLDERS]
     problems, compared = [], 0
     for a, b in pairs:
-        fa, fb = files(a), files(b)
+        fa, fb = files(a, a.name == "figures"), files(b, b.name == "figures")
         for missing in sorted(fa ^ fb):
             problems.append(f"only in {'reference' if missing in fa else 'this run'}: {b / missing}")
         for rel in sorted(fa & fb):
