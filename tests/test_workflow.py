@@ -60,7 +60,7 @@ def test_laptop_is_the_default_scale():
     rc, out = dry_run("--forceall")
     assert rc == 0, out
     assert "results/laptop/" in subprocess.run([*SNAKEMAKE, "-n", "--nolock", "--forceall"], cwd=ROOT,
-                                               capture_output=True, text=True).stdout
+                                               capture_output=True, text=True, timeout=300).stdout
     assert job_counts(out)["train"] == 40
 
 
