@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, filtered_action, safe_action
+from guardrl.demo import steer_at_obstacle
 from guardrl.dynamics import unicycle_step
 from guardrl.env import ENV_ID, observe
 from guardrl.wrappers import CBFFilter
@@ -12,11 +13,6 @@ from guardrl.wrappers import CBFFilter
 
 def filtered_env(**kwargs) -> CBFFilter:
     return CBFFilter(gym.make(ENV_ID, control="twist", **kwargs))
-
-
-def steer_at_obstacle(obs: np.ndarray, gain: float = 2.0) -> np.ndarray:
-    """A hand-written 'bad' policy: turn towards the obstacle's bearing."""
-    return np.clip(gain * np.arctan2(obs[..., 3], obs[..., 2]), -0.7, 0.7)
 
 
 def test_needs_a_twist_env():

@@ -49,7 +49,7 @@ def _cmd_demo(args: argparse.Namespace) -> None:
     table = filter_demo_rollouts(range(args.episodes), steps=args.steps)
     if args.table:
         _write_table(table, args.table)
-    filter_demo.plot(table, args.out, caption=f"guardrl demo: {args.episodes} seeded starts, no training")
+    filter_demo.plot(table, args.out, caption="demo, no training")
 
 
 def _write_table(table, out: str) -> None:

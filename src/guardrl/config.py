@@ -8,7 +8,6 @@ with the offending key named; cross-field rules are checked in :meth:`Config.che
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -179,10 +178,8 @@ class Config:
             raise ConfigError(
                 f"train.checkpoint_every ({t.checkpoint_every}) must be a multiple of train.eval_every ({t.eval_every})"
             )
-        for f in self.values.fractions:
-            if not math.isclose(f * t.total_steps % t.eval_every, 0, abs_tol=1e-6) and not math.isclose(
-                f * t.total_steps % t.eval_every, t.eval_every, abs_tol=1e-6
-            ):
+        for f, step in zip(self.values.fractions, self.value_steps()):
+            if abs(f * t.total_steps - step) > 1e-6 or step % t.eval_every:
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")

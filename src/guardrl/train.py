@@ -16,6 +16,7 @@ import pickle
 import random
 import shutil
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -38,8 +39,6 @@ logger = logging.getLogger(__name__)
 
 def make_env(cfg: Config, control: str = "omega", **kwargs: Any) -> gym.Env:
     """The registered env with the config's constants."""
-    from dataclasses import asdict
-
     return gym.make(ENV_ID, cbf=cfg.cbf, control=control, **asdict(cfg.env), **kwargs)
 
 

@@ -84,9 +84,6 @@ class Guardrail(gym.Wrapper):
         )
         return obs, float(reward) + shaping, terminated, truncated, info
 
-    def reset(self, **kwargs: Any):
-        return self.env.reset(**kwargs)
-
     def get_state(self) -> dict[str, Any]:
         """The wrapper's and the env's full state, for resume checkpoints."""
         return {"steps_done": self.steps_done, "env": self.env.unwrapped.get_state()}

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import pandas as pd
+from matplotlib.patches import Circle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-
-from guardrl.cbf import CBFParams  # noqa: E402
+from guardrl.cbf import CBFParams
+from guardrl.plots.style import plt, save
 
 
 def plot(table: pd.DataFrame, out: str | Path, collision_distance: float = 0.4,
@@ -34,11 +31,5 @@ def plot(table: pd.DataFrame, out: str | Path, collision_distance: float = 0.4,
         ax.set_aspect("equal")
         ax.set_xlabel("x - obstacle (m)")
     axes[0].set_ylabel("y - obstacle (m)")
-    if caption:
-        fig.text(0.99, 0.01, caption, ha="right", va="bottom", fontsize=7, color="0.4")
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, metadata={"CreationDate": None})
-    fig.savefig(out.with_suffix(".png"), dpi=120)
-    plt.close(fig)
+    save(fig, out, caption or None)
