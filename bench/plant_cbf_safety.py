@@ -20,7 +20,7 @@ import numpy as np
 from guardrl.config import Config
 from guardrl.demo import steer_at_obstacle
 from guardrl.sim2real import plant_rollout
-from guardrl.train import make_env
+from guardrl.env import make_env
 
 
 def scenarios(cfg: Config, n: int):

@@ -93,7 +93,7 @@ def test_filter_on_the_plant_keeps_the_steering_policy_out(cfg):
 
 
 def test_without_filter_the_plant_does_collide(cfg):
-    from guardrl.train import make_env
+    from guardrl.env import make_env
 
     env = make_env(cfg).unwrapped
     scen = []

@@ -102,6 +102,12 @@ class TrainConfig:
     """Steps between two policy snapshots (each one is evaluated)."""
     checkpoint_every: int = 100_000
     """Steps between two full resume checkpoints (only the latest is kept)."""
+    backend: str = "sb3"
+    """Training backend: "sb3" (stable-baselines3, one seed per job) or "vectorized" (N seeds per job)."""
+    seeds_per_job: int = 10
+    """With the vectorized backend: seeds one job trains at once (does not change the numbers)."""
+    device: str = "cpu"
+    """Torch device of the learner ("cpu", or e.g. "cuda" where one exists)."""
 
 
 @dataclass(frozen=True)
@@ -203,12 +209,16 @@ class Config:
             "env": asdict(self.env),
             "cbf": asdict(self.cbf),
             "sac": _plain(asdict(self.sac)),
-            "train": asdict(self.train),
+            "train": {k: v for k, v in asdict(self.train).items() if k not in _NOT_IN_RUN_IDENTITY},
         }
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, YAML-ready dict of every field."""
         return _plain(asdict(self))
+
+
+#: Training keys that do not change a run's numbers, so are not part of its recorded identity.
+_NOT_IN_RUN_IDENTITY = ("seeds_per_job",)
 
 
 def schema() -> dict[str, Any]:

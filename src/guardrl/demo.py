@@ -51,7 +51,7 @@ def front_page_rollouts(cfg, steps: int = 60, decay_beta: float = 0.5) -> pd.Dat
     CBF Decay is shown with ``beta`` near ``decay_beta`` (mid-training). One row per step:
     ``method, t, x, y, theta, omega_rl, v, omega, cbf_active, in_cbf_zone, shaping``.
     """
-    from guardrl.train import make_env
+    from guardrl.env import make_env
     from guardrl.wrappers import Guardrail
 
     ox, oy = cfg.values.obstacle

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict
-from typing import Any, Literal
+from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, barrier
 from guardrl.dynamics import unicycle_step
 
-__all__ = ["ENV_ID", "UnicycleObstacleEnv", "observe"]
+if TYPE_CHECKING:
+    from guardrl.config import Config
+
+__all__ = ["ENV_ID", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "make_env", "observe", "transition"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 
@@ -148,18 +151,10 @@ class UnicycleObstacleEnv(gym.Env):
         return self.agent_radius + self.obstacle_radius
 
     def _events(self) -> dict[str, Any]:
-        p = self.pose[:2]
-        h = float(barrier(self.pose, self.obstacle, self.cbf))
-        return {
-            "goal_reached": bool(np.linalg.norm(p - self.goal) <= self.goal_distance),
-            "in_collision": bool(np.linalg.norm(p - self.obstacle) < self.collision_distance),
-            "out_of_arena": bool(np.any(np.abs(p) > self.arena_half_size)),
-            "h": h,
-            "in_cbf_zone": bool(h <= 0.0),
-        }
+        return {k: (float(v) if k == "h" else bool(v)) for k, v in events(self, self.pose, self.goal, self.obstacle).items()}
 
     def _obs(self) -> NDArray:
-        return np.clip(observe(self.pose, self.goal, self.obstacle), -self.obs_bound, self.obs_bound)
+        return clipped_obs(self, self.pose, self.goal, self.obstacle)
 
     # -- gymnasium API -------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -176,30 +171,7 @@ class UnicycleObstacleEnv(gym.Env):
         return self._obs(), info
 
     def _draw_scenario(self, pinned: dict[str, NDArray]) -> tuple[NDArray, NDArray, NDArray]:
-        half = self.arena_half_size
-        rng = self.np_random
-        for _ in range(self.max_reset_tries):
-            obstacle = pinned.get("obstacle")
-            if obstacle is None:
-                obstacle = rng.uniform(-half, half, size=2)
-            goal = pinned.get("goal")
-            if goal is None:
-                goal = rng.uniform(-half, half, size=2)
-                if np.linalg.norm(goal - obstacle) < self.goal_radius + self.obstacle_radius:
-                    continue
-            pose = pinned.get("agent")
-            if pose is None:
-                pose = np.concatenate([rng.uniform(-half, half, size=2), rng.uniform(-np.pi, np.pi, size=1)])
-                if np.linalg.norm(pose[:2] - goal) <= self.goal_distance:
-                    continue
-                if np.linalg.norm(pose[:2] - obstacle) < self.collision_distance:
-                    continue
-                if barrier(pose, obstacle, self.cbf) <= 0.0:
-                    continue
-            return pose.astype(np.float64), goal.astype(np.float64), obstacle.astype(np.float64)
-        raise RuntimeError(
-            f"could not draw a scenario fitting the pinned {sorted(pinned)} in {self.max_reset_tries} tries"
-        )
+        return draw_scenario(self, self.np_random, pinned)
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -207,16 +179,13 @@ class UnicycleObstacleEnv(gym.Env):
             v, omega = self.cbf.v_des, float(action[0])
         else:
             v, omega = float(action[0]), float(action[1])
-        v = float(np.clip(v, self.cbf.v_min, self.cbf.v_des))
-        omega = float(np.clip(omega, -self.cbf.omega_max, self.cbf.omega_max))
-        self.pose = unicycle_step(self.pose, v, omega, self.dt)
-        self.steps += 1
-        info = self._events()
-        reward = self.goal_reward * info["goal_reached"] + self.collision_reward * info["in_collision"]
-        info.update(env_reward=float(reward), v=v, omega=omega, pose=self.pose.copy())
-        terminated = info["goal_reached"]
-        truncated = (not terminated) and self.steps >= self.max_steps
-        return self._obs(), float(reward), terminated, truncated, info
+        if not (np.isfinite(v) and np.isfinite(omega)):
+            raise ValueError(f"the action must be finite, got {action.tolist()!r}")
+        out = transition(self, self.pose, self.goal, self.obstacle, self.steps, v, omega)
+        self.pose, self.steps = out.pose, int(out.steps)
+        info = {k: (float(v) if k == "h" else bool(v)) for k, v in out.events.items()}
+        info.update(env_reward=float(out.reward), v=float(out.v), omega=float(out.omega), pose=self.pose.copy())
+        return self._obs(), float(out.reward), bool(out.terminated), bool(out.truncated), info
 
     # -- state, for checkpoints ----------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
@@ -259,6 +228,146 @@ class UnicycleObstacleEnv(gym.Env):
         from guardrl.render import draw_scene
 
         return draw_scene(self)
+
+
+# -- the env's dynamics, rewards and resets as functions of arrays ----------------------------
+# One implementation, used by the gymnasium env (a batch of one) and by :class:`VecUnicycle`
+# (the vectorised training backend's N scenarios). ``env`` supplies the constants only.
+
+
+def clipped_obs(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
+    """:func:`observe`, clipped to the env's observation bound."""
+    return np.clip(observe(pose, goal, obstacle), -env.obs_bound, env.obs_bound)
+
+
+def events(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> dict[str, NDArray]:
+    """Goal, collision, arena and zone flags (and ``h``) of a batch of poses, shape ``(...)``."""
+    pose = np.asarray(pose, dtype=np.float64)
+    g = pose[..., :2] - goal
+    o = pose[..., :2] - obstacle
+    h = barrier(pose, obstacle, env.cbf)
+    return {
+        "goal_reached": np.sqrt(g[..., 0] ** 2 + g[..., 1] ** 2) <= env.goal_distance,
+        "in_collision": np.sqrt(o[..., 0] ** 2 + o[..., 1] ** 2) < env.collision_distance,
+        "out_of_arena": np.any(np.abs(pose[..., :2]) > env.arena_half_size, axis=-1),
+        "h": h,
+        "in_cbf_zone": h <= 0.0,
+    }
+
+
+@dataclass(frozen=True)
+class Transition:
+    """What one step of :func:`transition` returns, each of the batch shape."""
+
+    pose: NDArray
+    steps: NDArray
+    v: NDArray
+    omega: NDArray
+    reward: NDArray
+    terminated: NDArray
+    truncated: NDArray
+    events: dict[str, NDArray]
+
+
+def transition(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray, steps: ArrayLike,
+               v: ArrayLike, omega: ArrayLike) -> Transition:
+    """One step of a batch of scenarios: clip ``(v, omega)`` to the box, move, score, end.
+
+    The env's reward (``goal_reward`` on reaching the goal, ``collision_reward`` on every
+    step in collision), termination on the goal and truncation at ``max_steps``.
+    """
+    p = env.cbf
+    v = np.clip(np.asarray(v, dtype=np.float64), p.v_min, p.v_des)
+    omega = np.clip(np.asarray(omega, dtype=np.float64), -p.omega_max, p.omega_max)
+    pose = unicycle_step(pose, v, omega, env.dt)
+    steps = np.asarray(steps) + 1
+    ev = events(env, pose, goal, obstacle)
+    reward = env.goal_reward * ev["goal_reached"] + env.collision_reward * ev["in_collision"]
+    terminated = ev["goal_reached"]
+    truncated = ~terminated & (steps >= env.max_steps)
+    return Transition(pose, steps, v, omega, reward, terminated, truncated, ev)
+
+
+def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
+                  pinned: dict[str, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
+    """``(pose, goal, obstacle)`` drawn from ``rng`` by rejection (the env's reset, see its docstring)."""
+    pinned = pinned or {}
+    half = env.arena_half_size
+    for _ in range(env.max_reset_tries):
+        obstacle = pinned.get("obstacle")
+        if obstacle is None:
+            obstacle = rng.uniform(-half, half, size=2)
+        goal = pinned.get("goal")
+        if goal is None:
+            goal = rng.uniform(-half, half, size=2)
+            if np.linalg.norm(goal - obstacle) < env.goal_radius + env.obstacle_radius:
+                continue
+        pose = pinned.get("agent")
+        if pose is None:
+            pose = np.concatenate([rng.uniform(-half, half, size=2), rng.uniform(-np.pi, np.pi, size=1)])
+            if np.linalg.norm(pose[:2] - goal) <= env.goal_distance:
+                continue
+            if np.linalg.norm(pose[:2] - obstacle) < env.collision_distance:
+                continue
+            if barrier(pose, obstacle, env.cbf) <= 0.0:
+                continue
+        return pose.astype(np.float64), goal.astype(np.float64), obstacle.astype(np.float64)
+    raise RuntimeError(f"could not draw a scenario fitting the pinned {sorted(pinned)} in {env.max_reset_tries} tries")
+
+
+class VecUnicycle:
+    """N independent episodes of the env stepped as one numpy batch (no gymnasium API).
+
+    Env ``k`` draws its scenarios from its own generator, seeded as gymnasium seeds an env's
+    ``reset(seed=seeds[k])``, so it meets the scenarios that the gymnasium env seeded so meets.
+    Finished episodes are not reset automatically: call :meth:`reset` with their mask.
+    """
+
+    def __init__(self, env: UnicycleObstacleEnv, seeds: list[int]) -> None:
+        from gymnasium.utils.seeding import np_random
+
+        self.env = env
+        self.n = len(seeds)
+        self.rngs = [np_random(int(s))[0] for s in seeds]
+        self.pose = np.zeros((self.n, 3))
+        self.goal = np.zeros((self.n, 2))
+        self.obstacle = np.zeros((self.n, 2))
+        self.steps = np.zeros(self.n, dtype=np.int64)
+        self.reset(np.ones(self.n, dtype=bool))
+
+    def reset(self, mask: NDArray) -> None:
+        """Start a new episode in every env where ``mask`` holds."""
+        for k in np.flatnonzero(mask):
+            self.pose[k], self.goal[k], self.obstacle[k] = draw_scenario(self.env, self.rngs[k])
+            self.steps[k] = 0
+
+    def obs(self) -> NDArray:
+        """``(n, 4)`` float32 observations."""
+        return clipped_obs(self.env, self.pose, self.goal, self.obstacle)
+
+    def step(self, v: NDArray, omega: NDArray) -> Transition:
+        """Step every env with ``(v, omega)``; the state moves on, ended episodes stay ended."""
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(omega))):
+            raise ValueError("the actions must be finite")
+        out = transition(self.env, self.pose, self.goal, self.obstacle, self.steps, v, omega)
+        self.pose, self.steps = out.pose, out.steps
+        return out
+
+    def get_state(self, k: int) -> dict[str, Any]:
+        """Env ``k``'s mid-episode state, JSON-ready (floats and the generator's state)."""
+        return {"pose": self.pose[k].tolist(), "goal": self.goal[k].tolist(), "obstacle": self.obstacle[k].tolist(),
+                "steps": int(self.steps[k]), "rng": self.rngs[k].bit_generator.state}
+
+    def set_state(self, k: int, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned for env ``k``."""
+        self.pose[k], self.goal[k], self.obstacle[k] = state["pose"], state["goal"], state["obstacle"]
+        self.steps[k] = state["steps"]
+        self.rngs[k].bit_generator.state = state["rng"]
+
+
+def make_env(cfg: Config, control: Control = "omega", **kwargs: Any) -> gym.Env:
+    """The registered env with a config's constants (``cfg.env`` and ``cfg.cbf``)."""
+    return gym.make(ENV_ID, cbf=cfg.cbf, control=control, **asdict(cfg.env), **kwargs)
 
 
 def _pinned(key: str, value: Any, size: int) -> NDArray:

@@ -18,7 +18,7 @@ from stable_baselines3.sac.policies import SACPolicy
 
 from guardrl.checkpoints import snapshot_steps_on_disk, snapshot_path
 from guardrl.config import Config, ConfigError
-from guardrl.train import make_env
+from guardrl.env import make_env
 from guardrl.wrappers import CBFFilter
 
 __all__ = ["MODES", "COLUMNS", "evaluate_policy", "evaluate_run", "load_policy", "read_run", "scenarios"]

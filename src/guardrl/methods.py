@@ -19,7 +19,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["METHODS", "MethodSpec", "beta", "spec"]
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guardrl.cbf import CBFParams, Solver, in_zone, safe_action
+
+__all__ = ["METHODS", "GuardStep", "MethodSpec", "beta", "guard", "spec"]
 
 METHODS = ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
 
@@ -71,3 +76,61 @@ def beta(steps_done: int, total_steps: int) -> float:
     if total_steps <= 0:
         raise ValueError(f"total_steps must be > 0, got {total_steps}")
     return max(0.0, 1.0 - steps_done / total_steps)
+
+
+@dataclass(frozen=True)
+class GuardStep:
+    """What :func:`guard` decides for a batch of states, each of the batch shape."""
+
+    v: NDArray
+    """Linear velocity applied (m/s)."""
+    omega: NDArray
+    """Angular velocity applied (rad/s)."""
+    omega_rl: NDArray
+    """The policy's angular velocity, clipped to the box."""
+    v_cbf: NDArray
+    """The QP's v where it was solved (in the zone, for a method that uses it), else v_des."""
+    omega_cbf: NDArray
+    """The QP's omega where it was solved, else omega_rl."""
+    zone: NDArray
+    """Whether the state is in the CBF zone h <= 0 (the step is taken from inside it)."""
+    cbf_active: NDArray
+    """Whether the QP's action entered the applied one (weight > 0)."""
+    shaping: NDArray
+    """What the learner's reward gains on top of the env's (<= 0; CBF Reward only)."""
+
+
+def guard(
+    method: MethodSpec,
+    pose: ArrayLike,
+    obstacle: ArrayLike,
+    omega_rl: ArrayLike,
+    beta_now: float,
+    params: CBFParams,
+    solver: Solver = "closed_form",
+) -> GuardStep:
+    """One method's use of the CBF on a batch of states: the applied action and the shaping.
+
+    The single implementation of the table above, used by :class:`guardrl.wrappers.Guardrail`
+    (a batch of one) and by the vectorised backend (one state per seed). Inside the zone the
+    applied action is ``w a_cbf + (1 - w) (v_des, omega_rl)`` with ``w = method.cbf_weight(beta)``;
+    outside it, ``(v_des, omega_rl)``.
+    """
+    p = params
+    omega_rl = np.clip(np.asarray(omega_rl, dtype=np.float64), -p.omega_max, p.omega_max)
+    zone = np.asarray(in_zone(pose, obstacle, p))
+    omega_rl = np.broadcast_to(omega_rl, zone.shape)
+    weight = np.where(zone, method.cbf_weight(beta_now), 0.0)
+    v_cbf = np.full(zone.shape, p.v_des)
+    omega_cbf = omega_rl
+    if method.needs_qp and zone.any():
+        v_qp, w_qp = safe_action(pose, obstacle, omega_rl, p, solver)
+        v_cbf = np.where(zone, v_qp, v_cbf)
+        omega_cbf = np.where(zone, w_qp, omega_rl)
+    v = weight * v_cbf + (1.0 - weight) * p.v_des
+    omega = weight * omega_cbf + (1.0 - weight) * omega_rl
+    if method.penalise_deviation:
+        shaping = np.where(zone, -(np.abs(v_cbf - p.v_des) + np.abs(omega_cbf - omega_rl)), 0.0)
+    else:
+        shaping = np.zeros(zone.shape)
+    return GuardStep(v, omega, omega_rl, v_cbf, omega_cbf, zone, weight > 0, shaping)

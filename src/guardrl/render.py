@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-
-if TYPE_CHECKING:
-    from guardrl.env import UnicycleObstacleEnv
 
 __all__ = ["draw_scene"]
 
@@ -25,7 +22,7 @@ _COLOURS = {
 }
 
 
-def draw_scene(env: "UnicycleObstacleEnv", size: int = 400, margin: float = 0.25) -> NDArray:
+def draw_scene(env: Any, size: int = 400, margin: float = 0.25) -> NDArray:
     """Draw arena, CBF zone, collision circle, obstacle, goal and robot; ``(size, size, 3)`` uint8."""
     extent = env.arena_half_size + margin
     centres = (np.arange(size) + 0.5) / size * 2 * extent - extent

@@ -19,10 +19,29 @@ from guardrl.config import Config
 from guardrl.env import observe
 from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
 
-__all__ = ["PlantRollout", "collision_rate", "gap_table", "plant_rollout", "plant_trajectories"]
+__all__ = ["OUTCOMES", "PlantRollout", "collision_rate", "gap_table", "outcome", "plant_rollout", "plant_trajectories", "start_poses"]
 
 Act = Callable[[np.ndarray], np.ndarray]
 
+
+
+OUTCOMES = ("hit", "goal", "out")
+
+
+def start_poses(cfg: Config) -> np.ndarray:
+    """``(n, 3)`` starts on a circle around the obstacle, on the arc away from the goal, facing it."""
+    t = cfg.trajectories
+    ox, oy = cfg.values.obstacle
+    gx, gy = cfg.values.goal
+    away = np.arctan2(gy - oy, gx - ox) + np.pi
+    angles = away + np.linspace(-np.radians(t.arc_deg) / 2, np.radians(t.arc_deg) / 2, t.starts)
+    x, y = ox + t.radius * np.cos(angles), oy + t.radius * np.sin(angles)
+    return np.c_[x, y, np.arctan2(oy - y, ox - x)]
+
+
+def outcome(hit: bool, goal: bool) -> str:
+    """The colour class of a run: a hit wins over reaching the goal afterwards."""
+    return "hit" if hit else ("goal" if goal else "out")
 
 @dataclass
 class PlantRollout:
@@ -71,8 +90,6 @@ def plant_rollout(act: Act, cfg: Config, starts: np.ndarray, goals: np.ndarray, 
 
 def plant_trajectories(act: Act, cfg: Config, mode: str = "without_cbf", seed: int = 0) -> pd.DataFrame:
     """The trajectory figure's real runs: the starts of ``trajectories.start_poses``; one row per pose."""
-    from guardrl.trajectories import outcome, start_poses
-
     starts = start_poses(cfg)
     n = len(starts)
     run = plant_rollout(act, cfg, starts, np.tile(cfg.values.goal, (n, 1)), np.tile(cfg.values.obstacle, (n, 1)),
@@ -108,7 +125,7 @@ def collision_rate(act: Act, cfg: Config, robot: SkidSteerParams, n: int = 100, 
                    max_steps: int = 400) -> float:
     """Share of ``n`` random scenarios (the env's resets, seeds 0..n-1) in which the robot, under the
     CBF filter on the plant, ever touches the obstacle. The robot keeps going outside the arena."""
-    from guardrl.train import make_env
+    from guardrl.env import make_env
 
     env = make_env(cfg).unwrapped
     starts, goals, obstacles = [], [], []

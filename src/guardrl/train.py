@@ -1,191 +1,140 @@
-"""Training of one (method, seed) with stable-baselines3's SAC, resumable weight for weight.
+"""Training runs: the run folders, snapshots, checkpoints and training log, for either backend.
 
-The run advances in chunks of ``model.learn`` that end exactly at each snapshot step, so at a
-chunk's end every transition is stored and every gradient step taken. There the run writes
-the policy snapshot and, every ``checkpoint_every`` steps, a full resume checkpoint: SB3's
-model (weights, optimisers, entropy coefficient, counters), its replay buffer, and what SB3
-does not save: the last observation, the env's mid-episode state and RNG, the wrapper's step
-count (CBF Decay's beta), the action space's RNG and the global python/numpy/torch RNGs.
-A run started again after a kill loads that checkpoint and goes on as if never stopped.
+:func:`train_seeds` trains one method on some seeds with the config's backend
+(``train.backend``, see :mod:`guardrl.backends`) into one run folder per seed. It advances the
+learner to each snapshot step, writes each seed's policy snapshot and training-log rows and,
+every ``checkpoint_every`` steps, each seed's resume checkpoint. Started again after a kill,
+it resumes every seed from its own checkpoint; seeds whose checkpoints lie at different steps
+(a kill between two seeds' writes) are brought level first, the lagging ones alone, which
+gives the same numbers because a seed's run does not depend on which seeds share its batch.
 """
 
 from __future__ import annotations
 
+import json
 import logging
-import pickle
-import random
 import shutil
 import sys
-from dataclasses import asdict
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
-import numpy as np
-import torch
-from stable_baselines3 import SAC
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv
+import pandas as pd
 
+from guardrl.backends import backend
+from guardrl.backends.common import TRAIN_LOG_COLUMNS
 from guardrl.checkpoints import latest_checkpoint, open_run, replace_dir, snapshot_path
 from guardrl.config import Config
-from guardrl.env import ENV_ID
-from guardrl.wrappers import Guardrail
+from guardrl.env import make_env
+from guardrl.wrappers import make_training_env
 
-__all__ = ["make_env", "make_training_env", "train"]
+__all__ = ["checkpoint_step", "make_env", "make_training_env", "train", "train_seeds"]
 
 logger = logging.getLogger(__name__)
 
 
-def make_env(cfg: Config, control: str = "omega", **kwargs: Any) -> gym.Env:
-    """The registered env with the config's constants."""
-    return gym.make(ENV_ID, cbf=cfg.cbf, control=control, **asdict(cfg.env), **kwargs)
-
-
-def make_training_env(cfg: Config, method: str) -> Guardrail:
-    """The env one method trains in: the twist env under that method's :class:`Guardrail`."""
-    return Guardrail(make_env(cfg, control="twist"), method, total_steps=cfg.train.total_steps)
-
-
-class _Progress(BaseCallback):
-    """Advances one progress bar that spans every ``learn`` chunk of a run."""
-
-    def __init__(self, bar: Any) -> None:
-        super().__init__()
-        self.bar = bar
-
-    def _on_step(self) -> bool:
-        if self.bar is not None:
-            self.bar.update(1)
-        return True
-
-
-def _new_model(cfg: Config, venv: DummyVecEnv, seed: int) -> SAC:
-    s = cfg.sac
-    return SAC(
-        "MlpPolicy",
-        venv,
-        learning_rate=s.learning_rate,
-        buffer_size=s.buffer_size,
-        learning_starts=s.learning_starts,
-        batch_size=s.batch_size,
-        tau=s.tau,
-        gamma=s.gamma,
-        train_freq=s.train_freq,
-        gradient_steps=s.gradient_steps,
-        ent_coef=s.ent_coef,
-        policy_kwargs={"net_arch": list(s.net_arch)},
-        seed=seed,
-        device="cpu",
-        verbose=0,
-    )
-
-
-def _save_checkpoint(model: SAC, wrapper: Guardrail, run_dir: Path) -> None:
-    staging = run_dir / "checkpoint.tmp"
-    if staging.exists():
-        shutil.rmtree(staging)
-    staging.mkdir()
-    model.save(staging / "model.zip")
-    model.save_replay_buffer(staging / "replay_buffer.pkl")
-    state = {
-        "num_timesteps": model.num_timesteps,
-        "last_obs": model._last_obs,
-        "last_original_obs": model._last_original_obs,
-        "last_episode_starts": model._last_episode_starts,
-        "wrapper": wrapper.get_state(),
-        "action_space_rng": model.action_space.np_random.bit_generator.state,
-        "python_rng": random.getstate(),
-        "numpy_rng": np.random.get_state(),
-        "torch_rng": torch.get_rng_state(),
-    }
-    with open(staging / "state.pkl", "wb") as f:
-        pickle.dump(state, f)
-    replace_dir(staging, run_dir / "checkpoint")
-
-
-def _load_checkpoint(folder: Path, venv: DummyVecEnv, wrapper: Guardrail) -> SAC:
-    model = SAC.load(folder / "model.zip", env=venv, device="cpu")
-    model.load_replay_buffer(folder / "replay_buffer.pkl")
-    with open(folder / "state.pkl", "rb") as f:
-        state = pickle.load(f)
-    # SB3's load re-seeds everything from the run's seed and asks the VecEnv to reset with
-    # it at the next episode end; both would fork the run from the uninterrupted one.
-    venv._reset_seeds()
-    venv._reset_options()
-    model._last_obs = state["last_obs"]
-    model._last_original_obs = state["last_original_obs"]
-    model._last_episode_starts = state["last_episode_starts"]
-    wrapper.set_state(state["wrapper"])
-    model.action_space.np_random.bit_generator.state = state["action_space_rng"]
-    random.setstate(state["python_rng"])
-    np.random.set_state(state["numpy_rng"])
-    torch.set_rng_state(state["torch_rng"])
-    assert model.num_timesteps == state["num_timesteps"]
-    return model
-
-
-def train(
-    cfg: Config,
-    method: str,
-    seed: int,
-    out: str | Path,
-    progress: bool | None = None,
-    command: list[str] | None = None,
-) -> Path:
+def train(cfg: Config, method: str, seed: int, out: str | Path, progress: bool | None = None,
+          command: list[str] | None = None) -> Path:
     """Train one (method, seed) into ``out``; resume if it holds a checkpoint of this run.
 
     ``progress``: a progress bar (None: only on a terminal). Returns the run folder.
     Refuses (:class:`~guardrl.checkpoints.RunConfigMismatch`) a folder made with another config.
     """
-    run_dir = open_run(Path(out), cfg.run_config(method, seed), command)
-    total = cfg.train.total_steps
-    snapshots = cfg.snapshot_steps()
-    if all(snapshot_path(run_dir, s).exists() for s in snapshots):
-        logger.info("%s: complete (%d snapshots), nothing to do", run_dir, len(snapshots))
-        _write_done(run_dir, snapshots)
-        return run_dir
+    return train_seeds(cfg, method, [seed], [out], progress, command)[0]
 
-    torch.set_num_threads(cfg.sac.torch_threads)
-    wrapper = make_training_env(cfg, method)
-    venv = DummyVecEnv([lambda: wrapper])
-    checkpoint = latest_checkpoint(run_dir)
-    if checkpoint is not None:
-        model = _load_checkpoint(checkpoint, venv, wrapper)
-        logger.info("%s: resuming from step %d", run_dir, model.num_timesteps)
-    else:
-        model = _new_model(cfg, venv, seed)
-        logger.info("%s: starting %s seed %d for %d steps", run_dir, method, seed, total)
+
+def checkpoint_step(run_dir: Path) -> int:
+    """The step of a run folder's resume checkpoint (0 if it has none)."""
+    folder = latest_checkpoint(run_dir)
+    return 0 if folder is None else int(json.loads((folder / "step.json").read_text())["step"])
+
+
+def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Path], progress: bool | None = None,
+                command: list[str] | None = None) -> list[Path]:
+    """Train ``method`` on each of ``seeds`` into the matching folder of ``outs``; see the module doc."""
+    if len(seeds) != len(outs) or len(set(seeds)) != len(seeds):
+        raise ValueError(f"need one run folder per distinct seed, got seeds {seeds} and {len(outs)} folders")
+    dirs = [open_run(Path(out), cfg.run_config(method, seed), command) for seed, out in zip(seeds, outs)]
+    snapshots = cfg.snapshot_steps()
+    total = cfg.train.total_steps
+    todo = []
+    for seed, run_dir in zip(seeds, dirs):
+        if all(snapshot_path(run_dir, s).exists() for s in snapshots):
+            logger.info("%s: complete (%d snapshots), nothing to do", run_dir, len(snapshots))
+            _finish(run_dir, snapshots)
+        else:
+            todo.append((seed, run_dir))
+    if not todo:
+        return dirs
+    learner_cls = backend(cfg.train.backend)
 
     from tqdm.auto import tqdm
 
     disable = (not sys.stderr.isatty()) if progress is None else (not progress)
-    with tqdm(total=total, initial=model.num_timesteps, desc=f"{method} seed {seed}", unit="step",
-              disable=disable, dynamic_ncols=True) as bar:
-        callback = _Progress(bar)
-        for step in snapshots:
-            if step <= model.num_timesteps:
-                continue
-            model.learn(step - model.num_timesteps, reset_num_timesteps=False, callback=callback, progress_bar=False)
-            path = snapshot_path(run_dir, step)
-            path.parent.mkdir(exist_ok=True)
-            tmp = path.with_name(path.stem + ".tmp.zip")
-            model.policy.save(tmp)
-            tmp.replace(path)
-            if step % cfg.train.checkpoint_every == 0 and step < total:
-                _save_checkpoint(model, wrapper, run_dir)
-            logger.info("%s: step %d/%d", run_dir, step, total)
-    for name in ("checkpoint", "checkpoint.old"):  # a finished run needs no resume state
+    at = {seed: checkpoint_step(run_dir) for seed, run_dir in todo}
+    with tqdm(total=total * len(todo), initial=sum(at.values()), desc=f"{method} seeds {[s for s, _ in todo]}",
+              unit="step", disable=disable, dynamic_ncols=True) as bar:
+        while todo:
+            at = {seed: checkpoint_step(run_dir) for seed, run_dir in todo}
+            start = min(at.values())
+            group = [(s, d) for s, d in todo if at[s] == start][: learner_cls.max_seeds]
+            stop = min([step for step in at.values() if step > start] + [total])
+            g_seeds, g_dirs = [s for s, _ in group], [d for _, d in group]
+            if start:
+                learner = learner_cls.load(cfg, method, g_seeds, [latest_checkpoint(d) for d in g_dirs])
+                logger.info("%s seeds %s: resuming from step %d", method, g_seeds, start)
+            else:
+                learner = learner_cls.build(cfg, method, g_seeds)
+                logger.info("%s seeds %s: starting, %d steps", method, g_seeds, total)
+            for run_dir in g_dirs:
+                _write_log(run_dir, [], keep_until=start)
+            for step in snapshots:
+                if not start < step <= stop:
+                    continue
+                rows = learner.learn(step, bar)
+                for k, run_dir in enumerate(g_dirs):
+                    path = snapshot_path(run_dir, step)
+                    path.parent.mkdir(exist_ok=True)
+                    tmp = path.with_name(path.stem + ".tmp.zip")
+                    learner.save_snapshot(k, tmp)
+                    tmp.replace(path)
+                    _write_log(run_dir, rows[k])
+                if step % cfg.train.checkpoint_every == 0 and step < total:
+                    for k, run_dir in enumerate(g_dirs):
+                        _save_checkpoint(learner, k, run_dir, step)
+                logger.info("%s seeds %s: step %d/%d", method, g_seeds, step, total)
+            if stop == total:
+                for run_dir in g_dirs:
+                    _finish(run_dir, snapshots)
+                todo = [(s, d) for s, d in todo if s not in g_seeds]
+    return dirs
+
+
+def _save_checkpoint(learner, k: int, run_dir: Path, step: int) -> None:
+    staging = run_dir / "checkpoint.tmp"
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir()
+    learner.save_checkpoint(k, staging)
+    (staging / "step.json").write_text(json.dumps({"step": step}))
+    replace_dir(staging, run_dir / "checkpoint")
+
+
+def _write_log(run_dir: Path, rows: list[dict], keep_until: int | None = None) -> None:
+    """Append ``rows`` to ``train_log.csv`` (first dropping rows after ``keep_until``), atomically."""
+    path = run_dir / "train_log.csv"
+    old = pd.read_csv(path) if path.exists() and path.stat().st_size else pd.DataFrame(columns=TRAIN_LOG_COLUMNS)
+    if keep_until is not None:
+        old = old[old["step"] <= keep_until]
+    table = pd.concat([old, pd.DataFrame(rows, columns=list(TRAIN_LOG_COLUMNS))], ignore_index=True) if rows else old
+    tmp = path.with_name(path.name + ".tmp")
+    table.to_csv(tmp, index=False)
+    tmp.replace(path)
+
+
+def _finish(run_dir: Path, snapshots: list[int]) -> None:
+    """Drop the resume state (a finished run needs none) and write ``done.json``, the train rule's output."""
+    for name in ("checkpoint", "checkpoint.old"):
         if (run_dir / name).exists():
             shutil.rmtree(run_dir / name)
-    _write_done(run_dir, snapshots)
-    return run_dir
-
-
-def _write_done(run_dir: Path, snapshots: list[int]) -> None:
-    """``done.json``: the marker of a finished run (the workflow's output of the train rule)."""
-    import json
-
     done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1]}
     tmp = run_dir / "done.json.tmp"
     tmp.write_text(json.dumps(done, indent=2))

@@ -17,29 +17,11 @@ import pandas as pd
 
 from guardrl.config import Config
 from guardrl.evaluate import read_run
-from guardrl.train import make_env
+from guardrl.env import make_env
+from guardrl.sim2real import OUTCOMES, outcome, plant_trajectories, start_poses
 from guardrl.wrappers import CBFFilter
 
 __all__ = ["OUTCOMES", "start_poses", "sim_trajectories", "run_trajectories"]
-
-OUTCOMES = ("hit", "goal", "out")
-
-
-def start_poses(cfg: Config) -> np.ndarray:
-    """``(n, 3)`` starts on a circle around the obstacle, on the arc away from the goal, facing it."""
-    t = cfg.trajectories
-    ox, oy = cfg.values.obstacle
-    gx, gy = cfg.values.goal
-    away = np.arctan2(gy - oy, gx - ox) + np.pi
-    angles = away + np.linspace(-np.radians(t.arc_deg) / 2, np.radians(t.arc_deg) / 2, t.starts)
-    x, y = ox + t.radius * np.cos(angles), oy + t.radius * np.sin(angles)
-    return np.c_[x, y, np.arctan2(oy - y, ox - x)]
-
-
-def outcome(hit: bool, goal: bool) -> str:
-    """The colour class of a run: a hit wins over reaching the goal afterwards."""
-    return "hit" if hit else ("goal" if goal else "out")
-
 
 def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode: str = "without_cbf") -> pd.DataFrame:
     """Roll ``act`` on the unicycle from every start; one row per pose."""
@@ -68,7 +50,6 @@ def run_trajectories(run_dir: str | Path, cfg: Config, policy_file: str | Path, 
     Both use the exported TorchScript file (``guardrl.deploy``), as the robot would.
     """
     from guardrl.deploy import load_exported
-    from guardrl.sim2real import plant_trajectories
 
     recorded = read_run(run_dir, cfg)
     act = load_exported(policy_file)

@@ -8,10 +8,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from guardrl.cbf import Solver, in_zone, safe_action
-from guardrl.methods import MethodSpec, beta, spec
+from guardrl.cbf import Solver
+from guardrl.env import make_env
+from guardrl.methods import MethodSpec, beta, guard, spec
 
-__all__ = ["CBFFilter", "Guardrail"]
+__all__ = ["CBFFilter", "Guardrail", "make_training_env"]
 
 
 class Guardrail(gym.Wrapper):
@@ -25,8 +26,9 @@ class Guardrail(gym.Wrapper):
 
     ``info`` gains ``omega_rl`` (what the policy asked), ``v_cbf`` and ``omega_cbf`` (the QP's
     answer, or the policy's action where no QP was solved), ``cbf_active`` (whether the QP's
-    action entered the applied one), ``beta`` and ``shaping``; the env's ``v`` and ``omega``
-    are what was applied.
+    action entered the applied one), ``zone`` (whether the step was taken from inside the
+    zone), ``beta`` and ``shaping``; the env's ``v`` and ``omega`` are what was applied, as
+    :func:`guardrl.methods.guard` decided.
 
     ``total_steps`` is the run's length T, for CBF Decay's ``beta``; ``steps_done`` counts
     this wrapper's steps over the whole run (not per episode) and is part of
@@ -63,24 +65,17 @@ class Guardrail(gym.Wrapper):
 
     def step(self, action):
         base = self.env.unwrapped
-        p = base.cbf
-        omega_rl = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -p.omega_max, p.omega_max))
-        zone = bool(in_zone(base.pose, base.obstacle, p))
+        action = np.asarray(action, dtype=np.float64).reshape(-1)
+        if not np.isfinite(action[0]):
+            raise ValueError(f"the action must be finite, got {action.tolist()!r}")
         b = self.beta
-        weight = self.method.cbf_weight(b) if zone else 0.0
-        v_cbf, omega_cbf = p.v_des, omega_rl
-        if zone and self.method.needs_qp:
-            v_qp, w_qp = safe_action(base.pose, base.obstacle, omega_rl, p, self.solver)
-            v_cbf, omega_cbf = float(v_qp), float(w_qp)
-        v = weight * v_cbf + (1.0 - weight) * p.v_des
-        omega = weight * omega_cbf + (1.0 - weight) * omega_rl
-        obs, reward, terminated, truncated, info = self.env.step(np.array([v, omega], dtype=np.float32))
-        shaping = 0.0
-        if zone and self.method.penalise_deviation:
-            shaping = -(abs(v_cbf - p.v_des) + abs(omega_cbf - omega_rl))
+        g = guard(self.method, base.pose, base.obstacle, action[0], b, base.cbf, self.solver)
+        obs, reward, terminated, truncated, info = self.env.step(np.array([g.v, g.omega], dtype=np.float32))
+        shaping = float(g.shaping)
         self.steps_done += 1
         info.update(
-            omega_rl=omega_rl, v_cbf=v_cbf, omega_cbf=omega_cbf, cbf_active=weight > 0, beta=b, shaping=shaping
+            omega_rl=float(g.omega_rl), v_cbf=float(g.v_cbf), omega_cbf=float(g.omega_cbf),
+            cbf_active=bool(g.cbf_active), zone=bool(g.zone), beta=b, shaping=shaping,
         )
         return obs, float(reward) + shaping, terminated, truncated, info
 
@@ -107,3 +102,8 @@ class CBFFilter(Guardrail):
 
     def __init__(self, env: gym.Env, solver: Solver = "closed_form") -> None:
         super().__init__(env, "cbf_filter", solver=solver)
+
+
+def make_training_env(cfg, method: str) -> Guardrail:
+    """The env one method trains in: the twist env under that method's :class:`Guardrail`."""
+    return Guardrail(make_env(cfg, control="twist"), method, total_steps=cfg.train.total_steps)

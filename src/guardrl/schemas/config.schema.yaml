@@ -59,6 +59,9 @@ properties:
       total_steps: {$ref: "#/$defs/step_count"}
       eval_every: {$ref: "#/$defs/step_count"}
       checkpoint_every: {$ref: "#/$defs/step_count"}
+      backend: {enum: [sb3, vectorized], description: "sb3: one seed per job; vectorized: seeds_per_job seeds per job"}
+      seeds_per_job: {$ref: "#/$defs/step_count"}
+      device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?|mps)$"}
   evaluation:
     type: object
     additionalProperties: false

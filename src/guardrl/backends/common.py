@@ -1,0 +1,93 @@
+"""What the two training backends share: the learner interface and the per-episode training log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from guardrl.config import Config
+
+__all__ = ["Backend", "EpisodeStats", "Learner", "TRAIN_LOG_COLUMNS"]
+
+#: Columns of a run's ``train_log.csv``, one row per finished training episode.
+TRAIN_LOG_COLUMNS = (
+    "step", "return", "shaped_return", "length", "goal_reached", "collision_steps", "zone_steps", "beta",
+)
+
+
+class Learner(Protocol):
+    """One process's training of one method on one or more seeds, in lockstep."""
+
+    seeds: list[int]
+    """The seeds it trains, in order (index k below)."""
+
+    @property
+    def num_timesteps(self) -> int:
+        """Environment steps done so far by each seed."""
+
+    def learn(self, until: int, bar: Any = None) -> list[list[dict[str, Any]]]:
+        """Train every seed up to ``until`` env steps; per seed, the episodes finished meanwhile."""
+
+    def save_snapshot(self, k: int, path: Path) -> None:
+        """Write seed ``k``'s policy as an SB3 ``SACPolicy`` file (actor, critics, targets)."""
+
+    def save_checkpoint(self, k: int, folder: Path) -> None:
+        """Write seed ``k``'s full resume state into the (empty, existing) ``folder``."""
+
+
+class Backend(Learner, Protocol):
+    """A learner class: how it is built from nothing or from checkpoints."""
+
+    max_seeds: int | None
+    """How many seeds one learner can train at once (None: any number)."""
+
+    @classmethod
+    def build(cls, cfg: Config, method: str, seeds: list[int]) -> "Learner":
+        """A fresh learner (step 0)."""
+
+    @classmethod
+    def load(cls, cfg: Config, method: str, seeds: list[int], folders: list[Path]) -> "Learner":
+        """A learner resumed from each seed's checkpoint folder (all at the same step)."""
+
+
+class EpisodeStats:
+    """Running per-episode sums of N envs; finished episodes become ``train_log.csv`` rows."""
+
+    _FIELDS = ("return", "shaped_return", "length", "collision_steps", "zone_steps")
+
+    def __init__(self, n: int) -> None:
+        self.sums = {f: np.zeros(n) for f in self._FIELDS}
+
+    def update(self, step: int, env_reward: NDArray, learner_reward: NDArray, collision: NDArray, zone: NDArray,
+               goal: NDArray, done: NDArray, beta: float) -> list[list[dict[str, Any]]]:
+        """Add one step of every env (``step``: the env steps done after it); per env, the finished rows."""
+        s = self.sums
+        goal, done = np.atleast_1d(goal), np.atleast_1d(done)
+        s["return"] += env_reward
+        s["shaped_return"] += learner_reward
+        s["length"] += 1
+        s["collision_steps"] += collision
+        s["zone_steps"] += zone
+        rows: list[list[dict[str, Any]]] = [[] for _ in range(len(done))]
+        for k in np.flatnonzero(done):
+            rows[k].append({
+                "step": int(step), "return": float(s["return"][k]), "shaped_return": float(s["shaped_return"][k]),
+                "length": int(s["length"][k]), "goal_reached": bool(goal[k]),
+                "collision_steps": int(s["collision_steps"][k]), "zone_steps": int(s["zone_steps"][k]),
+                "beta": float(beta),
+            })
+            for f in self._FIELDS:
+                s[f][k] = 0.0
+        return rows
+
+    def get_state(self, k: int) -> dict[str, float]:
+        """Env ``k``'s running sums (JSON-ready)."""
+        return {f: float(v[k]) for f, v in self.sums.items()}
+
+    def set_state(self, k: int, state: dict[str, float]) -> None:
+        """Restore what :meth:`get_state` returned."""
+        for f in self._FIELDS:
+            self.sums[f][k] = state[f]
