@@ -60,7 +60,7 @@ def _mlp(x: torch.Tensor, layers: list[tuple[torch.Tensor, torch.Tensor]]) -> to
     for i, (w, b) in enumerate(layers):
         x = torch.baddbmm(b, x, w)
         if i < len(layers) - 1:
-            x = torch.relu(x)
+            x = torch.relu_(x)
     return x
 
 
@@ -82,7 +82,7 @@ class StackedSAC:
         like = actor[0]
         self.fixed_alpha = torch.full((self.n,), float(ent_coef), dtype=like.dtype, device=like.device) \
             if log_alpha is None else None
-        adam = dict(lr=learning_rate, foreach=True)
+        adam = dict(lr=learning_rate, fused=True)
         self.actor_opt = torch.optim.Adam(self.actor, **adam)
         self.critic_opt = torch.optim.Adam(self.critic, **adam)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], **adam) if log_alpha is not None else None
