@@ -61,7 +61,25 @@ def test_laptop_is_the_default_scale():
     assert rc == 0, out
     assert "results/laptop/" in subprocess.run([*SNAKEMAKE, "-n", "--nolock", "--forceall"], cwd=ROOT,
                                                capture_output=True, text=True, timeout=300).stdout
-    assert job_counts(out)["train"] == 40
+    jobs = job_counts(out)
+    assert jobs["train_seeds0_9"] == 4 and "train" not in jobs  # vectorized: one job per method
+    assert jobs["evaluate"] == 40
+
+
+@pytest.mark.parametrize("train, rules", [
+    ({"backend": "sb3"}, {"train": 40}),
+    ({"backend": "vectorized", "seeds_per_job": 5}, {"train_seeds0_4": 4, "train_seeds5_9": 4}),
+    ({"backend": "vectorized", "seeds_per_job": 4}, {"train_seeds0_3": 4, "train_seeds4_7": 4, "train_seeds8_9": 4}),
+])
+def test_backend_decides_the_training_jobs(train, rules, tmp_path):
+    override = tmp_path / "backend.yaml"
+    override.write_text(yaml.safe_dump({"train": {**yaml.safe_load((ROOT / "workflow/config/laptop.yaml").read_text())
+                                                  ["train"], **train}}))
+    rc, out = dry_run("--forceall", configfile=override)
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert {k: v for k, v in jobs.items() if k.startswith("train")} == rules
+    assert jobs["evaluate"] == 40
 
 
 def test_unknown_scale_fails_at_parse_time():

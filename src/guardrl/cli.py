@@ -19,11 +19,15 @@ def _config(args: argparse.Namespace):
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
-    from guardrl.train import train
+    from guardrl.config import ConfigError
+    from guardrl.train import train_seeds
 
     cfg = _config(args)
     progress = False if args.quiet else None
-    train(cfg, args.method, args.seed, args.out, progress=progress, command=sys.argv)
+    if len(args.seed) > 1 and "{seed}" not in args.out:
+        raise ConfigError(f"--out {args.out!r} must hold '{{seed}}' when training several seeds")
+    outs = [args.out.replace("{seed}", str(seed)) for seed in args.seed]
+    train_seeds(cfg, args.method, args.seed, outs, progress=progress, command=sys.argv)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> None:
@@ -68,11 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("train", help="train one (method, seed) with SAC; resumes from its checkpoint")
+    p = sub.add_parser("train", help="train a method on one or more seeds with SAC; resumes from checkpoints")
     p.add_argument("--method", required=True, choices=METHODS)
-    p.add_argument("--seed", required=True, type=int)
+    p.add_argument("--seed", required=True, type=int, nargs="+",
+                   help="seed(s); with train.backend vectorized, several train in one process")
     p.add_argument("--config", help="YAML config (a scale's, or any subset); defaults: the paper's")
-    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--out", required=True, help="run folder; with several seeds a pattern holding {seed}")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
 

@@ -1,5 +1,6 @@
 # CI's scale: every rule, all four methods, 2 seeds, a thousand steps; minutes on 2 cores.
-# Numbers are meaningless at this length: it checks that the DAG runs end to end. Episodes are
+# Numbers are meaningless at this length: it checks that the DAG runs end to end, on the
+# default scale's backend (vectorized: one job per method trains both seeds). Episodes are
 # cut at 200 steps (not 1000) so that a run meets several scenarios and, with them, the CBF
 # zone; with one 1000-step episode of random actions the four methods never differ.
 scale: smoke
@@ -10,6 +11,7 @@ env:
 sac:
   learning_starts: 100
 train:
+  backend: vectorized
   total_steps: 1000
   eval_every: 200
   checkpoint_every: 400

@@ -7,8 +7,37 @@ CFG = from_dict(config, source=f"workflow/config/{config.get('scale', 'laptop')}
 SCALE = CFG.scale
 RES = f"results/{SCALE}"
 RESOLVED = CFG.to_dict()
+del RESOLVED["train"]["seeds_per_job"]  # how seeds are grouped into jobs changes no number
 METHOD_NAMES = list(CFG.methods)
 SEEDS = list(CFG.seeds)
+
+
+def chunks(items, size):
+    return [items[i : i + size] for i in range(0, len(items), size)]
+
+
+#: Seeds trained together by one job of the vectorized backend.
+SEED_CHUNKS = chunks(SEEDS, CFG.train.seeds_per_job)
+
+
+def chunk_label(chunk):
+    return f"seeds{chunk[0]}-{chunk[-1]}" if len(chunk) > 1 else f"seed{chunk[0]}"
+
+
+def chunk_rule_name(chunk):
+    return f"train_{chunk_label(chunk).replace('-', '_')}"
+
+
+#: Seed-steps per second per core that the SLURM runtime plans for, per backend: about half
+#: of what bench/training_throughput.py measured at SB3's [256, 256] networks (sb3 ~75,
+#: vectorized ~140 at 10 seeds), so a slower node still finishes; twice that on a retry.
+STEPS_PER_S = {"sb3": 40, "vectorized": 70}
+
+
+def train_runtime(n_seeds):
+    """Minutes a training job of n_seeds seeds asks for."""
+    seconds = CFG.train.total_steps * n_seeds / STEPS_PER_S[CFG.train.backend]
+    return max(30, int(seconds / 60))
 
 
 def sections(*names):

@@ -411,7 +411,7 @@ class VecSACLearner:
             omega_rl = (low + 0.5 * (scaled + 1.0) * (high - low))[:, 0]  # SB3's unscale_action
             b = beta(self.t, total)
             g = guard(self.method, self.venv.pose, self.venv.obstacle, omega_rl.astype(np.float64), b, cfg.cbf)
-            out = self.venv.step(g.v, g.omega)
+            out = self.venv.step(g.v.astype(np.float32), g.omega.astype(np.float32))  # as Guardrail's float32 twist
             learner_reward = out.reward + g.shaping
             next_obs = self.venv.obs()
             pos = self.t % self.capacity
