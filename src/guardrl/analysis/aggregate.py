@@ -22,13 +22,15 @@ def run_means(episodes: pd.DataFrame) -> pd.DataFrame:
     return table.groupby(["method", "seed", "step", "mode"], as_index=False)[list(METRICS)].mean()
 
 
-def bootstrap_ci(values: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap CI of the mean; a single value or constant sample gives a zero-width CI."""
+def bootstrap_ci(values: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0,
+                 method: str = "percentile") -> tuple[float, float]:
+    """Bootstrap CI of the mean (``method``: scipy's "percentile" or "BCa"); a single value or a
+    constant sample gives a zero-width CI."""
     values = np.asarray(values, dtype=float)
     if len(values) < 2 or np.all(values == values[0]):
         return float(values.mean()), float(values.mean())
     res = stats.bootstrap((values,), np.mean, confidence_level=confidence, n_resamples=n_resamples,
-                          method="percentile", random_state=np.random.default_rng(seed))
+                          method=method, random_state=np.random.default_rng(seed))
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 

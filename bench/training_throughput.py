@@ -1,0 +1,105 @@
+"""Training throughput of the two backends on this machine, against the matmul peak, in one run.
+
+    python bench/training_throughput.py [--steps 600] [--seeds 10]
+
+For SB3's SAC (one seed) and the vectorized backend (--seeds seeds in one process), at
+[64, 64] and [256, 256] networks, on one torch thread (one core, as a pipeline job runs):
+env steps per second per core (seed-steps for the vectorized backend) measured after warm-up
+with learning on (one gradient step per env step, batch 256), each one's share of the
+arithmetic limit (matmul peak / FLOPs of one SAC update), and the ratios. The issue's
+targets: at [64, 64] at least 1,000 seed-steps/s per core (more than 5x SB3, half the
+limit); at [256, 256] at least 80% of the matmul peak.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from guardrl.config import from_dict
+
+OBS, ACT = 4, 1
+
+
+def matmul_peak(size: int = 256, seconds: float = 2.0) -> float:
+    """FLOP/s of a float32 ``size``^3 matmul on one thread (best of 5 timed blocks)."""
+    a, b, out = torch.randn(size, size), torch.randn(size, size), torch.empty(size, size)
+    best = 0.0
+    for _ in range(5):
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds / 5:
+            torch.mm(a, b, out=out)
+            n += 1
+        best = max(best, 2 * size**3 * n / (time.perf_counter() - t0))
+    return best
+
+
+def update_flops(net_arch: list[int], batch: int = 256) -> float:
+    """Matmul FLOPs of one SAC update: 8 network passes forward (actor on s and s', target twins
+    on s', twins on (s, a) and on (s, a_pi)), and backward 2x forward for the twins' critic loss
+    and the actor, 1x (input gradients only) for the twins in the actor loss: 16 passes in all."""
+    def macs(sizes: list[int]) -> int:
+        return sum(i * o for i, o in zip(sizes[:-1], sizes[1:]))
+    actor = macs([OBS, *net_arch, 2 * ACT])
+    q = macs([OBS + ACT, *net_arch, 1])
+    forward = 2 * actor + 6 * q
+    backward = 2 * 2 * q + 2 * actor + 2 * q
+    return 2.0 * batch * (forward + backward)
+
+
+def _cfg(net_arch: list[int], backend: str, steps: int):
+    return from_dict({"sac": {"net_arch": net_arch}, "train": {"backend": backend, "total_steps": steps,
+                                                                 "eval_every": steps, "checkpoint_every": steps},
+                      "values": {"fractions": [1.0]}})
+
+
+def sb3_rate(net_arch: list[int], steps: int) -> float:
+    """SB3 env steps/s with learning on (timed after the first 300 steps)."""
+    from guardrl.backends.sb3 import SB3Learner
+
+    learner = SB3Learner.build(_cfg(net_arch, "sb3", 300 + steps), "cbf_filter", [0])
+    torch.set_num_threads(1)
+    learner.learn(300)
+    t0 = time.perf_counter()
+    learner.learn(300 + steps)
+    return steps / (time.perf_counter() - t0)
+
+
+def vectorized_rate(net_arch: list[int], steps: int, seeds: int) -> float:
+    """Vectorized backend seed-steps/s with learning on (timed after the first 300 steps)."""
+    from guardrl.backends.vectorized import VecSACLearner
+
+    learner = VecSACLearner.build(_cfg(net_arch, "vectorized", 300 + steps), "cbf_filter", list(range(seeds)))
+    torch.set_num_threads(1)
+    learner.learn(300)
+    t0 = time.perf_counter()
+    learner.learn(300 + steps)
+    return steps * seeds / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=600, help="timed env steps per measurement")
+    parser.add_argument("--seeds", type=int, default=10, help="seeds of the vectorized backend")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    peak = matmul_peak()
+    print(f"matmul peak (256^3 float32, 1 thread): {peak / 1e9:.1f} GFLOP/s")
+    print(f"{'net':<10} {'backend':<18} {'steps/s/core':>13} {'GFLOP/s':>8} {'of peak':>8} {'vs sb3':>7}")
+    for arch in ([64, 64], [256, 256]):
+        flops = update_flops(arch)
+        steps = args.steps if arch == [64, 64] else max(100, args.steps // 5)
+        sb3 = sb3_rate(arch, steps)
+        vec = vectorized_rate(arch, steps, args.seeds)
+        for name, rate in (("sb3 (1 seed)", sb3), (f"vectorized ({args.seeds})", vec)):
+            print(f"{str(arch):<10} {name:<18} {rate:>13.0f} {rate * flops / 1e9:>8.1f} {rate * flops / peak:>8.0%} "
+                  f"{rate / sb3:>7.2f}")
+        print(f"{'':<10} arithmetic limit: {peak / flops:.0f} updates/s ({flops / 1e6:.0f} MFLOP per update)")
+
+
+if __name__ == "__main__":
+    main()

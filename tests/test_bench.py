@@ -1,0 +1,48 @@
+"""The benchmarks' arithmetic: what they compute from measurements, not the measurements."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_update_flops_scale_with_the_network():
+    bench = _load("training_throughput")
+    small, big = bench.update_flops([64, 64]), bench.update_flops([256, 256])
+    assert 30e6 < small < 50e6 and 500e6 < big < 700e6  # the issue's ~40 and ~600 MFLOP
+    assert bench.update_flops([64, 64], batch=512) == pytest.approx(2 * small)
+
+
+def _episodes(rates: dict[tuple[str, str], list[float]]) -> pd.DataFrame:
+    rows = []
+    for (method, backend), per_seed in rates.items():
+        for seed, rate in enumerate(per_seed):
+            for ep in range(20):
+                rows.append({"backend": backend, "method": method, "seed": seed, "mode": "with_cbf",
+                             "goal_reached": ep < round(20 * rate)})
+    return pd.DataFrame(rows)
+
+
+def test_agreement_flags_a_backend_that_learns_differently():
+    bench = _load("backend_agreement")
+    same = [0.5, 0.6, 0.4, 0.55, 0.45, 0.5, 0.65, 0.35, 0.5, 0.6]
+    table = bench.agreement(_episodes({("sac", "sb3"): same, ("sac", "vectorized"): same[::-1][:-1] + [0.55],
+                                       ("cbf_filter", "sb3"): same, ("cbf_filter", "vectorized"): [0.95] * 9 + [0.9]}))
+    ok = {(m, b): v for m, b, v in zip(table["method"], table["backend"], table["other_mean_inside"])}
+    assert ok[("sac", "sb3")] and ok[("sac", "vectorized")]
+    assert not ok[("cbf_filter", "sb3")] and not ok[("cbf_filter", "vectorized")]
+    assert (table["ci_low"] <= table["goal_rate"]).all() and (table["goal_rate"] <= table["ci_high"]).all()
