@@ -5,8 +5,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page"]
-TABLES = ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv", "sim2real_gap.md"]
+FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
+           "claims_budget"]
+TABLES = ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv", "sim2real_gap.md",
+          "claims.csv", "claims.md", "claims_by_budget.csv"]
 
 
 def main(scale: str) -> int:

@@ -71,7 +71,7 @@ def test_final_summary_and_markdown():
 
 
 def test_value_means_average_over_seeds():
-    grid = pd.DataFrame({"method": "cbf_decay", "step": 5, "x": [0.0, 0.0, 1.0, 1.0], "y": [0.0] * 4,
+    grid = pd.DataFrame({"method": "cbf_decay", "step": 5, "facing": "obstacle", "x": [0.0, 0.0, 1.0, 1.0], "y": [0.0] * 4,
                          "in_obstacle": False, "in_collision": False, "seed": [0, 1, 0, 1], "value": [1.0, 3.0, -2.0, 0.0]})
     out = value_means(grid)
     assert out.set_index("x")["value"].to_dict() == {0.0: 2.0, 1.0: -1.0}

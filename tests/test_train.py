@@ -160,17 +160,19 @@ def test_evaluation_needs_a_finished_run(cfg, tmp_path):
 def test_critic_grid_shape_and_facing(reference_run, cfg):
     table = run_values(reference_run, cfg)
     n = cfg.values.grid
-    assert len(table) == n * n * len(cfg.values.fractions)
-    assert sorted(table["step"].unique()) == [200, 1000]
+    assert len(table) == n * n * len(cfg.snapshot_steps()) * 2  # every snapshot, facing obstacle and goal
+    assert sorted(table["step"].unique()) == cfg.snapshot_steps() and set(table["facing"]) == {"obstacle", "goal"}
     assert np.isfinite(table["value"]).all()
     np.testing.assert_array_equal(table["value"], np.minimum(table["q1"], table["q2"]))
-    grid = grid_states(cfg)
-    ox, oy = cfg.values.obstacle
-    heading = np.c_[np.cos(grid["theta"]), np.sin(grid["theta"])]
-    to_obstacle = np.c_[ox - grid["x"], oy - grid["y"]]
-    to_obstacle /= np.linalg.norm(to_obstacle, axis=1, keepdims=True)
-    np.testing.assert_allclose(np.sum(heading * to_obstacle, axis=1), 1.0, atol=1e-12)
-    assert grid["in_obstacle"].any() and not grid["in_obstacle"].all()  # kept, and flagged
+    for facing, target in (("obstacle", cfg.values.obstacle), ("goal", cfg.values.goal)):
+        grid = grid_states(cfg, facing)
+        heading = np.c_[np.cos(grid["theta"]), np.sin(grid["theta"])]
+        to_target = np.c_[target[0] - grid["x"], target[1] - grid["y"]]
+        to_target /= np.linalg.norm(to_target, axis=1, keepdims=True)
+        np.testing.assert_allclose(np.sum(heading * to_target, axis=1), 1.0, atol=1e-12)
+        assert grid["in_obstacle"].any() and not grid["in_obstacle"].all()  # kept, and flagged
+    mid = table[table["step"] == 1000]
+    assert not np.allclose(mid.loc[mid["facing"] == "goal", "value"], mid.loc[mid["facing"] == "obstacle", "value"])
     centres = np.sort(grid["x"].unique())
     np.testing.assert_allclose(centres, np.linspace(-0.75, 0.75, n + 1)[:-1] + 0.75 / n)
 

@@ -50,6 +50,15 @@ def test_reward_figure_needs_training_and_evaluation():
     assert jobs["train"] == 40 and jobs["evaluate"] == 40 and "values" not in jobs
 
 
+def test_claims_need_evaluations_value_maps_and_trajectories_but_no_figure():
+    rc, out = dry_run("results/paper/tables/claims.md", config=["scale=paper"])
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["train"] == 40 and jobs["evaluate"] == 40 and jobs["values"] == 20  # F6: Decay and Filter maps
+    assert jobs["trajectories"] == 4 and jobs["claims"] == 1  # F8: the w/o CBF trajectories of each method
+    assert not any(rule.startswith("fig_") for rule in jobs)
+
+
 def test_unicycle_figure_trains_nothing():
     rc, out = dry_run("figures/unicycle.pdf", "--forceall", config=["scale=paper"])
     assert rc == 0, out

@@ -1,7 +1,9 @@
 """The critic's value ``min(Q1, Q2)(s, mu(s))`` on a grid of agent positions over the arena.
 
-The goal and obstacle are fixed (config ``values``); at each bin centroid the agent faces
-the obstacle. Cells inside the obstacle (and in collision) are kept, and flagged.
+The goal and obstacle are fixed (config ``values``); at each bin centroid the agent faces the
+obstacle (the paper's figure) or the goal (the results text's other reading, which finding
+F6c needs): column ``facing``. Cells inside the obstacle (and in collision) are kept, and
+flagged.
 """
 
 from __future__ import annotations
@@ -18,29 +20,35 @@ from guardrl.config import Config
 from guardrl.env import observe
 from guardrl.evaluate import load_policy, read_run
 
-__all__ = ["grid_states", "value_grid", "run_values"]
+__all__ = ["FACINGS", "grid_states", "value_grid", "run_values"]
+
+#: What the agent faces at every cell of a map.
+FACINGS = ("obstacle", "goal")
 
 
-def grid_states(cfg: Config) -> pd.DataFrame:
-    """Bin centroids ``(x, y)`` of an n x n grid over the arena, with the heading facing the obstacle."""
+def grid_states(cfg: Config, facing: str = "obstacle") -> pd.DataFrame:
+    """Bin centroids ``(x, y)`` of an n x n grid over the arena, the heading facing the obstacle or the goal."""
+    if facing not in FACINGS:
+        raise ValueError(f"unknown facing {facing!r}; expected one of {list(FACINGS)}")
     half, n = cfg.env.arena_half_size, cfg.values.grid
     edges = np.linspace(-half, half, n + 1)
     centres = (edges[:-1] + edges[1:]) / 2
     x, y = np.meshgrid(centres, centres, indexing="xy")
     x, y = x.ravel(), y.ravel()
     ox, oy = cfg.values.obstacle
-    theta = np.arctan2(oy - y, ox - x)
+    tx, ty = (ox, oy) if facing == "obstacle" else cfg.values.goal
+    theta = np.arctan2(ty - y, tx - x)
     dist = np.hypot(x - ox, y - oy)
     return pd.DataFrame({
-        "x": x, "y": y, "theta": theta,
+        "facing": facing, "x": x, "y": y, "theta": theta,
         "in_obstacle": dist < cfg.env.obstacle_radius,
         "in_collision": dist < cfg.env.agent_radius + cfg.env.obstacle_radius,
     })
 
 
-def value_grid(policy: SACPolicy, cfg: Config) -> pd.DataFrame:
+def value_grid(policy: SACPolicy, cfg: Config, facing: str = "obstacle") -> pd.DataFrame:
     """The grid of :func:`grid_states` with ``q1``, ``q2`` and ``value = min(q1, q2)``."""
-    table = grid_states(cfg)
+    table = grid_states(cfg, facing)
     pose = table[["x", "y", "theta"]].to_numpy()
     n = len(table)
     obs = observe(pose, np.broadcast_to(cfg.values.goal, (n, 2)), np.broadcast_to(cfg.values.obstacle, (n, 2)))
@@ -55,13 +63,17 @@ def value_grid(policy: SACPolicy, cfg: Config) -> pd.DataFrame:
 
 
 def run_values(run_dir: str | Path, cfg: Config, steps: list[int] | None = None) -> pd.DataFrame:
-    """Value grids of a run's snapshots at ``steps`` (default: the config's heatmap steps)."""
+    """Value grids, facing the obstacle and the goal, of a run's snapshots at ``steps`` (default:
+    every snapshot, so that the claims' budget study can map any budget; the figures draw the
+    config's heatmap steps)."""
     recorded = read_run(run_dir, cfg)
     parts = []
-    for step in steps or cfg.value_steps():
-        table = value_grid(load_policy(snapshot_path(run_dir, step)), cfg)
-        table.insert(0, "step", step)
-        table.insert(0, "seed", recorded["seed"])
-        table.insert(0, "method", recorded["method"])
-        parts.append(table)
+    for step in steps or cfg.snapshot_steps():
+        policy = load_policy(snapshot_path(run_dir, step))
+        for facing in FACINGS:
+            table = value_grid(policy, cfg, facing)
+            table.insert(0, "step", step)
+            table.insert(0, "seed", recorded["seed"])
+            table.insert(0, "method", recorded["method"])
+            parts.append(table)
     return pd.concat(parts, ignore_index=True)

@@ -65,7 +65,11 @@ def value_panels(all_methods):
     return [("cbf_decay", first), ("cbf_filter", last), ("cbf_decay", last)]
 
 
-FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page"]
+#: Methods whose value maps the claims read (F6).
+VALUE_CLAIM_METHODS = [m for m in ("cbf_decay", "cbf_filter") if m in METHOD_NAMES]
+
+FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
+                "claims_budget"]
 FIGURES = expand("figures/{name}.pdf", name=FIGURE_NAMES)
 TABLES = [
     f"{RES}/tables/eval_runs.csv",
@@ -74,4 +78,7 @@ TABLES = [
     f"{RES}/tables/final_summary.md",
     f"{RES}/tables/sim2real_gap.csv",
     f"{RES}/tables/sim2real_gap.md",
+    f"{RES}/tables/claims.csv",
+    f"{RES}/tables/claims.md",
+    f"{RES}/tables/claims_by_budget.csv",
 ]

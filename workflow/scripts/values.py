@@ -1,4 +1,4 @@
-"""Rule values: the critic's value grid at the config's heatmap steps."""
+"""Rule values: the critic's value grids (facing the obstacle and the goal) at every snapshot."""
 from guardrl.pipeline import config_from_params, setup_logging
 from guardrl.values import run_values
 

@@ -67,8 +67,8 @@ def markdown(final: pd.DataFrame) -> str:
 
 
 def value_means(values: pd.DataFrame) -> pd.DataFrame:
-    """Per (method, step, cell): the critic value averaged over seeds."""
-    keys = ["method", "step", "x", "y", "in_obstacle", "in_collision"]
+    """Per (method, step, facing, cell): the critic value averaged over seeds."""
+    keys = ["method", "step", "facing", "x", "y", "in_obstacle", "in_collision"]
     out = values.groupby(keys, as_index=False).agg(value=("value", "mean"), value_std=("value", "std"),
                                                     n_seeds=("seed", "nunique"))
     return out

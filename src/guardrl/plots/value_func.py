@@ -14,7 +14,9 @@ from guardrl.plots.style import LABELS, plt, save
 def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, goal: tuple[float, float],
          obstacle: tuple[float, float], obstacle_radius: float, goal_radius: float, half: float,
          total_steps: int, scale: str | None = None, columns: int | None = None) -> None:
-    """``values``: seed-averaged grid (method, step, x, y, value); ``panels``: (method, step) pairs."""
+    """``values``: seed-averaged grid (method, step, facing, x, y, value); ``panels``: (method, step)
+    pairs. Draws the maps facing the obstacle (the paper's caption)."""
+    values = values[values["facing"] == "obstacle"]
     columns = columns or len(panels)
     rows = int(np.ceil(len(panels) / columns))
     fig, axes = plt.subplots(rows, columns, figsize=(3.3 * columns, 3.1 * rows), squeeze=False)

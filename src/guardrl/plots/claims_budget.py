@@ -1,0 +1,37 @@
+"""Fig. claims_budget: each finding's verdict at each training budget (finding x budget grid)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
+
+from guardrl.plots.style import plt, save
+
+VERDICTS = ("reproduced", "inconclusive", "not reproduced", "not computed")
+VERDICT_COLOURS = ("tab:green", "gold", "tab:red", "0.85")
+
+
+def plot(table: pd.DataFrame, out: str | Path, scale: str | None = None) -> None:
+    """``table``: the budget study (budget, id, verdict, ...), one cell per (finding, budget)."""
+    ids = list(dict.fromkeys(table["id"]))
+    budgets = sorted(table["budget"].unique())
+    code = {v: i for i, v in enumerate(VERDICTS)}
+    grid = (table.assign(code=table["verdict"].map(code)).pivot(index="id", columns="budget", values="code")
+            .reindex(index=ids, columns=budgets))
+    fig, ax = plt.subplots(figsize=(1.2 + 0.55 * len(budgets), 0.6 + 0.28 * len(ids)))
+    ax.imshow(grid.to_numpy(dtype=float), cmap=ListedColormap(VERDICT_COLOURS), vmin=-0.5, vmax=len(VERDICTS) - 0.5,
+              aspect="auto")
+    ax.set_yticks(np.arange(len(ids)), ids)
+    ax.set_xticks(np.arange(len(budgets)), [f"{b / 1000:g}k" for b in budgets], rotation=90)
+    ax.set_xlabel("training budget T (steps): verdicts as if training had stopped there")
+    ax.set_xticks(np.arange(len(budgets) + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(len(ids) + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="white", lw=1)
+    ax.tick_params(which="minor", length=0)
+    ax.legend(handles=[Patch(color=c, label=v) for v, c in zip(VERDICTS, VERDICT_COLOURS)], loc="upper left",
+              bbox_to_anchor=(1.01, 1.0), frameon=False)
+    save(fig, out, scale)

@@ -1,0 +1,185 @@
+"""The pre-stated rules can fail: each finding, fed synthetic tables, is reproduced, then not,
+then inconclusive."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from guardrl.analysis.claims import CLAIMS, budget_claims, claims, markdown, verdict
+
+T, EVERY, SEEDS, EPISODES = 1000, 100, 10, 4
+Z = np.linspace(-1.0, 1.0, SEEDS)  # per-seed offsets, mean 0
+METHODS = ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+GRID = np.round(np.linspace(-0.7, 0.7, 10), 6)
+
+
+def tables(returns=None, reach=None, zone=None, recover=None, maps=None, agree=1.0):
+    """Synthetic per-episode, value and trajectory tables.
+
+    ``returns[(method, mode)] = (mean, spread)``: each seed's return in the final window is
+    ``mean + spread * Z[seed]`` (0 before the seed's ``reach[method][seed]`` fraction of T).
+    ``zone`` likewise for the zone share; ``recover``: per-seed share of cbf_decay's w/o CBF
+    episodes that collide and reach the goal; ``maps[(method, step, facing)]``: seeds x cells;
+    ``agree``: share of the 40 paired starts whose sim and real outcomes agree.
+    """
+    returns, reach, zone, recover, maps = returns or {}, reach or {}, zone or {}, recover, maps or {}
+    rows = []
+    for method in METHODS:
+        for mode in ("with_cbf", "without_cbf"):
+            mean, spread = returns.get((method, mode), (0.0, 1.0))
+            zmean, zspread = zone.get((method, mode), (0.0, 0.0))
+            for seed in range(SEEDS):
+                start = reach.get(method, np.full(SEEDS, 0.0))[seed]
+                for step in range(EVERY, T + 1, EVERY):
+                    ret = mean + spread * Z[seed] if step >= start * T else 0.0
+                    shares = recover[seed] if (recover is not None and method == "cbf_decay"
+                                                and mode == "without_cbf") else 0.0
+                    for ep in range(EPISODES):
+                        back = ep < round(shares * EPISODES)
+                        rows.append({"method": method, "seed": seed, "step": step, "mode": mode, "episode": ep,
+                                     "return": ret, "length": 100, "goal_reached": back,
+                                     "collision_steps": int(back), "zone_share": zmean + zspread * Z[seed],
+                                     "out_of_arena": False})
+    episodes = pd.DataFrame(rows)
+    x, y = np.meshgrid(GRID, GRID)
+    inside = np.hypot(x.ravel(), y.ravel()) < 0.2
+    vrows = []
+    for (method, step, facing), grid in maps.items():
+        for seed in range(SEEDS):
+            vrows.append(pd.DataFrame({"method": method, "seed": seed, "step": step, "facing": facing, "x": x.ravel(),
+                                       "y": y.ravel(), "in_obstacle": inside, "value": grid[seed]}))
+    values = pd.concat(vrows, ignore_index=True) if vrows else None
+    trows = []
+    for i, (method, start) in enumerate((m, s) for m in METHODS for s in range(10)):
+        same = i < round(agree * 40)
+        trows += [{"method": method, "start": start, "plant": "sim", "outcome": "goal"},
+                  {"method": method, "start": start, "plant": "real", "outcome": "goal" if same else "hit"}]
+    return episodes, values, pd.DataFrame(trows)
+
+
+def run(**kw):
+    return claims(*tables(**kw), total_steps=T).set_index("id")
+
+
+RNG = np.random.default_rng(0)
+BASE = RNG.normal(size=GRID.size**2)
+OTHER = RNG.normal(size=GRID.size**2)
+INSIDE = np.hypot(*[a.ravel() for a in np.meshgrid(GRID, GRID)]) < 0.2
+
+
+def field(mean_map, noise, seed=1):
+    rng = np.random.default_rng(seed)
+    return mean_map[None, :] + noise * rng.normal(size=(SEEDS, mean_map.size))
+
+
+def contrast_maps(per_seed):
+    """Maps whose inside-minus-outside contrast is ``per_seed`` (one number per seed)."""
+    grid = np.tile(BASE, (SEEDS, 1))
+    grid[:, INSIDE] += np.asarray(per_seed)[:, None] + (BASE[~INSIDE].mean() - BASE[INSIDE].mean())
+    return grid
+
+
+def mode_returns(cid, state):
+    """(returns override) putting a single-statistic return claim in ``state``."""
+    table = {
+        "F1a": ("sac", "with_cbf", 0.0, 8.0, 2.0), "F1b": ("sac", "without_cbf", -50.0, 5.0, 0.0),
+        "F2a": ("cbf_filter", "with_cbf", 9.0, 1.0, 5.0), "F3a": ("cbf_reward", "with_cbf", 0.0, 8.0, 2.0),
+        "F3b": ("cbf_reward", "without_cbf", -50.0, 5.0, 0.0), "F4a": ("cbf_decay", "with_cbf", 9.0, 1.0, 5.0),
+        "F4b": ("cbf_decay", "without_cbf", 9.0, 1.0, 5.0),
+    }
+    method, mode, true, false, border = table[cid]
+    return {"returns": {(method, mode): ({"true": true, "false": false, "border": border}[state],
+                                         0.5 if state != "border" else 3.0)}}
+
+
+def scenario(cid, state):
+    """Keyword arguments of :func:`tables` that put finding ``cid`` in ``state``."""
+    if cid in ("F1a", "F1b", "F2a", "F3a", "F3b", "F4a", "F4b"):
+        return mode_returns(cid, state)
+    if cid == "F2b":
+        f, s = {"true": (9, 0), "false": (1, 8), "border": (3, 3)}[state]
+        return {"returns": {("cbf_filter", "with_cbf"): (f, 2.0), ("sac", "with_cbf"): (s, 1.0)}}
+    if cid == "F2c":
+        w, wo = {"true": (9, -40), "false": (-40, 9), "border": (5, 5)}[state]
+        spreads = (1.0, 4.0) if state == "border" else (1.0, 1.0)
+        return {"returns": {("cbf_filter", "with_cbf"): (w, spreads[0]), ("cbf_filter", "without_cbf"): (wo, spreads[1])}}
+    if cid == "F4c":
+        d, f = {"true": (9, -20), "false": (-20, 9), "border": (0, 0)}[state]
+        return {"returns": {("cbf_decay", "without_cbf"): (d, 3.0), ("cbf_filter", "without_cbf"): (f, 2.0)}}
+    if cid == "F4d":
+        fast, slow = np.full(SEEDS, 0.2), np.full(SEEDS, 0.7)
+        spread = np.linspace(0.1, 0.9, SEEDS)
+        d, f = {"true": (fast, slow), "false": (slow, fast), "border": (spread, spread[::-1].copy())}[state]
+        good = (9.0, 0.5)
+        return {"returns": {("cbf_decay", "with_cbf"): good, ("cbf_filter", "with_cbf"): good},
+                "reach": {"cbf_decay": d, "cbf_filter": f}}
+    if cid == "F5":
+        z = {"true": (0.001, 0.0005), "false": (0.2, 0.02), "border": (0.01, 0.01)}[state]
+        return {"zone": {("cbf_decay", "with_cbf"): z}}
+    if cid == "F6a":
+        late = field(BASE, 0.3, seed=2)
+        early = {"true": field(BASE, 0.3, seed=3), "false": field(OTHER, 0.3, seed=3),
+                 "border": field(0.8 * BASE + 0.45 * OTHER, 1.0, seed=3)}[state]
+        return {"maps": {("cbf_decay", 200, "obstacle"): early, ("cbf_filter", T, "obstacle"): late}}
+    if cid == "F6b":
+        c = {"true": np.full(SEEDS, -3.0) + 0.1 * Z, "false": np.full(SEEDS, 3.0) + 0.1 * Z, "border": 2.0 * Z}[state]
+        return {"maps": {("cbf_decay", T, "obstacle"): contrast_maps(c)}}
+    if cid == "F6c":
+        f, d = {"true": (3.0, -3.0), "false": (-3.0, 3.0), "border": (0.0, 0.0)}[state]
+        return {"maps": {("cbf_filter", T, "goal"): contrast_maps(f + 2.0 * Z),
+                         ("cbf_decay", T, "goal"): contrast_maps(d + 2.0 * Z[::-1])}}
+    if cid == "F7":
+        share = {"true": np.full(SEEDS, 0.5), "false": np.zeros(SEEDS), "border": np.r_[np.zeros(SEEDS - 1), 0.25]}
+        return {"recover": share[state]}
+    if cid == "F8":
+        return {"agree": {"true": 1.0, "false": 0.5, "border": 0.8}[state]}
+    raise KeyError(cid)
+
+
+EXPECTED = {"true": "reproduced", "false": "not reproduced", "border": "inconclusive"}
+
+
+@pytest.mark.parametrize("cid", [c.id for c in CLAIMS])
+def test_every_rule_flips(cid):
+    got = {state: run(**scenario(cid, state)).loc[cid] for state in EXPECTED}
+    for state, row in got.items():
+        assert row["verdict"] == EXPECTED[state], f"{cid} {state}: {row.to_dict()}"
+        if cid != "F6a":  # a correlation of resampled means is biased low: BCa may exclude the estimate
+            assert row["ci_low"] <= row["value"] <= row["ci_high"] or row["ci_low"] == row["ci_high"]
+
+
+def test_verdict_edges():
+    assert verdict(">", 0.0, 0.0, 0.0) == "not reproduced"  # the threshold is the other side
+    assert verdict(">", 0.0, 1e-9, 1.0) == "reproduced"
+    assert verdict("<", 2.0, 1.0, 2.0) == "inconclusive"
+    assert verdict("<", 2.0, 2.0, 3.0) == "not reproduced"
+    assert verdict("<", 2.0, float("nan"), 1.0) == "not computed"
+
+
+def test_missing_tables_and_methods_are_not_computed():
+    episodes, _, _ = tables()
+    table = claims(episodes[episodes["method"] != "cbf_decay"], None, None, T).set_index("id")
+    assert (table.loc[["F4a", "F4c", "F4d", "F5", "F6a", "F6b", "F6c", "F7", "F8"], "verdict"] == "not computed").all()
+    assert table.loc["F1a", "verdict"] != "not computed"
+    assert "cbf_decay" in table.loc["F4d", "note"] and "trajectory" in table.loc["F8", "note"]
+
+
+def test_final_window_is_the_last_fifth():
+    kw = mode_returns("F2a", "true")
+    episodes, values, traj = tables(**kw)
+    episodes.loc[(episodes["method"] == "cbf_filter") & (episodes["step"] == 800), "return"] = -100.0
+    assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "verdict"] == "reproduced"
+    episodes.loc[(episodes["method"] == "cbf_filter") & (episodes["step"] == 900), "return"] = -100.0
+    assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "verdict"] == "not reproduced"
+
+
+def test_budget_study_and_markdown():
+    episodes, values, traj = tables(**scenario("F4d", "true"))
+    table = budget_claims(episodes, values, traj, [500, 1000], T)
+    assert set(table["budget"]) == {500, 1000} and len(table) == 2 * len(CLAIMS)
+    at = table.set_index(["budget", "id"])["verdict"]
+    assert at[(500, "F8")] == "not computed" and at[(1000, "F8")] == "reproduced"
+    text = markdown(table[table["budget"] == 1000])
+    assert text.count("\n") >= len(CLAIMS) + 2 and "F4d" in text and "reproduced" in text

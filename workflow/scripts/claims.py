@@ -1,0 +1,15 @@
+"""Rule claims: SPEC section 6's verdicts on the paper's findings, from the stored tables."""
+from pathlib import Path
+
+import pandas as pd
+
+from guardrl.analysis.claims import claims, markdown
+from guardrl.pipeline import setup_logging
+
+setup_logging(snakemake.log[0])
+inp = snakemake.input
+table = claims(pd.concat([pd.read_csv(p) for p in inp.episodes], ignore_index=True),
+               pd.concat([pd.read_csv(p) for p in inp.values], ignore_index=True) if inp.values else None,
+               pd.read_csv(inp.traj), snakemake.params.total_steps)
+table.to_csv(snakemake.output.csv, index=False)
+Path(snakemake.output.md).write_text(markdown(table))
