@@ -105,6 +105,18 @@ def test_killed_run_resumes_to_the_same_snapshots(reference_run, cfg, config_fil
     assert_same_snapshots(reference_run, out, cfg.snapshot_steps())
     pd.testing.assert_frame_equal(evaluate_run(reference_run, cfg, progress=False),
                                   evaluate_run(out, cfg, progress=False))
+    pd.testing.assert_frame_equal(pd.read_csv(reference_run / "train_log.csv"), pd.read_csv(out / "train_log.csv"))
+
+
+def test_sb3_training_log(reference_run, cfg):
+    from guardrl.backends.common import TRAIN_LOG_COLUMNS
+
+    log = pd.read_csv(reference_run / "train_log.csv")
+    assert tuple(log.columns) == TRAIN_LOG_COLUMNS and len(log) >= 1000 // cfg.env.max_steps
+    assert log["step"].is_monotonic_increasing and log["length"].sum() <= 1000
+    assert ((log["length"] == cfg.env.max_steps) | log["goal_reached"]).all()  # truncated, or reached the goal
+    np.testing.assert_array_equal(log["return"], 10 * log["goal_reached"] - 10 * log["collision_steps"])
+    assert (log["beta"].diff().dropna() < 0).all()
 
 
 def test_restart_with_another_config_is_refused(reference_run, cfg):
