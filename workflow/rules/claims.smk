@@ -2,14 +2,6 @@
 # `snakemake results/<scale>/tables/claims.md -c2` rebuilds the verdicts without retraining.
 
 
-def claims_inputs():
-    return {
-        "episodes": per_seed(f"{RES}/eval/{{method}}/seed{{seed}}.csv"),
-        "values": per_seed(f"{RES}/values/{{method}}/seed{{seed}}.csv", methods=VALUE_CLAIM_METHODS),
-        "traj": f"{RES}/tables/traj_without_cbf.csv",
-    }
-
-
 rule claims:
     input:
         **claims_inputs(),

@@ -68,6 +68,15 @@ def value_panels(all_methods):
 #: Methods whose value maps the claims read (F6).
 VALUE_CLAIM_METHODS = [m for m in ("cbf_decay", "cbf_filter") if m in METHOD_NAMES]
 
+def claims_inputs():
+    """What the claims read: every evaluation, Decay's and Filter's value maps, the w/o CBF trajectories."""
+    return {
+        "episodes": per_seed(f"{RES}/eval/{{method}}/seed{{seed}}.csv"),
+        "values": per_seed(f"{RES}/values/{{method}}/seed{{seed}}.csv", methods=VALUE_CLAIM_METHODS),
+        "traj": f"{RES}/tables/traj_without_cbf.csv",
+    }
+
+
 FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
                 "claims_budget"]
 FIGURES = expand("figures/{name}.pdf", name=FIGURE_NAMES)
