@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import subprocess
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -42,3 +46,16 @@ def box_max(pose, obstacle, params: CBFParams = CBFParams()) -> tuple[np.ndarray
     h, a_v, a_w = barrier_gradient(pose, obstacle, params)
     best = np.maximum(a_v * params.v_min, a_v * params.v_des) + np.abs(a_w) * params.omega_max
     return h, best + params.gamma * h
+
+
+def kill_at_first_checkpoint(cmd: list[str], run_dir: Path, sig: int, timeout: float = 120) -> None:
+    """Start ``cmd``, and send it ``sig`` as soon as ``run_dir`` holds a resume checkpoint."""
+    from guardrl.checkpoints import latest_checkpoint
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + timeout
+    while latest_checkpoint(run_dir) is None and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(sig)
+    proc.wait(timeout=30)

@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,8 @@ from guardrl.config import from_dict
 from guardrl.evaluate import COLUMNS, evaluate_run
 from guardrl.train import make_training_env, train
 from guardrl.values import grid_states, run_values
+
+from conftest import kill_at_first_checkpoint
 
 TINY = {
     "env": {"max_steps": 150},
@@ -90,13 +91,7 @@ def test_killed_run_resumes_to_the_same_snapshots(reference_run, cfg, config_fil
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "3",
            "--config", str(config_file), "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    while latest_checkpoint(out) is None and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run finished before it could be killed"
-    proc.send_signal(sig)
-    proc.wait(timeout=30)
+    kill_at_first_checkpoint(cmd, out, sig)
     assert not snapshot_path(out, 1000).exists()
     resumed_from = latest_checkpoint(out)
     assert resumed_from is not None

@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+import signal
+import subprocess
+import sys
+
 import numpy as np
+import pandas as pd
 import pytest
 import torch
+import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from conftest import kill_at_first_checkpoint
+from guardrl.backends.common import TRAIN_LOG_COLUMNS
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
+from guardrl.checkpoints import latest_checkpoint, snapshot_path
 from guardrl.config import from_dict
+from guardrl.env import VecUnicycle, make_env
+from guardrl.methods import METHODS, guard, spec
+from guardrl.train import train_seeds
 from guardrl.wrappers import make_training_env
 
 
@@ -93,20 +107,6 @@ def test_initial_weights_are_sb3s():
 
 
 # -- the batched env and the methods' one implementation -----------------------------------
-
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-
-import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
-
-from guardrl.backends.common import TRAIN_LOG_COLUMNS  # noqa: E402
-from guardrl.checkpoints import latest_checkpoint, snapshot_path  # noqa: E402
-from guardrl.env import VecUnicycle, make_env  # noqa: E402
-from guardrl.methods import METHODS, guard, spec  # noqa: E402
-from guardrl.train import train_seeds  # noqa: E402
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -205,8 +205,6 @@ def test_run_folder_is_what_evaluation_reads(reference, vec_cfg):
 
 
 def json_done(run_dir):
-    import json
-
     return json.loads((run_dir / "done.json").read_text())
 
 
@@ -226,8 +224,6 @@ def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, vec_cfg, 
         train_seeds(vec_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
     monkeypatch.setattr(VecSACLearner, "learn", real_learn)
     assert all(latest_checkpoint(d) is not None for d in dirs) and not snapshot_path(dirs[0], 800).exists()
-    import shutil
-
     shutil.rmtree(latest_checkpoint(dirs[1]))
     train_seeds(vec_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
     for a, b in zip(reference, dirs):
@@ -241,14 +237,8 @@ def test_killed_vectorized_job_resumes_to_the_same_snapshots(reference, vec_cfg,
     out = tmp_path / "runs" / "seed{seed}"
     cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "0", "1", "2",
            "--config", str(config), "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     first = tmp_path / "runs" / "seed0"
-    deadline = time.time() + 120
-    while latest_checkpoint(first) is None and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.02)
-    assert proc.poll() is None, "the job finished before it could be killed"
-    proc.send_signal(sig)
-    proc.wait(timeout=30)
+    kill_at_first_checkpoint(cmd, first, sig)
     assert not snapshot_path(first, 1000).exists()
     subprocess.run(cmd, check=True, timeout=300)
     for s, ref in zip((0, 1, 2), reference):
