@@ -69,7 +69,7 @@ def test_schema_covers_every_dataclass_field():
         assert dataclass_fields == set(props[section]["properties"]), section
 
 
-@pytest.mark.parametrize("scale", ["smoke", "laptop", "paper"])
+@pytest.mark.parametrize("scale", ["smoke", "laptop", "workstation", "paper"])
 def test_scale_files_load(scale):
     cfg = load_config(ROOT / "workflow" / "config" / f"{scale}.yaml")
     assert cfg.scale == scale

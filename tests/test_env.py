@@ -213,3 +213,26 @@ def test_cbf_params_reach_the_reported_barrier():
     _, info = env.reset(seed=0, options={"agent": (0, 0, 0), "obstacle": (0.5, 0)})
     assert info["h"] == pytest.approx(0.45**2 - 0.15**2)
     assert guardrl.CBFParams is CBFParams
+
+
+@pytest.mark.parametrize("control, action", [("omega", [np.nan]), ("twist", [0.2, np.inf])])
+def test_a_non_finite_action_is_refused(control, action):
+    from guardrl.config import Config
+    from guardrl.env import make_env
+
+    env = make_env(Config(), control=control).unwrapped
+    env.reset(seed=0)
+    pose = env.pose.copy()
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array(action, dtype=np.float32))
+    np.testing.assert_array_equal(env.pose, pose)  # the state is untouched
+
+
+def test_guardrail_refuses_a_non_finite_action():
+    from guardrl.config import Config
+    from guardrl.wrappers import make_training_env
+
+    env = make_training_env(Config(), "cbf_filter")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan], dtype=np.float32))

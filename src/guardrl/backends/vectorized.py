@@ -319,15 +319,13 @@ class VecSACLearner:
         self.cfg, self.seeds, self.method = cfg, list(seeds), spec(method)
         s = cfg.sac
         self.device = torch.device(cfg.train.device)
-        self.threads = s.torch_threads
-        torch.set_num_threads(self.threads)
+        torch.set_num_threads(s.torch_threads)
         self.env = make_env(cfg, control="twist").unwrapped
         self.venv = VecUnicycle(self.env, self.seeds)
         w = cfg.cbf.omega_max
-        self.observation_space = make_env(cfg).observation_space
-        self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)
+        self.observation_space = self.env.observation_space  # the same Box in both control modes
+        self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)  # Guardrail's: the policy's omega
         self.n = len(self.seeds)
-        self.batch_size = s.batch_size
         self.capacity = min(s.buffer_size, cfg.train.total_steps)
         d_obs = self.observation_space.shape[0]
         zeros = lambda *shape: torch.zeros((self.n, self.capacity, *shape), dtype=torch.float32, device=self.device)  # noqa: E731
@@ -339,7 +337,7 @@ class VecSACLearner:
         self.act_blocks = _Blocks(self.seeds, _ACT_STREAM, lambda r: {
             "uniform": r.uniform(-1.0, 1.0, size=(_BLOCK, 1)).astype(np.float32),
             "noise": r.standard_normal((_BLOCK, 1), dtype=np.float32)})
-        b = self.batch_size
+        b = s.batch_size
         self.batch_blocks = _Blocks(self.seeds, _BATCH_STREAM, lambda r: {
             "u": r.random((_BLOCK, b)), "noise": r.standard_normal((_BLOCK, 2, b, 1), dtype=np.float32)})
         self._template: SACPolicy | None = None
@@ -398,8 +396,8 @@ class VecSACLearner:
         total = cfg.train.total_steps
         rows: list[list[dict[str, Any]]] = [[] for _ in range(self.n)]
         low, high = self.action_space.low, self.action_space.high
+        obs = self.venv.obs()
         while self.t < until:
-            obs = self.venv.obs()
             draw = self.act_blocks.next()
             if self.t < s.learning_starts:
                 scaled = draw["uniform"]
@@ -424,6 +422,7 @@ class VecSACLearner:
                                                     g.zone, out.events["goal_reached"], done, b)):
                 rows[k] += r
             self.venv.reset(done)
+            obs = self.venv.obs() if done.any() else next_obs
             if self.t > s.learning_starts and self.t % s.train_freq == 0:
                 for _ in range(s.gradient_steps):
                     self._update()
