@@ -2,18 +2,24 @@
 #   snakemake -c2                                    every figure and table of the laptop scale
 #   snakemake figures/value_func.pdf -c2             only what that figure needs
 #   snakemake --profile workflow/profiles/slurm --config scale=paper
+#   snakemake -c2 --config scale=ablation            the CBF-constant sweep (figures/ablation/)
+import re
 from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
+from guardrl.config import DEFAULT_SCALE
+
 min_version("9.0")
 
-SCALES = sorted(p.stem for p in Path("workflow/config").glob("*.yaml"))
-if config.get("scale", "laptop") not in SCALES:
-    raise ValueError(f"unknown scale {config['scale']!r}; expected one of {SCALES} (workflow/config/*.yaml)")
+CONFIG_DIR = Path(workflow.basedir) / "workflow" / "config"
+SCALES = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+if config.get("scale", DEFAULT_SCALE) not in SCALES:
+    raise ValueError(f"unknown scale {config['scale']!r}; expected one of {SCALES} ({CONFIG_DIR}/*.yaml)")
+CONFIG_SOURCE = f"workflow/config/{config.get('scale', DEFAULT_SCALE)}.yaml"
 
 
-configfile: f"workflow/config/{config.get('scale', 'laptop')}.yaml"
+configfile: CONFIG_DIR / f"{config.get('scale', DEFAULT_SCALE)}.yaml"
 
 
 validate(config, "src/guardrl/schemas/config.schema.yaml")
@@ -23,8 +29,10 @@ include: "workflow/rules/common.smk"
 
 
 wildcard_constraints:
+    variant="|".join(re.escape(v) for v in VARIANTS),
     method="|".join(METHOD_NAMES),
     seed=r"\d+",
+    mode="with_cbf|without_cbf",
 
 
 include: "workflow/rules/train.smk"
@@ -32,6 +40,7 @@ include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/claims.smk"
+include: "workflow/rules/ablation.smk"
 
 
 rule all:

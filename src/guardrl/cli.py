@@ -66,14 +66,14 @@ def _write_table(table, out: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from guardrl.methods import METHODS
+    from guardrl.methods import method_names
 
     parser = argparse.ArgumentParser(prog="guardrl", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("train", help="train a method on one or more seeds with SAC; resumes from checkpoints")
-    p.add_argument("--method", required=True, choices=METHODS)
+    p.add_argument("--method", required=True, choices=method_names())
     p.add_argument("--seed", required=True, type=int, nargs="+",
                    help="seed(s); with train.backend vectorized, several train in one process")
     p.add_argument("--config", help="YAML config (a scale's, or any subset); defaults: the paper's")

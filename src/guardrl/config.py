@@ -8,7 +8,7 @@ with the offending key named; cross-field rules are checked in :meth:`Config.che
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,9 @@ from guardrl.cbf import CBFParams
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
+    "DEFAULT_SCALE",
     "METHODS",
+    "RESERVED_VARIANT_NAMES",
     "Config",
     "ConfigError",
     "EnvConfig",
@@ -35,7 +37,21 @@ __all__ = [
 ]
 
 
-from guardrl.methods import METHODS
+from guardrl.methods import METHODS, method_names
+
+#: The scale the workflow runs when none is named; its figures go to figures/, others' to
+#: figures/<scale>/.
+DEFAULT_SCALE = "laptop"
+
+#: The variant every scale has: the scale's own config.
+BASE_VARIANT = "base"
+
+#: Names a variant may not take: the implicit base, and the scale-level folders beside the
+#: variants' folders in results/<scale>/.
+RESERVED_VARIANT_NAMES = (BASE_VARIANT, "tables", "logs", "benchmarks", "superseded")
+
+#: What a variant may not change: they are the scale's, shared by every variant.
+_SCALE_KEYS = ("scale", "methods", "seeds", "variants")
 
 
 class ConfigError(ValueError):
@@ -154,8 +170,8 @@ class Config:
 
     scale: str = "custom"
     """Name of the scale; results live under results/<scale>/."""
-    methods: tuple[str, ...] = METHODS
-    """Methods to train."""
+    methods: tuple[str, ...] = field(default_factory=method_names)
+    """Methods to train (names of :data:`guardrl.methods.REGISTRY`)."""
     seeds: tuple[int, ...] = tuple(range(10))
     """Seeds to train each method on."""
     env: EnvConfig = field(default_factory=EnvConfig)
@@ -174,6 +190,8 @@ class Config:
     """The trajectory figure."""
     robot: SkidSteerParams = field(default_factory=SkidSteerParams)
     """The "real" robot of the sim2real runs (the Limo as a skid-steer plant)."""
+    variants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Named partial configs, each merged over this one (an ablation); "base" is this one."""
 
     def check(self) -> "Config":
         """Cross-field rules the schema cannot say; returns self."""
@@ -189,7 +207,46 @@ class Config:
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
+        for name in self.variants:
+            self.variant(name)
         return self
+
+    def variant_names(self) -> list[str]:
+        """``base`` and the named variants, in the scale file's order."""
+        return [BASE_VARIANT, *self.variants]
+
+    def variant(self, name: str) -> "Config":
+        """The config of one variant: its overrides merged over this config (``base``: this one).
+
+        Refuses a variant that changes the scale's methods or seeds (or names a scale or
+        variants of its own), one that changes nothing, and one whose merged config is invalid.
+        """
+        if name == BASE_VARIANT:
+            return replace(self, variants={})
+        if name not in self.variants:
+            raise ConfigError(f"unknown variant {name!r}; expected one of {self.variant_names()}")
+        overrides = self.variants[name]
+        where = f"variants.{name}"
+        if name in RESERVED_VARIANT_NAMES:
+            raise ConfigError(f"{where}: the name {name!r} is reserved ({', '.join(RESERVED_VARIANT_NAMES)})")
+        for key in _SCALE_KEYS:
+            if key in overrides:
+                raise ConfigError(f"{where}: a variant may not set {key!r} (every variant shares the scale's {key})")
+        base = replace(self, variants={}).to_dict()
+        merged = _merge(base, overrides)
+        if merged == base:
+            raise ConfigError(f"{where} changes nothing: every value it sets is already the scale's")
+        try:
+            return from_dict(merged, source=where)
+        except ConfigError as err:
+            raise ConfigError(str(err)) from None
+
+    def variant_changes(self, name: str) -> dict[str, Any]:
+        """What a variant changes: ``{"section.key": value}`` for every leaf that differs from base."""
+        if name == BASE_VARIANT:
+            return {}
+        base, mine = _leaves(self.variant(BASE_VARIANT).to_dict()), _leaves(self.variant(name).to_dict())
+        return {k: v for k, v in mine.items() if base.get(k) != v}
 
     def snapshot_steps(self) -> list[int]:
         """Steps at which a run writes a policy snapshot: every eval_every, and the end."""
@@ -201,8 +258,8 @@ class Config:
 
     def run_config(self, method: str, seed: int) -> dict[str, Any]:
         """What determines one training run: it is recorded in, and checked against, its folder."""
-        if method not in METHODS:
-            raise ConfigError(f"unknown method {method!r}; expected one of {list(METHODS)}")
+        if method not in method_names():
+            raise ConfigError(f"unknown method {method!r}; expected one of {list(method_names())}")
         return {
             "method": method,
             "seed": int(seed),
@@ -213,8 +270,33 @@ class Config:
         }
 
     def to_dict(self) -> dict[str, Any]:
-        """A plain, YAML-ready dict of every field."""
-        return _plain(asdict(self))
+        """A plain, YAML-ready dict of every field (``variants`` only where there are some)."""
+        out = _plain(asdict(self))
+        if not out["variants"]:
+            del out["variants"]
+        return out
+
+
+def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``overrides`` merged in: mappings key by key, everything else replaced."""
+    out = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"section.key": value}`` of a nested mapping (lists are leaves)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(_leaves(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 #: Training keys that do not change a run's numbers, so are not part of its recorded identity.
@@ -222,9 +304,15 @@ _NOT_IN_RUN_IDENTITY = ("seeds_per_job",)
 
 
 def schema() -> dict[str, Any]:
-    """The JSON schema of the configuration (also what the Snakefile validates against)."""
+    """The JSON schema of the configuration, with the method names of the registry as an enum.
+
+    The Snakefile validates the file's structure with Snakemake's ``validate`` against the same
+    file, then builds the config through :func:`from_dict`, which applies this full schema.
+    """
     text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
-    return yaml.safe_load(text)
+    out = yaml.safe_load(text)
+    out["$defs"]["method"] = {**out["$defs"]["method"], "enum": list(method_names())}
+    return out
 
 
 def _plain(obj: Any) -> Any:

@@ -52,12 +52,13 @@ def front_page_rollouts(cfg, steps: int = 60, decay_beta: float = 0.5) -> pd.Dat
     ``method, t, x, y, theta, omega_rl, v, omega, cbf_active, in_cbf_zone, shaping``.
     """
     from guardrl.env import make_env
+    from guardrl.methods import method_names, spec
     from guardrl.wrappers import Guardrail
 
     ox, oy = cfg.values.obstacle
     start = (ox - 0.65, oy - 0.15, 0.0)
     rows = []
-    for method in ("cbf_filter", "cbf_reward", "cbf_decay"):
+    for method in [m for m in method_names() if spec(m).needs_qp]:  # the guardrails
         total = 10 * steps
         env = Guardrail(make_env(cfg, control="twist"), method, total_steps=total)
         obs, info = env.reset(options={"agent": start, "goal": (ox + 0.6, oy + 0.3), "obstacle": (ox, oy)})

@@ -3,6 +3,13 @@
 Scenario k is what the env's ``reset(seed=scenario_seed + k)`` draws, so all methods, seeds
 and snapshots meet the same scenarios. The policy is deterministic. "with_cbf" applies the
 CBF filter at deployment; "without_cbf" applies the policy's action as it is.
+
+Besides the outcome, each episode records what the QP did in the zone (steps taken from a
+state with h <= 0): ``zone_v`` sums the applied ``v / v_des`` over those steps, and
+``steer_fix`` / ``brake_fix`` sum how much of the constraint's correction each control
+carried, ``|a_w (omega_cbf - omega_rl)|`` and ``|a_v (v_cbf - v_des)|`` (m^2/s, with
+``h_dot = a_v v + a_w omega``). Without the CBF the policy's action is applied, so the
+corrections are zero and ``zone_v`` counts zone steps at ``v = v_des``.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import pandas as pd
 import yaml
 from stable_baselines3.sac.policies import SACPolicy
 
+from guardrl.cbf import barrier_gradient
 from guardrl.checkpoints import snapshot_steps_on_disk, snapshot_path
 from guardrl.config import Config, ConfigError
 from guardrl.env import make_env
@@ -30,7 +38,7 @@ MODES = ("with_cbf", "without_cbf")
 #: The evaluation table's columns, one row per episode.
 COLUMNS = (
     "method", "seed", "step", "mode", "episode", "return", "length", "goal_reached",
-    "collision_steps", "zone_share", "out_of_arena",
+    "collision_steps", "zone_share", "out_of_arena", "zone_steps", "zone_v", "steer_fix", "brake_fix",
 )
 
 
@@ -57,7 +65,8 @@ def evaluate_policy(
     """Play every scenario once in lockstep; ``act`` maps a batch of observations to omegas.
 
     Returns one dict per episode: return (env reward only), length, goal_reached,
-    collision_steps, zone_share (share of steps taken from a state with h <= 0), out_of_arena.
+    collision_steps, zone_share (share of steps taken from a state with h <= 0), out_of_arena,
+    and the zone's QP sums of the module docstring (zone_steps, zone_v, steer_fix, brake_fix).
     """
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}")
@@ -69,7 +78,8 @@ def evaluate_policy(
         obs.append(o)
         zone.append(info["in_cbf_zone"])
     n = len(envs)
-    stats = {k: np.zeros(n) for k in ("return", "length", "collision_steps", "zone_steps")}
+    stats = {k: np.zeros(n) for k in ("return", "length", "collision_steps", "zone_steps", "zone_v", "steer_fix",
+                                      "brake_fix")}
     goal = np.zeros(n, dtype=bool)
     out = np.zeros(n, dtype=bool)
     alive = np.ones(n, dtype=bool)
@@ -78,12 +88,20 @@ def evaluate_policy(
         idx = np.flatnonzero(alive)
         actions = np.asarray(act(obs[idx]), dtype=np.float32).reshape(len(idx), -1)
         for j, i in enumerate(idx):
+            base = envs[i].unwrapped
+            before = base.pose.copy()
             o, _, terminated, truncated, info = envs[i].step(actions[j])
             obs[i] = o
             stats["return"][i] += info["env_reward"]
             stats["length"][i] += 1
             stats["collision_steps"][i] += info["in_collision"]
-            stats["zone_steps"][i] += zone[i]
+            if zone[i]:
+                stats["zone_steps"][i] += 1
+                stats["zone_v"][i] += info["v"] / base.cbf.v_des
+                if "v_cbf" in info:
+                    _, a_v, a_w = barrier_gradient(before, base.obstacle, base.cbf)
+                    stats["steer_fix"][i] += abs(a_w * (info["omega_cbf"] - info["omega_rl"]))
+                    stats["brake_fix"][i] += abs(a_v * (info["v_cbf"] - base.cbf.v_des))
             zone[i] = info["in_cbf_zone"]
             goal[i] |= info["goal_reached"]
             out[i] |= info["out_of_arena"]
@@ -99,6 +117,10 @@ def evaluate_policy(
             "collision_steps": int(stats["collision_steps"][k]),
             "zone_share": float(stats["zone_steps"][k] / stats["length"][k]),
             "out_of_arena": bool(out[k]),
+            "zone_steps": int(stats["zone_steps"][k]),
+            "zone_v": float(stats["zone_v"][k]),
+            "steer_fix": float(stats["steer_fix"][k]),
+            "brake_fix": float(stats["brake_fix"][k]),
         }
         for k in range(n)
     ]

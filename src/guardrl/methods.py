@@ -24,9 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, Solver, in_zone, safe_action
 
-__all__ = ["METHODS", "GuardStep", "MethodSpec", "beta", "guard", "spec"]
-
-METHODS = ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+__all__ = ["METHODS", "REGISTRY", "GuardStep", "MethodSpec", "beta", "guard", "method_names", "spec"]
 
 
 @dataclass(frozen=True)
@@ -35,6 +33,10 @@ class MethodSpec:
 
     name: str
     """The method's name, as in configs and paths."""
+    label: str
+    """The method's name in figures and tables (the paper's)."""
+    colour: str
+    """Its colour in every figure (a matplotlib colour)."""
     decays: bool = False
     """Whether the QP's weight is beta (CBF Decay) rather than a constant."""
     weight: float = 0.0
@@ -52,20 +54,36 @@ class MethodSpec:
         return self.decays or self.weight > 0 or self.penalise_deviation
 
 
-_SPECS = {
-    "sac": MethodSpec("sac"),
-    "cbf_filter": MethodSpec("cbf_filter", weight=1.0),
-    "cbf_reward": MethodSpec("cbf_reward", penalise_deviation=True),
-    "cbf_decay": MethodSpec("cbf_decay", decays=True),
+#: The methods, in the order of every table and figure: the one place a method is defined.
+#: The config schema's enum, the CLI's choices, the figures' labels and colours and the
+#: workflow's wildcards all read it; adding a method is adding an entry here. The colours are
+#: the paper's (filter green, reward orange, decay blue; Fig. front_page), SAC grey.
+REGISTRY: dict[str, MethodSpec] = {
+    m.name: m
+    for m in (
+        MethodSpec("sac", "SAC", "0.35"),
+        MethodSpec("cbf_filter", "CBF Filter", "tab:green", weight=1.0),
+        MethodSpec("cbf_reward", "CBF Reward", "tab:orange", penalise_deviation=True),
+        MethodSpec("cbf_decay", "CBF Decay", "tab:blue", decays=True),
+    )
 }
+
+#: The paper's four methods (the registry as shipped); code that must follow a method added
+#: at run time reads :func:`method_names` instead.
+METHODS = tuple(REGISTRY)
+
+
+def method_names() -> tuple[str, ...]:
+    """The names of the registered methods, in registry order."""
+    return tuple(REGISTRY)
 
 
 def spec(method: str) -> MethodSpec:
     """The :class:`MethodSpec` of a method name."""
     try:
-        return _SPECS[method]
+        return REGISTRY[method]
     except KeyError:
-        raise ValueError(f"unknown method {method!r}; expected one of {list(METHODS)}") from None
+        raise ValueError(f"unknown method {method!r}; expected one of {list(REGISTRY)}") from None
 
 
 def beta(steps_done: int, total_steps: int) -> float:

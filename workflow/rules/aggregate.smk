@@ -1,15 +1,18 @@
+# Tables of one variant, over its methods and seeds (from the evaluations it owns or shares).
+
+
 rule aggregate_eval:
     input:
-        per_seed(f"{RES}/eval/{{method}}/seed{{seed}}.csv"),
+        lambda wc: per_seed(lambda m, s: eval_csv(owner("evaluate", wc.variant), m, s)),
     output:
-        runs=f"{RES}/tables/eval_runs.csv",
-        summary=f"{RES}/tables/eval_summary.csv",
-        final=f"{RES}/tables/final_summary.csv",
-        final_md=f"{RES}/tables/final_summary.md",
+        runs=table("{variant}", "eval_runs.csv"),
+        summary=table("{variant}", "eval_summary.csv"),
+        final=table("{variant}", "final_summary.csv"),
+        final_md=table("{variant}", "final_summary.md"),
     log:
-        f"{RES}/logs/aggregate_eval.log",
+        log("{variant}", "aggregate_eval"),
     benchmark:
-        f"{RES}/benchmarks/aggregate_eval.tsv",
+        bench("{variant}", "aggregate_eval")
     threads: 1
     resources:
         mem_mb=2000,
@@ -22,13 +25,13 @@ rule aggregate_eval:
 
 rule aggregate_values:
     input:
-        lambda wc: per_seed(f"{RES}/values/{{method}}/seed{{seed}}.csv", methods=[wc.method]),
+        lambda wc: per_seed(lambda m, s: values_csv(owner("values", wc.variant), m, s), methods=[wc.method]),
     output:
-        f"{RES}/tables/values_{{method}}.csv",
+        table("{variant}", "values_{method}.csv"),
     log:
-        f"{RES}/logs/aggregate_values/{{method}}.log",
+        log("{variant}", "aggregate_values/{method}"),
     benchmark:
-        f"{RES}/benchmarks/aggregate_values/{{method}}.tsv",
+        bench("{variant}", "aggregate_values/{method}")
     threads: 1
     resources:
         mem_mb=1000,
@@ -41,13 +44,13 @@ rule aggregate_values:
 
 rule trajectory_table:
     input:
-        expand(f"{RES}/trajectories/{{{{mode}}}}/{{method}}.csv", method=METHOD_NAMES),
+        lambda wc: [trajectory_csv(owner("trajectories", wc.variant), wc.mode, m) for m in METHOD_NAMES],
     output:
-        f"{RES}/tables/traj_{{mode}}.csv",
+        table("{variant}", "traj_{mode}.csv"),
     log:
-        f"{RES}/logs/trajectory_table_{{mode}}.log",
+        log("{variant}", "trajectory_table_{mode}"),
     benchmark:
-        f"{RES}/benchmarks/trajectory_table_{{mode}}.tsv",
+        bench("{variant}", "trajectory_table_{mode}")
     threads: 1
     resources:
         mem_mb=1000,
@@ -60,14 +63,15 @@ rule trajectory_table:
 
 rule sim2real_gap:
     input:
-        expand(f"{RES}/tables/traj_{{mode}}.csv", mode=["without_cbf", "with_cbf"]),
+        table("{variant}", "traj_without_cbf.csv"),
+        table("{variant}", "traj_with_cbf.csv"),
     output:
-        csv=f"{RES}/tables/sim2real_gap.csv",
-        md=f"{RES}/tables/sim2real_gap.md",
+        csv=table("{variant}", "sim2real_gap.csv"),
+        md=table("{variant}", "sim2real_gap.md"),
     log:
-        f"{RES}/logs/sim2real_gap.log",
+        log("{variant}", "sim2real_gap"),
     benchmark:
-        f"{RES}/benchmarks/sim2real_gap.tsv",
+        bench("{variant}", "sim2real_gap")
     threads: 1
     resources:
         mem_mb=1000,

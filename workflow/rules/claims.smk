@@ -1,19 +1,20 @@
 # The paper's findings judged by SPEC section 6's pre-stated rules, from stored tables only:
-# `snakemake results/<scale>/tables/claims.md -c2` rebuilds the verdicts without retraining.
+# `snakemake results/<scale>/base/tables/claims.md -c2` rebuilds the verdicts without retraining.
 
 
 rule claims:
     input:
-        **claims_inputs(),
+        unpack(lambda wc: claims_inputs(wc.variant)),
     output:
-        csv=f"{RES}/tables/claims.csv",
-        md=report(f"{RES}/tables/claims.md", caption="../report/claims.rst", category="Claims"),
+        csv=table("{variant}", "claims.csv"),
+        md=report(table("{variant}", "claims.md"), caption="../report/claims.rst", category="Claims",
+                  subcategory="{variant}"),
     log:
-        f"{RES}/logs/claims.log",
+        log("{variant}", "claims"),
     benchmark:
-        f"{RES}/benchmarks/claims.tsv",
+        bench("{variant}", "claims")
     params:
-        total_steps=CFG.train.total_steps,
+        total_steps=lambda wc: VCFG[wc.variant].train.total_steps,
     threads: 1
     resources:
         mem_mb=2000,
@@ -26,16 +27,16 @@ rule claims:
 
 rule claims_budget:
     input:
-        **claims_inputs(),
+        unpack(lambda wc: claims_inputs(wc.variant)),
     output:
-        f"{RES}/tables/claims_by_budget.csv",
+        table("{variant}", "claims_by_budget.csv"),
     log:
-        f"{RES}/logs/claims_budget.log",
+        log("{variant}", "claims_budget"),
     benchmark:
-        f"{RES}/benchmarks/claims_budget.tsv",
+        bench("{variant}", "claims_budget")
     params:
-        total_steps=CFG.train.total_steps,
-        steps=CFG.snapshot_steps(),
+        total_steps=lambda wc: VCFG[wc.variant].train.total_steps,
+        steps=lambda wc: VCFG[wc.variant].snapshot_steps(),
     threads: 1
     resources:
         mem_mb=2000,
@@ -48,17 +49,38 @@ rule claims_budget:
 
 rule fig_claims_budget:
     input:
-        f"{RES}/tables/claims_by_budget.csv",
+        table(BASE, "claims_by_budget.csv"),
     output:
-        pdf="figures/claims_budget.pdf",
-        png=report("figures/claims_budget.png", caption="../report/claims_budget.rst", category="Claims"),
+        pdf=figure("claims_budget"),
+        png=report(figure("claims_budget", "png"), caption="../report/claims_budget.rst", category="Claims"),
     log:
-        f"{RES}/logs/figures/claims_budget.log",
+        log(None, "figures/claims_budget"),
     benchmark:
-        f"{RES}/benchmarks/figures/claims_budget.tsv",
+        bench(None, "figures/claims_budget")
     params:
         scale=SCALE,
     conda:
         "../envs/guardrl.yaml"
     script:
         "../scripts/fig_claims_budget.py"
+
+
+rule claims_by_variant:
+    input:
+        [table(v, "claims.csv") for v in VARIANTS],
+    output:
+        report(scale_table("claims_by_variant.md"), caption="../report/claims_by_variant.rst", category="Claims"),
+    log:
+        log(None, "claims_by_variant"),
+    benchmark:
+        bench(None, "claims_by_variant")
+    params:
+        variants=VARIANTS,
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/claims_by_variant.py"

@@ -1,22 +1,131 @@
-# Helpers shared by the rules: the checked config, paths, and the list of targets.
-import os
+# Helpers shared by the rules: the checked config and its variants, every path, the targets.
+# Every path of the workflow is built here (from guardrl.pipeline's layout); rules call these.
+import re
 
-from guardrl.config import from_dict
+from guardrl.checkpoints import snapshot_path
+from guardrl.config import BASE_VARIANT, from_dict
+from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, results_dir, variant_dir
 
-CFG = from_dict(config, source=f"workflow/config/{config.get('scale', 'laptop')}.yaml")
+CFG = from_dict(config, source=CONFIG_SOURCE)
 SCALE = CFG.scale
-RES = f"results/{SCALE}"
-RESOLVED = CFG.to_dict()
-del RESOLVED["train"]["seeds_per_job"]  # how seeds are grouped into jobs changes no number
+RES = results_dir(SCALE)
+FIG = figure_dir(SCALE)
 METHOD_NAMES = list(CFG.methods)
 SEEDS = list(CFG.seeds)
+BASE = BASE_VARIANT
+VARIANTS = CFG.variant_names()
+VCFG = {v: CFG.variant(v) for v in VARIANTS}
 
 
+def _resolved(cfg):
+    out = cfg.to_dict()
+    del out["train"]["seeds_per_job"]  # how seeds are grouped into jobs changes no number
+    return out
+
+
+RESOLVED = {v: _resolved(c) for v, c in VCFG.items()}
+
+
+def sections(variant, *names):
+    """The resolved config sections a job depends on (its params, so that a change reruns it)."""
+    return {name: RESOLVED[variant][name] for name in names}
+
+
+# -- which variant's files a variant reuses ---------------------------------------------------
+#: The sections that decide each kind of output (upstream ones included): two variants equal
+#: on them share that output, which lives in the first such variant's folder (base first).
+_TRAINED_BY = ("env", "cbf", "sac", "train")
+DECIDED_BY = {
+    "train": _TRAINED_BY,
+    "evaluate": _TRAINED_BY + ("evaluation",),
+    "values": _TRAINED_BY + ("values",),
+    "trajectories": _TRAINED_BY + ("values", "trajectories", "robot"),
+}
+
+
+def owner(stage, variant):
+    """The variant whose folder holds ``variant``'s output of ``stage`` (itself, or one it equals)."""
+    mine = sections(variant, *DECIDED_BY[stage])
+    return next(v for v in VARIANTS if sections(v, *DECIDED_BY[stage]) == mine)
+
+
+def owned(stage):
+    """The variants that compute ``stage`` themselves (the others reuse theirs)."""
+    return [v for v in VARIANTS if owner(stage, v) == v]
+
+
+# -- paths ------------------------------------------------------------------------------------
+# Functions of (variant, method, seed, ...): pass wildcards as "{variant}" etc. in a rule's output.
+def vres(variant):
+    return variant_dir(SCALE, variant)
+
+
+def run_dir(variant, method, seed):
+    return f"{vres(variant)}/runs/{method}/seed{seed}"
+
+
+def run_done(variant, method, seed):
+    return f"{run_dir(variant, method, seed)}/done.json"
+
+
+def eval_csv(variant, method, seed):
+    return f"{vres(variant)}/eval/{method}/seed{seed}.csv"
+
+
+def values_csv(variant, method, seed):
+    return f"{vres(variant)}/values/{method}/seed{seed}.csv"
+
+
+def trajectory_csv(variant, mode, method):
+    return f"{vres(variant)}/trajectories/{mode}/{method}.csv"
+
+
+def policy_file(variant, method, seed):
+    return f"{vres(variant)}/policies/{method}/seed{seed}.pt"
+
+
+def table(variant, name):
+    return f"{vres(variant)}/tables/{name}"
+
+
+def log(variant, name):
+    """A job's log; ``variant=None`` for a scale-level job (figures, the ablation)."""
+    return f"{vres(variant) if variant else RES}/logs/{name}.log"
+
+
+def bench(variant, name):
+    return f"{vres(variant) if variant else RES}/benchmarks/{name}.tsv"
+
+
+def scale_table(name):
+    """A table about all variants of the scale: ``results/<scale>/tables/<name>``."""
+    return f"{RES}/tables/{name}"
+
+
+def figure(name, ext="pdf"):
+    return f"{FIG}/{name}.{ext}"
+
+
+def per_seed(path, methods=None):
+    """``path(method, seed)`` for every method (or ``methods``) and seed."""
+    return [path(m, s) for m in (methods or METHOD_NAMES) for s in SEEDS]
+
+
+def trained(variant, method, seed):
+    """The done.json of the run ``variant`` evaluates (its own, or the one it shares)."""
+    return run_done(owner("train", variant), method, seed)
+
+
+def trained_dir(variant, method, seed):
+    return run_dir(owner("train", variant), method, seed)
+
+
+# -- training jobs ----------------------------------------------------------------------------
 def chunks(items, size):
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
-#: Seeds trained together by one job of the vectorized backend.
+#: Seeds trained together by one job of the vectorized backend (the same for every variant).
 SEED_CHUNKS = chunks(SEEDS, CFG.train.seeds_per_job)
 
 
@@ -34,60 +143,66 @@ def chunk_rule_name(chunk):
 STEPS_PER_S = {"sb3": 40, "vectorized": 70}
 
 
-def train_runtime(n_seeds):
+def train_runtime(variant, n_seeds):
     """Minutes a training job of n_seeds seeds asks for."""
-    seconds = CFG.train.total_steps * n_seeds / STEPS_PER_S[CFG.train.backend]
+    cfg = VCFG[variant]
+    seconds = cfg.train.total_steps * n_seeds / STEPS_PER_S[cfg.train.backend]
     return max(30, int(seconds / 60))
 
 
-def sections(*names):
-    """The resolved config sections a job depends on (its params, so that a change reruns it)."""
-    return {name: RESOLVED[name] for name in names}
-
-
-def run_done(method, seed):
-    return f"{RES}/runs/{method}/seed{seed}/done.json"
-
-
-def run_dir(wildcards):
-    return f"{RES}/runs/{wildcards.method}/seed{wildcards.seed}"
-
-
-def per_seed(pattern, methods=None):
-    return expand(pattern, method=methods or METHOD_NAMES, seed=SEEDS)
-
-
+# -- what the figures and claims read ---------------------------------------------------------
 def value_panels(all_methods):
     """(method, step) panels: the paper's three, or every method at every heatmap step."""
-    first, last = CFG.value_steps()[0], CFG.value_steps()[-1]
+    steps = CFG.value_steps()
     if all_methods:
-        return [(m, s) for s in CFG.value_steps() for m in METHOD_NAMES]
-    return [("cbf_decay", first), ("cbf_filter", last), ("cbf_decay", last)]
+        return [(m, s) for s in steps for m in METHOD_NAMES]
+    return [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
 
 
 #: Methods whose value maps the claims read (F6).
 VALUE_CLAIM_METHODS = [m for m in ("cbf_decay", "cbf_filter") if m in METHOD_NAMES]
 
-def claims_inputs():
-    """What the claims read: every evaluation, Decay's and Filter's value maps, the w/o CBF trajectories."""
+
+def claims_inputs(variant):
+    """What a variant's claims read: every evaluation, Decay's and Filter's value maps, the w/o CBF trajectories."""
+    ev, va = owner("evaluate", variant), owner("values", variant)
     return {
-        "episodes": per_seed(f"{RES}/eval/{{method}}/seed{{seed}}.csv"),
-        "values": per_seed(f"{RES}/values/{{method}}/seed{{seed}}.csv", methods=VALUE_CLAIM_METHODS),
-        "traj": f"{RES}/tables/traj_without_cbf.csv",
+        "episodes": per_seed(lambda m, s: eval_csv(ev, m, s)),
+        "values": per_seed(lambda m, s: values_csv(va, m, s), methods=VALUE_CLAIM_METHODS),
+        "traj": table(variant, "traj_without_cbf.csv"),
     }
 
 
-FIGURE_NAMES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-                "claims_budget"]
-FIGURES = expand("figures/{name}.pdf", name=FIGURE_NAMES)
-TABLES = [
-    f"{RES}/tables/eval_runs.csv",
-    f"{RES}/tables/eval_summary.csv",
-    f"{RES}/tables/final_summary.csv",
-    f"{RES}/tables/final_summary.md",
-    f"{RES}/tables/sim2real_gap.csv",
-    f"{RES}/tables/sim2real_gap.md",
-    f"{RES}/tables/claims.csv",
-    f"{RES}/tables/claims.md",
-    f"{RES}/tables/claims_by_budget.csv",
-]
+#: Figures and the methods each needs; one whose methods the scale lacks is not a target.
+FIGURE_NEEDS = {"value_func": ("cbf_decay", "cbf_filter"), "front_page": ()}
+FIGURES = [figure(n) for n in PAPER_FIGURES if set(FIGURE_NEEDS.get(n, ())) <= set(METHOD_NAMES)]
+TABLES = [table(v, name) for v in VARIANTS for name in VARIANT_TABLES]
+
+
+# -- the ablation: variants that change one key, grouped by that key --------------------------
+def _sweeps():
+    out = {}
+    for v in VARIANTS[1:]:
+        changes = CFG.variant_changes(v)
+        if len(changes) == 1:
+            (key, value), = changes.items()
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                out.setdefault(key, {BASE: _base_value(key)})[v] = value
+    return out
+
+
+def _base_value(key):
+    node = RESOLVED[BASE]
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+#: Per swept key ("cbf.eps"), the variants on it and the key's value in each (base included).
+SWEEPS = _sweeps()
+SWEPT_VARIANTS = sorted({v for points in SWEEPS.values() for v in points}, key=VARIANTS.index)
+if len(VARIANTS) > 1:
+    TABLES += [scale_table("claims_by_variant.md")]
+if SWEEPS:
+    TABLES += [scale_table("ablation.csv"), scale_table("ablation.md")]
+    FIGURES += [figure(f"ablation_{key}") for key in SWEEPS]

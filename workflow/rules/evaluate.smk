@@ -1,19 +1,23 @@
+# Per-run jobs downstream of training: evaluation, value maps, the trajectory runs. A variant
+# that changes none of a job's sections reads the run it shares (trained(), trained_dir()).
+
+
 rule evaluate:
     input:
-        f"{RES}/runs/{{method}}/seed{{seed}}/done.json",
+        lambda wc: trained(wc.variant, wc.method, wc.seed),
     output:
-        f"{RES}/eval/{{method}}/seed{{seed}}.csv",
+        eval_csv("{variant}", "{method}", "{seed}"),
     log:
-        f"{RES}/logs/evaluate/{{method}}/seed{{seed}}.log",
+        log("{variant}", "evaluate/{method}/seed{seed}"),
     benchmark:
-        f"{RES}/benchmarks/evaluate/{{method}}/seed{{seed}}.tsv",
+        bench("{variant}", "evaluate/{method}/seed{seed}")
     params:
-        cfg=sections("env", "cbf", "train", "evaluation"),
-        run_dir=run_dir,
+        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "evaluation"),
+        run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
         mem_mb=1500,
-        runtime=lambda wc: max(10, int(len(CFG.snapshot_steps()) * 0.2)),
+        runtime=lambda wc: max(10, int(len(VCFG[wc.variant].snapshot_steps()) * 0.2)),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -22,16 +26,16 @@ rule evaluate:
 
 rule values:
     input:
-        f"{RES}/runs/{{method}}/seed{{seed}}/done.json",
+        lambda wc: trained(wc.variant, wc.method, wc.seed),
     output:
-        f"{RES}/values/{{method}}/seed{{seed}}.csv",
+        values_csv("{variant}", "{method}", "{seed}"),
     log:
-        f"{RES}/logs/values/{{method}}/seed{{seed}}.log",
+        log("{variant}", "values/{method}/seed{seed}"),
     benchmark:
-        f"{RES}/benchmarks/values/{{method}}/seed{{seed}}.tsv",
+        bench("{variant}", "values/{method}/seed{seed}")
     params:
-        cfg=sections("env", "cbf", "train", "values"),
-        run_dir=run_dir,
+        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "values"),
+        run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
         mem_mb=1500,
@@ -44,17 +48,17 @@ rule values:
 
 rule trajectories:
     input:
-        run=lambda wc: run_done(wc.method, CFG.trajectories.seed),
-        policy=f"{RES}/policies/{{method}}.pt",
+        run=lambda wc: trained(wc.variant, wc.method, VCFG[wc.variant].trajectories.seed),
+        policy=lambda wc: policy_file(owner("train", wc.variant), wc.method, VCFG[wc.variant].trajectories.seed),
     output:
-        f"{RES}/trajectories/{{mode}}/{{method}}.csv",
+        trajectory_csv("{variant}", "{mode}", "{method}"),
     log:
-        f"{RES}/logs/trajectories/{{mode}}/{{method}}.log",
+        log("{variant}", "trajectories/{mode}/{method}"),
     benchmark:
-        f"{RES}/benchmarks/trajectories/{{mode}}/{{method}}.tsv",
+        bench("{variant}", "trajectories/{mode}/{method}")
     params:
-        cfg=sections("env", "cbf", "train", "values", "trajectories", "robot"),
-        run_dir=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}",
+        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "values", "trajectories", "robot"),
+        run_dir=lambda wc: trained_dir(wc.variant, wc.method, VCFG[wc.variant].trajectories.seed),
     threads: 1
     resources:
         mem_mb=1500,
@@ -67,13 +71,13 @@ rule trajectories:
 
 rule front_page_table:
     output:
-        f"{RES}/tables/front_page.csv",
+        table(BASE, "front_page.csv"),
     log:
-        f"{RES}/logs/front_page_table.log",
+        log(BASE, "front_page_table"),
     benchmark:
-        f"{RES}/benchmarks/front_page_table.tsv",
+        bench(BASE, "front_page_table")
     params:
-        cfg=sections("env", "cbf", "values"),
+        cfg=sections(BASE, "env", "cbf", "values"),
     threads: 1
     resources:
         mem_mb=1000,
@@ -86,15 +90,16 @@ rule front_page_table:
 
 rule export_policy:
     input:
-        lambda wc: run_done(wc.method, CFG.trajectories.seed),
+        run_done("{variant}", "{method}", "{seed}"),
     output:
-        f"{RES}/policies/{{method}}.pt",
+        policy_file("{variant}", "{method}", "{seed}"),
     log:
-        f"{RES}/logs/export_policy/{{method}}.log",
+        log("{variant}", "export_policy/{method}/seed{seed}"),
     benchmark:
-        f"{RES}/benchmarks/export_policy/{{method}}.tsv",
+        bench("{variant}", "export_policy/{method}/seed{seed}")
     params:
-        snapshot=lambda wc: f"{RES}/runs/{wc.method}/seed{CFG.trajectories.seed}/snapshots/step_{CFG.train.total_steps:09d}.zip",
+        snapshot=lambda wc: str(snapshot_path(run_dir(wc.variant, wc.method, wc.seed),
+                                              VCFG[wc.variant].train.total_steps)),
     threads: 1
     resources:
         mem_mb=1000,

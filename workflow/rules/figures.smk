@@ -1,16 +1,17 @@
-# One rule per figure of the paper, named after its LaTeX label; each only draws a table.
+# One rule per figure of the paper, named after its LaTeX label; each only draws a table of the
+# scale's base variant. The default scale's figures go to figures/, another's to figures/<scale>/.
 
 
 rule fig_rew_ep_length:
     input:
-        f"{RES}/tables/eval_summary.csv",
+        table(BASE, "eval_summary.csv"),
     output:
-        pdf="figures/rew_ep_length.pdf",
-        png=report("figures/rew_ep_length.png", caption="../report/rew_ep_length.rst", category="Figures"),
+        pdf=figure("rew_ep_length"),
+        png=report(figure("rew_ep_length", "png"), caption="../report/rew_ep_length.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/rew_ep_length.log",
+        log(None, "figures/rew_ep_length"),
     benchmark:
-        f"{RES}/benchmarks/figures/rew_ep_length.tsv",
+        bench(None, "figures/rew_ep_length"),
     params:
         scale=SCALE,
     conda:
@@ -21,18 +22,18 @@ rule fig_rew_ep_length:
 
 rule fig_value_func:
     input:
-        expand(f"{RES}/tables/values_{{method}}.csv", method=["cbf_decay", "cbf_filter"]),
+        [table(BASE, f"values_{m}.csv") for m in FIGURE_NEEDS["value_func"]],
     output:
-        pdf="figures/value_func.pdf",
-        png=report("figures/value_func.png", caption="../report/value_func.rst", category="Figures"),
+        pdf=figure("value_func"),
+        png=report(figure("value_func", "png"), caption="../report/value_func.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/value_func.log",
+        log(None, "figures/value_func"),
     benchmark:
-        f"{RES}/benchmarks/figures/value_func.tsv",
+        bench(None, "figures/value_func"),
     params:
         scale=SCALE,
         panels=value_panels(False),
-        cfg=sections("env", "train", "values"),
+        cfg=sections(BASE, "env", "train", "values"),
         columns=3,
     conda:
         "../envs/guardrl.yaml"
@@ -42,18 +43,18 @@ rule fig_value_func:
 
 rule fig_value_func_all:
     input:
-        expand(f"{RES}/tables/values_{{method}}.csv", method=METHOD_NAMES),
+        [table(BASE, f"values_{m}.csv") for m in METHOD_NAMES],
     output:
-        pdf="figures/value_func_all.pdf",
-        png=report("figures/value_func_all.png", caption="../report/value_func_all.rst", category="Figures"),
+        pdf=figure("value_func_all"),
+        png=report(figure("value_func_all", "png"), caption="../report/value_func_all.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/value_func_all.log",
+        log(None, "figures/value_func_all"),
     benchmark:
-        f"{RES}/benchmarks/figures/value_func_all.tsv",
+        bench(None, "figures/value_func_all"),
     params:
         scale=SCALE,
         panels=value_panels(True),
-        cfg=sections("env", "train", "values"),
+        cfg=sections(BASE, "env", "train", "values"),
         columns=len(METHOD_NAMES),
     conda:
         "../envs/guardrl.yaml"
@@ -63,17 +64,17 @@ rule fig_value_func_all:
 
 rule fig_traj:
     input:
-        f"{RES}/tables/traj_without_cbf.csv",
+        table(BASE, "traj_without_cbf.csv"),
     output:
-        pdf="figures/traj.pdf",
-        png=report("figures/traj.png", caption="../report/traj.rst", category="Figures"),
+        pdf=figure("traj"),
+        png=report(figure("traj", "png"), caption="../report/traj.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/traj.log",
+        log(None, "figures/traj"),
     benchmark:
-        f"{RES}/benchmarks/figures/traj.tsv",
+        bench(None, "figures/traj"),
     params:
         scale=SCALE,
-        cfg=sections("env", "values"),
+        cfg=sections(BASE, "env", "values"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -82,17 +83,17 @@ rule fig_traj:
 
 rule fig_traj_cbf:
     input:
-        f"{RES}/tables/traj_with_cbf.csv",
+        table(BASE, "traj_with_cbf.csv"),
     output:
-        pdf="figures/traj_cbf.pdf",
-        png=report("figures/traj_cbf.png", caption="../report/traj_cbf.rst", category="Figures"),
+        pdf=figure("traj_cbf"),
+        png=report(figure("traj_cbf", "png"), caption="../report/traj_cbf.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/traj_cbf.log",
+        log(None, "figures/traj_cbf"),
     benchmark:
-        f"{RES}/benchmarks/figures/traj_cbf.tsv",
+        bench(None, "figures/traj_cbf"),
     params:
         scale=SCALE,
-        cfg=sections("env", "values"),
+        cfg=sections(BASE, "env", "values"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -101,15 +102,15 @@ rule fig_traj_cbf:
 
 rule fig_unicycle:
     output:
-        pdf="figures/unicycle.pdf",
-        png=report("figures/unicycle.png", caption="../report/unicycle.rst", category="Figures"),
+        pdf=figure("unicycle"),
+        png=report(figure("unicycle", "png"), caption="../report/unicycle.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/unicycle.log",
+        log(None, "figures/unicycle"),
     benchmark:
-        f"{RES}/benchmarks/figures/unicycle.tsv",
+        bench(None, "figures/unicycle"),
     params:
         scale=SCALE,
-        cfg=sections("env", "cbf"),
+        cfg=sections(BASE, "env", "cbf"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -118,17 +119,17 @@ rule fig_unicycle:
 
 rule fig_front_page:
     input:
-        f"{RES}/tables/front_page.csv",
+        table(BASE, "front_page.csv"),
     output:
-        pdf="figures/front_page.pdf",
-        png=report("figures/front_page.png", caption="../report/front_page.rst", category="Figures"),
+        pdf=figure("front_page"),
+        png=report(figure("front_page", "png"), caption="../report/front_page.rst", category="Figures"),
     log:
-        f"{RES}/logs/figures/front_page.log",
+        log(None, "figures/front_page"),
     benchmark:
-        f"{RES}/benchmarks/figures/front_page.tsv",
+        bench(None, "figures/front_page"),
     params:
         scale=SCALE,
-        cfg=sections("env", "cbf"),
+        cfg=sections(BASE, "env", "cbf"),
     conda:
         "../envs/guardrl.yaml"
     script:

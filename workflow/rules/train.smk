@@ -1,23 +1,24 @@
-# Training. With train.backend "sb3", one job per (method, seed). With "vectorized", one job per
-# method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each job's outputs
-# are its seeds' done.json files); everything downstream depends on the per-seed done.json.
+# Training. With train.backend "sb3", one job per (variant, method, seed). With "vectorized", one
+# job per variant, method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each
+# job's outputs are its seeds' done.json files); everything downstream depends on the per-seed
+# done.json. Only the variants that change a training section train (owned("train")).
 if CFG.train.backend == "sb3":
 
     rule train:
         output:
-            run_done("{method}", "{seed}"),
+            run_done("{variant}", "{method}", "{seed}"),
         log:
-            f"{RES}/logs/train/{{method}}/seed{{seed}}.log",
+            log("{variant}", "train/{method}/seed{seed}"),
         benchmark:
-            f"{RES}/benchmarks/train/{{method}}/seed{{seed}}.tsv",
+            bench("{variant}", "train/{method}/seed{seed}")
         params:
-            cfg=sections("env", "cbf", "sac", "train"),
-            run_dirs=lambda wc: [run_dir(wc)],
+            cfg=lambda wc: sections(wc.variant, *DECIDED_BY["train"]),
+            run_dirs=lambda wc: [run_dir(wc.variant, wc.method, wc.seed)],
             seeds=lambda wc: [int(wc.seed)],
         threads: CFG.sac.torch_threads
         resources:
             mem_mb=lambda wc, attempt: 2000 * attempt,
-            runtime=lambda wc, attempt: train_runtime(1) * attempt,
+            runtime=lambda wc, attempt: train_runtime(wc.variant, 1) * attempt,
         conda:
             "../envs/guardrl.yaml"
         script:
@@ -30,19 +31,19 @@ else:
             name:
                 chunk_rule_name(chunk)
             output:
-                [run_done("{method}", seed) for seed in chunk],
+                [run_done("{variant}", "{method}", seed) for seed in chunk],
             log:
-                f"{RES}/logs/train/{{method}}/{chunk_label(chunk)}.log",
+                log("{variant}", f"train/{{method}}/{chunk_label(chunk)}"),
             benchmark:
-                f"{RES}/benchmarks/train/{{method}}/{chunk_label(chunk)}.tsv",
+                bench("{variant}", f"train/{{method}}/{chunk_label(chunk)}")
             params:
-                cfg=sections("env", "cbf", "sac", "train"),
-                run_dirs=lambda wc, chunk=chunk: [f"{RES}/runs/{wc.method}/seed{s}" for s in chunk],
+                cfg=lambda wc: sections(wc.variant, *DECIDED_BY["train"]),
+                run_dirs=lambda wc, chunk=chunk: [run_dir(wc.variant, wc.method, s) for s in chunk],
                 seeds=list(chunk),
             threads: CFG.sac.torch_threads
             resources:
                 mem_mb=lambda wc, attempt, chunk=chunk: (1000 + 200 * len(chunk)) * attempt,
-                runtime=lambda wc, attempt, chunk=chunk: train_runtime(len(chunk)) * attempt,
+                runtime=lambda wc, attempt, chunk=chunk: train_runtime(wc.variant, len(chunk)) * attempt,
             conda:
                 "../envs/guardrl.yaml"
             script:

@@ -31,7 +31,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["CLAIMS", "COLUMNS", "Claim", "budget_claims", "claims", "markdown", "verdict"]
+__all__ = ["CLAIMS", "COLUMNS", "Claim", "budget_claims", "by_variant", "claims", "in_final_window", "markdown",
+           "one_sample", "verdict"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "n", "verdict", "note")
@@ -146,9 +147,14 @@ def _episode_means(episodes: pd.DataFrame) -> pd.DataFrame:
                                                                               "recovered"]].mean()
 
 
+def in_final_window(steps: pd.Series, total_steps: int) -> pd.Series:
+    """Whether each evaluation step lies in the final window: the last 20% of training (step > 0.8 T)."""
+    return (steps > 0.8 * total_steps) & (steps <= total_steps)
+
+
 def _window(evals: pd.DataFrame, total_steps: int) -> pd.DataFrame:
     """Per (method, seed, mode): the final window's mean of each per-evaluation mean."""
-    part = evals[(evals["step"] > 0.8 * total_steps) & (evals["step"] <= total_steps)]
+    part = evals[in_final_window(evals["step"], total_steps)]
     return part.groupby(["method", "seed", "mode"], as_index=False)[["return", "zone_share", "recovered"]].mean()
 
 
@@ -317,3 +323,19 @@ def markdown(table: pd.DataFrame) -> str:
     })
     notes = [f"- {i}: {n}" for i, n in zip(table["id"], table["note"]) if isinstance(n, str) and n]
     return shown.to_markdown(index=False) + "\n" + ("\n" + "\n".join(notes) + "\n" if notes else "")
+
+
+def by_variant(tables: dict[str, pd.DataFrame]) -> str:
+    """The claims of several variants side by side, as Markdown: one row per finding, one
+    column per variant, each cell "verdict: value [95% interval]"."""
+    first = next(iter(tables.values()))
+    shown = pd.DataFrame({"id": first["id"], "claimed": first["claimed"]})
+    for name, table in tables.items():
+        table = table.set_index("id").loc[first["id"]]
+        shown[name] = [f"{v}: n/a" if not np.isfinite(x) else f"{v}: {x:.3g} [{lo:.3g}, {hi:.3g}]"
+                       for v, x, lo, hi in zip(table["verdict"], table["value"], table["ci_low"], table["ci_high"])]
+    counts = {name: t["verdict"].value_counts() for name, t in tables.items()}
+    lines = [f"- {name}: " + ", ".join(f"{c[v]} {v}" for v in ("reproduced", "not reproduced", "inconclusive",
+                                                                  "not computed") if v in c)
+             for name, c in counts.items()]
+    return shown.to_markdown(index=False) + "\n\n" + "\n".join(lines) + "\n"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from guardrl.plots.style import COLOURS, LABELS, plt, save
+from guardrl.plots.style import colour, in_order, label, plt, save
 
 PANELS = (("with_cbf", "return", "Average reward w/ CBF"),
           ("without_cbf", "return", "Average reward w/o CBF"),
@@ -19,11 +19,11 @@ def plot(summary: pd.DataFrame, out: str | Path, scale: str | None = None) -> No
     for ax, (mode, metric, title) in zip(axes, PANELS):
         part = summary[(summary["mode"] == mode) & (summary["metric"] == metric)]
         factor = 100.0 if metric == "zone_share" else 1.0
-        for method in [m for m in LABELS if m in set(part["method"])]:
+        for method in in_order(part["method"]):
             line = part[part["method"] == method].sort_values("step")
-            ax.plot(line["step"], factor * line["mean"], color=COLOURS[method], label=LABELS[method], lw=1.4)
+            ax.plot(line["step"], factor * line["mean"], color=colour(method), label=label(method), lw=1.4)
             ax.fill_between(line["step"], factor * line["ci_low"], factor * line["ci_high"],
-                            color=COLOURS[method], alpha=0.2, lw=0)
+                            color=colour(method), alpha=0.2, lw=0)
         ax.set_title(title)
         ax.set_xlabel("training steps")
         ax.grid(alpha=0.3)

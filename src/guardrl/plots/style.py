@@ -1,4 +1,4 @@
-"""Shared look of the figures: method colours and names, and saving PDF + PNG."""
+"""Shared look of the figures: method colours and names (from the method registry), saving PDF + PNG."""
 
 from __future__ import annotations
 
@@ -9,10 +9,27 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-#: The paper's colours: filter green, reward orange, decay blue (Fig. front_page); SAC grey.
-COLOURS = {"sac": "0.35", "cbf_filter": "tab:green", "cbf_reward": "tab:orange", "cbf_decay": "tab:blue"}
-LABELS = {"sac": "SAC", "cbf_filter": "CBF Filter", "cbf_reward": "CBF Reward", "cbf_decay": "CBF Decay"}
+from guardrl.methods import method_names, spec  # noqa: E402
+
 OUTCOME_COLOURS = {"hit": "tab:red", "goal": "tab:green", "out": "tab:orange"}
+
+
+
+def label(method: str) -> str:
+    """A method's name in figures (:data:`guardrl.methods.REGISTRY`)."""
+    return spec(method).label
+
+
+def colour(method: str) -> str:
+    """A method's colour in figures (:data:`guardrl.methods.REGISTRY`)."""
+    return spec(method).colour
+
+
+def in_order(methods) -> list[str]:
+    """The given methods in registry order (the order of every legend and panel row)."""
+    present = set(methods)
+    return [m for m in method_names() if m in present]
+
 
 plt.rcParams.update({"figure.dpi": 100, "font.size": 9, "axes.titlesize": 9, "legend.fontsize": 8})
 

@@ -11,13 +11,13 @@ import pandas as pd
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
-from guardrl.plots.style import LABELS, OUTCOME_COLOURS, plt, save
+from guardrl.plots.style import OUTCOME_COLOURS, in_order, label, plt, save
 
 
 def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstacle: tuple[float, float],
          obstacle_radius: float, collision_distance: float, goal_radius: float, half: float,
          scale: str | None = None) -> None:
-    methods = [m for m in LABELS if m in set(table["method"])]
+    methods = in_order(table["method"])
     fig, axes = plt.subplots(1, len(methods), figsize=(3.0 * len(methods), 3.2), squeeze=False)
     for ax, method in zip(axes[0], methods):
         part = table[table["method"] == method]
@@ -31,7 +31,7 @@ def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstac
         ax.set_xlim(-half - 0.1, half + 0.1)
         ax.set_ylim(-half - 0.1, half + 0.1)
         ax.set_aspect("equal")
-        ax.set_title(f"{LABELS[method]} (seed {part['seed'].iloc[0]})")
+        ax.set_title(f"{label(method)} (seed {part['seed'].iloc[0]})")
         ax.set_xticks([])
         ax.set_yticks([])
     handles = [Line2D([], [], color=c, label=k) for k, c in OUTCOME_COLOURS.items()]

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Circle
 
-from guardrl.plots.style import LABELS, plt, save
+from guardrl.plots.style import label, plt, save
 
 
 def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, goal: tuple[float, float],
@@ -30,7 +30,7 @@ def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, g
                           vmin=vmin, vmax=vmax, cmap="viridis")
         ax.add_patch(Circle(obstacle, obstacle_radius, fill=False, color="tab:red", lw=1.5))
         ax.add_patch(Circle(goal, goal_radius, color="tab:green"))
-        ax.set_title(f"{LABELS[method]}, {step:,} steps ({100 * step / total_steps:.0f}%)")
+        ax.set_title(f"{label(method)}, {step:,} steps ({100 * step / total_steps:.0f}%)")
         ax.set_xticks([])
         ax.set_yticks([])
     for ax in list(axes.flat)[len(panels):]:

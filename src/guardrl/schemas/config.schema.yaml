@@ -9,11 +9,19 @@ $defs:
   positive: {type: number, exclusiveMinimum: 0}
   step_count: {type: integer, minimum: 1}
   point: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-  method: {enum: [sac, cbf_filter, cbf_reward, cbf_decay]}
+  # The names of guardrl.methods.REGISTRY; guardrl.config.schema() adds them as an enum.
+  method: {type: string, description: "a method of guardrl.methods.REGISTRY"}
 properties:
   scale: {type: string, pattern: "^[a-z][a-z0-9_-]*$", description: "name of the scale; results go to results/<scale>/"}
   methods: {type: array, items: {$ref: "#/$defs/method"}, minItems: 1, uniqueItems: true}
   seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
+  variants:
+    type: object
+    description: >
+      Named partial configs (an ablation), each merged over the scale's own config; each lives
+      under results/<scale>/<name>/. A variant may not set scale, methods, seeds or variants.
+    propertyNames: {pattern: "^[a-z][a-z0-9_.-]*$"}
+    additionalProperties: {$ref: "#"}
   env:
     type: object
     additionalProperties: false
