@@ -1,32 +1,31 @@
-"""CI: every figure of the DAG exists as a valid, non-empty PDF (with its PNG), every table as a non-empty CSV."""
+"""CI: every paper figure of a scale exists as a valid, non-empty PDF (with its PNG), every base table as a non-empty file."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-FIGURES = ["rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-           "claims_budget"]
-TABLES = ["eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv", "sim2real_gap.md",
-          "claims.csv", "claims.md", "claims_by_budget.csv"]
+from guardrl.config import BASE_VARIANT
+from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, variant_dir
 
 
 def main(scale: str) -> int:
     bad = []
-    for name in FIGURES:
-        pdf, png = Path("figures") / f"{name}.pdf", Path("figures") / f"{name}.png"
+    for name in PAPER_FIGURES:
+        pdf = Path(figure_dir(scale)) / f"{name}.pdf"
+        png = pdf.with_suffix(".png")
         data = pdf.read_bytes() if pdf.exists() else b""
         if not (data.startswith(b"%PDF-") and b"%%EOF" in data[-1024:] and len(data) > 2000):
             bad.append(f"{pdf}: missing or not a valid PDF ({len(data)} bytes)")
         if not (png.exists() and png.read_bytes().startswith(b"\x89PNG")):
             bad.append(f"{png}: missing or not a PNG")
-    for table in TABLES:
-        path = Path("results") / scale / "tables" / table
+    for table in VARIANT_TABLES:
+        path = Path(variant_dir(scale, BASE_VARIANT)) / "tables" / table
         if not path.exists() or path.stat().st_size < 100:
             bad.append(f"{path}: missing or empty")
     for line in bad:
         print("FAIL", line)
-    print(f"checked {len(FIGURES)} figures and {len(TABLES)} tables of scale {scale!r}: {len(bad)} problems")
+    print(f"checked {len(PAPER_FIGURES)} figures and {len(VARIANT_TABLES)} tables of scale {scale!r}: {len(bad)} problems")
     return 1 if bad else 0
 
 

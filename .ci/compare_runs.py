@@ -2,8 +2,8 @@
 
     python .ci/compare_runs.py REFERENCE_DIR SCALE
 
-REFERENCE_DIR holds copies of ``results/<SCALE>/{tables,eval,values,trajectories}`` and
-``figures/`` from a first run; the current ones must be byte-identical (same config and seeds,
+REFERENCE_DIR holds copies of ``results/<SCALE>/base/{tables,eval,values,trajectories}`` and
+of the scale's figure folder from a first run; the current ones must be byte-identical (same config and seeds,
 same numbers; the figures carry no creation date).
 """
 
@@ -12,6 +12,9 @@ from __future__ import annotations
 import filecmp
 import sys
 from pathlib import Path
+
+from guardrl.config import BASE_VARIANT
+from guardrl.pipeline import figure_dir, variant_dir
 
 FOLDERS = ("tables", "eval", "values", "trajectories")
 
@@ -23,7 +26,8 @@ def files(root: Path, figures: bool = False) -> set[Path]:
 
 def main(reference: str, scale: str) -> int:
     ref = Path(reference)
-    pairs = [(ref / "figures", Path("figures"))] + [(ref / f, Path("results") / scale / f) for f in FOLDERS]
+    pairs = [(ref / "figures", Path(figure_dir(scale)))] + [(ref / f, Path(variant_dir(scale, BASE_VARIANT)) / f)
+                                                             for f in FOLDERS]
     problems, compared = [], 0
     for a, b in pairs:
         fa, fb = files(a, a.name == "figures"), files(b, b.name == "figures")

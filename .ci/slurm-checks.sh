@@ -7,7 +7,7 @@ local_flags=(--slurm-no-account --slurm-status-command squeue --slurm-init-secon
              --seconds-between-status-checks 2)
 
 echo "== smoke through SLURM"
-rm -rf results/smoke figures/*.pdf figures/*.png .snakemake/slurm_logs
+rm -rf results/smoke figures/smoke .snakemake/slurm_logs
 .venv/bin/snakemake --profile workflow/profiles/slurm "${local_flags[@]}" --config scale=smoke
 .venv/bin/python .ci/check_figures.py smoke
 .venv/bin/python .ci/compare_runs.py "$REF" smoke

@@ -12,6 +12,25 @@ import pytest
 from guardrl.cbf import CBFParams, barrier_gradient, shifted_point
 
 
+#: A run of a thousand steps with tiny networks: seconds to train, with snapshots and checkpoints.
+TINY = {
+    "env": {"max_steps": 150},
+    "sac": {"net_arch": [16, 16], "learning_starts": 50, "batch_size": 32, "buffer_size": 5000},
+    "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 200},
+    "evaluation": {"episodes": 3},
+    "values": {"grid": 6, "fractions": [0.2, 1.0]},
+}
+
+
+def tiny(backend: str = "sb3", **sections) -> dict:
+    """:data:`TINY` on ``backend``, with some sections' keys replaced."""
+    out = {k: dict(v) for k, v in TINY.items()}
+    out["train"]["backend"] = backend
+    for name, values in sections.items():
+        out[name] = {**out.get(name, {}), **values}
+    return out
+
+
 def random_states(n: int, seed: int, params: CBFParams = CBFParams()) -> dict[str, np.ndarray]:
     """``n`` states: a third anywhere near the obstacle, a third exactly on h = 0, a third deep inside."""
     rng = np.random.default_rng(seed)

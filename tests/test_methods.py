@@ -98,3 +98,32 @@ def test_wrapper_state_round_trip():
     env.set_state(state)
     b = [env.step(np.array([0.1], dtype=np.float32))[4]["beta"] for _ in range(3)]
     assert a == b and env.steps_done == 10
+
+
+def test_a_fifth_method_is_one_registry_entry(monkeypatch, tmp_path):
+    """Registering a method makes it a config value, a CLI choice, a labelled curve, a wrapper."""
+    import pandas as pd
+
+    from guardrl.cli import build_parser
+    from guardrl.config import ConfigError, from_dict, schema
+    from guardrl.methods import REGISTRY, MethodSpec, method_names
+    from guardrl.plots import rew_ep_length
+    from guardrl.plots.style import colour, in_order, label
+
+    with pytest.raises(ConfigError, match="cbf_half"):
+        from_dict({"methods": ["cbf_half"]})
+    monkeypatch.setitem(REGISTRY, "cbf_half", MethodSpec("cbf_half", "CBF Half", "tab:purple", weight=0.5))
+    assert method_names()[-1] == "cbf_half" and "cbf_half" in schema()["$defs"]["method"]["enum"]
+    assert from_dict({"methods": ["sac", "cbf_half"]}).methods == ("sac", "cbf_half")
+    assert from_dict({}).methods == method_names()
+    assert build_parser().parse_args(["train", "--method", "cbf_half", "--seed", "0", "--out", "x"]).method == "cbf_half"
+    assert (label("cbf_half"), colour("cbf_half")) == ("CBF Half", "tab:purple")
+    assert in_order(["cbf_half", "sac"]) == ["sac", "cbf_half"]
+    _, info, _ = one_step("cbf_half", IN_ZONE)
+    v_cbf, _ = qp_action()
+    assert info["v"] == pytest.approx(0.5 * v_cbf + 0.5 * 0.2, abs=1e-6)
+    summary = pd.DataFrame([{"method": m, "step": s, "mode": mode, "metric": metric, "mean": 1.0, "ci_low": 0.5,
+                             "ci_high": 1.5} for m in ("sac", "cbf_half") for s in (1, 2)
+                            for mode in ("with_cbf", "without_cbf") for metric in ("return", "zone_share")])
+    rew_ep_length.plot(summary, tmp_path / "f.pdf")
+    assert (tmp_path / "f.pdf").stat().st_size > 2000

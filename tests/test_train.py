@@ -18,15 +18,9 @@ from guardrl.evaluate import COLUMNS, evaluate_run
 from guardrl.train import make_training_env, train
 from guardrl.values import grid_states, run_values
 
-from conftest import kill_at_first_checkpoint
+from conftest import kill_at_first_checkpoint, tiny
 
-TINY = {
-    "env": {"max_steps": 150},
-    "sac": {"net_arch": [16, 16], "learning_starts": 50, "batch_size": 32, "buffer_size": 5000},
-    "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 200},
-    "evaluation": {"episodes": 3},
-    "values": {"grid": 6, "fractions": [0.2, 1.0]},
-}
+TINY = tiny("sb3")
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +42,7 @@ def reference_run(cfg, tmp_path_factory):
 
 
 def weights(path: Path) -> dict[str, torch.Tensor]:
-    return torch.load(path, weights_only=False)["state_dict"]
+    return torch.load(path, weights_only=True)["state_dict"]
 
 
 def assert_same_snapshots(a: Path, b: Path, steps: list[int]) -> None:
@@ -116,12 +110,12 @@ def test_sb3_training_log(reference_run, cfg):
 
 def test_restart_with_another_config_is_refused(reference_run, cfg):
     changed = from_dict({**TINY, "cbf": {"gamma": 2.0}})
-    before = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file()}
+    before = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file() and p.name != ".lock"}
     with pytest.raises(RunConfigMismatch, match="cbf.gamma"):
         train(changed, "cbf_decay", 3, reference_run, progress=False)
     with pytest.raises(RunConfigMismatch, match="method"):
         train(cfg, "sac", 3, reference_run, progress=False)
-    after = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file()}
+    after = {p: p.stat().st_mtime_ns for p in reference_run.rglob("*") if p.is_file() and p.name != ".lock"}
     assert before == after
 
 

@@ -18,7 +18,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from conftest import kill_at_first_checkpoint
+from conftest import kill_at_first_checkpoint, tiny
 from guardrl.backends.common import TRAIN_LOG_COLUMNS
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
 from guardrl.checkpoints import latest_checkpoint, snapshot_path
@@ -143,17 +143,11 @@ def test_batched_env_and_guard_follow_the_gym_wrapper(method):
 
 # -- the vectorised backend's runs: independence of seeds, resume, training log ---------------
 
-TINY = {
-    "env": {"max_steps": 150},
-    "sac": {"net_arch": [16, 16], "learning_starts": 50, "batch_size": 32, "buffer_size": 5000},
-    "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 200, "backend": "vectorized"},
-    "evaluation": {"episodes": 3},
-    "values": {"grid": 6, "fractions": [0.2, 1.0]},
-}
+TINY = tiny("vectorized")
 
 
 def _weights(path):
-    return torch.load(path, weights_only=False)["state_dict"]
+    return torch.load(path, weights_only=True)["state_dict"]
 
 
 def _same_runs(a, b, cfg) -> None:

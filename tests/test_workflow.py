@@ -14,13 +14,14 @@ ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
 
-def dry_run(*targets: str, config: list[str] = (), configfile: Path | None = None) -> tuple[int, str]:
-    cmd = [*SNAKEMAKE, "-n", "--nolock", *targets, "--quiet", "rules"]
+def dry_run(*targets: str, config: list[str] = (), configfile: Path | None = None, quiet: bool = True,
+            env: dict | None = None) -> tuple[int, str]:
+    cmd = [*SNAKEMAKE, "-n", "--nolock", *targets, *(["--quiet", "rules"] if quiet else [])]
     if configfile:
         cmd += ["--configfile", str(configfile)]
     if config:
         cmd += ["--config", *config]
-    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     return res.returncode, res.stdout + res.stderr
 
 
@@ -29,7 +30,7 @@ def job_counts(text: str) -> dict[str, int]:
 
 
 def test_value_func_at_paper_scale_trains_only_what_it_needs():
-    rc, out = dry_run("figures/value_func.pdf", config=["scale=paper"])
+    rc, out = dry_run("figures/paper/value_func.pdf", config=["scale=paper"])
     assert rc == 0, out
     jobs = job_counts(out)
     assert jobs["train"] == 20 and jobs["values"] == 20
@@ -44,14 +45,14 @@ def test_everything_at_paper_scale_trains_forty_runs():
 
 
 def test_reward_figure_needs_training_and_evaluation():
-    rc, out = dry_run("figures/rew_ep_length.pdf", config=["scale=paper"])
+    rc, out = dry_run("figures/paper/rew_ep_length.pdf", config=["scale=paper"])
     assert rc == 0, out
     jobs = job_counts(out)
     assert jobs["train"] == 40 and jobs["evaluate"] == 40 and "values" not in jobs
 
 
 def test_claims_need_evaluations_value_maps_and_trajectories_but_no_figure():
-    rc, out = dry_run("results/paper/tables/claims.md", config=["scale=paper"])
+    rc, out = dry_run("results/paper/base/tables/claims.md", config=["scale=paper"])
     assert rc == 0, out
     jobs = job_counts(out)
     assert jobs["train"] == 40 and jobs["evaluate"] == 40 and jobs["values"] == 20  # F6: Decay and Filter maps
@@ -60,7 +61,7 @@ def test_claims_need_evaluations_value_maps_and_trajectories_but_no_figure():
 
 
 def test_unicycle_figure_trains_nothing():
-    rc, out = dry_run("figures/unicycle.pdf", "--forceall", config=["scale=paper"])
+    rc, out = dry_run("figures/paper/unicycle.pdf", "--forceall", config=["scale=paper"])
     assert rc == 0, out
     assert job_counts(out) == {"fig_unicycle": 1, "total": 1}
 
@@ -68,7 +69,7 @@ def test_unicycle_figure_trains_nothing():
 def test_laptop_is_the_default_scale():
     rc, out = dry_run("--forceall")
     assert rc == 0, out
-    assert "results/laptop/" in subprocess.run([*SNAKEMAKE, "-n", "--nolock", "--forceall"], cwd=ROOT,
+    assert "results/laptop/base/" in subprocess.run([*SNAKEMAKE, "-n", "--nolock", "--forceall"], cwd=ROOT,
                                                capture_output=True, text=True, timeout=300).stdout
     jobs = job_counts(out)
     assert jobs["train_seeds0_9"] == 4 and "train" not in jobs  # vectorized: one job per method
@@ -112,3 +113,90 @@ def test_bad_config_fails_at_parse_time_naming_it(override, named, tmp_path):
     assert rc != 0
     assert named in out
     assert "train" not in job_counts(out)
+
+
+def variant_file(tmp_path: Path, variants: dict) -> Path:
+    path = tmp_path / "variants.yaml"
+    path.write_text(yaml.safe_dump({"variants": variants}))
+    return path
+
+
+def test_a_cbf_variant_trains_only_itself_and_an_evaluation_variant_trains_nothing(tmp_path):
+    rc, out = dry_run("--forceall", config=["scale=smoke"])
+    assert rc == 0, out
+    base = job_counts(out)
+    rc, out = dry_run("--forceall", "--quiet", "all", config=["scale=smoke"], quiet=False,
+                      configfile=variant_file(tmp_path, {"gamma_3": {"cbf": {"gamma": 3.0}},
+                                                         "ep5": {"evaluation": {"episodes": 5}}}))
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["train_seeds0_1"] == 2 * base["train_seeds0_1"]  # base and gamma_3, not ep5
+    assert jobs["evaluate"] == 3 * base["evaluate"]  # ep5 evaluates base's runs again
+    assert jobs["values"] == base["values"] + 4  # gamma_3: its claims maps (Decay, Filter x 2 seeds); ep5 shares
+    trains = re.findall(r"output: (results/smoke/[^/]+)/runs/", out)
+    assert set(trains) == {"results/smoke/base", "results/smoke/gamma_3"}
+    assert "results/smoke/ep5/eval/" in out and "results/smoke/ep5/runs/" not in out
+    assert "figures/smoke/ablation_cbf.gamma.pdf" in out and "results/smoke/tables/claims_by_variant.md" in out
+
+
+@pytest.mark.parametrize("variants, named", [
+    ({"x": {"seeds": [0]}}, "seeds"),
+    ({"x": {"methods": ["sac"]}}, "methods"),
+    ({"x": {"cbf": {"gamma": 1.0}}}, "changes nothing"),
+    ({"x": {"cbf": {"gama": 2.0}}}, "gama"),
+    ({"tables": {"cbf": {"gamma": 2.0}}}, "reserved"),
+])
+def test_bad_variant_fails_at_parse_time_naming_it(variants, named, tmp_path):
+    rc, out = dry_run(config=["scale=smoke"], configfile=variant_file(tmp_path, variants))
+    assert rc != 0 and named in out, out
+    assert "train" not in " ".join(job_counts(out))
+
+
+def test_figures_of_another_scale_live_apart_and_the_default_ones_at_the_top():
+    rc, out = dry_run("--forceall", "all", config=["scale=smoke"], quiet=False)
+    assert rc == 0, out
+    assert "figures/smoke/value_func.pdf" in out and not re.search(r"[ ,]figures/value_func\.pdf", out)
+    rc, out = dry_run("figures/value_func.pdf", "--forceall", quiet=False)
+    assert rc == 0 and "results/laptop/base/runs/cbf_decay/seed9/done.json" in out, out
+
+
+def test_a_fifth_method_is_one_registry_entry(tmp_path):
+    """A method added to the registry alone (here at interpreter start) is a valid scale method
+    that the DAG trains, evaluates and draws like the paper's four."""
+    (tmp_path / "sitecustomize.py").write_text(
+        "from guardrl.methods import REGISTRY, MethodSpec\n"
+        "REGISTRY['cbf_half'] = MethodSpec('cbf_half', 'CBF Half', 'tab:purple', weight=0.5)\n")
+    env = {**__import__("os").environ, "PYTHONPATH": str(tmp_path)}
+    override = tmp_path / "methods.yaml"
+    override.write_text(yaml.safe_dump({"methods": ["sac", "cbf_filter", "cbf_decay", "cbf_half"]}))
+    rc, out = dry_run("--forceall", "all", config=["scale=smoke"], configfile=override, quiet=False, env=env)
+    assert rc == 0, out
+    assert "results/smoke/base/runs/cbf_half/seed1/done.json" in out
+    assert "results/smoke/base/eval/cbf_half/seed0.csv" in out
+    rc, out = dry_run(config=["scale=smoke"], configfile=override)  # without the registry entry
+    assert rc != 0 and "cbf_half" in out
+
+
+def test_a_scale_without_decay_builds_what_its_methods_allow(tmp_path):
+    override = tmp_path / "methods.yaml"
+    override.write_text(yaml.safe_dump({"methods": ["sac"]}))
+    rc, out = dry_run("--forceall", "all", config=["scale=smoke"], configfile=override, quiet=False)
+    assert rc == 0, out
+    assert "figures/smoke/rew_ep_length.pdf" in out and "figures/smoke/value_func.pdf" not in out
+    assert "results/smoke/base/tables/claims.md" in out
+
+
+def test_the_snakefile_finds_its_config_from_any_directory(tmp_path):
+    res = subprocess.run([*SNAKEMAKE, "-s", str(ROOT / "Snakefile"), "-n", "--nolock", "--quiet", "rules",
+                          "--config", "scale=smoke"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert job_counts(res.stdout + res.stderr)["train_seeds0_1"] == 4
+
+
+def test_nested_and_list_config_overrides_work_and_a_bad_one_is_named():
+    rc, out = dry_run("--forceall", config=["scale=smoke", "train={total_steps: 2000, eval_every: 400}", "seeds=[0]"])
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["train_seed0"] == 4 and jobs["evaluate"] == 4
+    rc, out = dry_run(config=["scale=smoke", "train={total_steps: 400.0}"])
+    assert rc != 0 and "--config train=" in out and "total_steps" in out

@@ -189,11 +189,16 @@ def _solve_closed_form(
     hi = np.array([p.v_des, p.omega_max])
     b = p.gamma * h
     a = np.stack([a_v, a_w], axis=-1)
-    a = np.where(np.abs(a) * (hi - lo) < _NO_EFFECT, 0.0, a)
     weight = np.array([p.kappa, 1.0])
 
     target = np.stack([np.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
     u_box = np.clip(target, lo, hi)
+    # A control whose whole range moves h_dot by less than _NO_EFFECT (a zero-width box,
+    # v_min == v_des, or a ~0 coefficient) is fixed where the objective wants it, its part of
+    # a.u folded into b; the rest of the solution only moves the other control.
+    fixed = np.abs(a) * (hi - lo) < _NO_EFFECT
+    b = b + np.sum(np.where(fixed, a * u_box, 0.0), axis=-1)
+    a = np.where(fixed, 0.0, a)
     slack_box = np.sum(a * u_box, axis=-1) + b
 
     # Case 3: the box point that maximises a.u; components with a_i = 0 follow the objective.

@@ -1,34 +1,51 @@
 """Run folders: provenance, refusal on a config mismatch, atomic snapshots and resume checkpoints.
 
-A run folder (``results/<scale>/runs/<method>/seed<seed>/``) holds::
+A run folder (``results/<scale>/<variant>/runs/<method>/seed<seed>/``) holds::
 
     run.yaml             what determines the run (method, seed, env, cbf, sac, train)
     provenance.json      package versions, Python, platform, git commit, the command
-    snapshots/step_<N>.zip   SB3 policy (actor + critics) after N training steps
-    checkpoint/          the latest full resume checkpoint (model, replay buffer, states)
+    snapshots/step_<N>.pt    the SAC policy (actor + critics) after N training steps: its
+                             weights and the plain numbers that rebuild it, read with torch's
+                             ``weights_only`` loading (no pickle: safe to read from anyone)
+    checkpoint/          the latest full resume checkpoint, MANIFEST.json (sizes and SHA-256
+                         of its files) written last; trusted input only (see the README)
+    train_log.csv        one row per training episode
+    done.json            written last: the run is complete
+    .lock                held (``flock``) by the one process writing the folder
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import logging
 import os
+import pickle  # only for its UnpicklingError: nothing here unpickles
 import platform
 import shutil
 import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import yaml
 
 __all__ = [
+    "POLICY_FORMAT",
     "RunConfigMismatch",
+    "RunFolderBusy",
+    "quarantine",
+    "run_lock",
+    "load_policy",
+    "save_policy",
     "latest_checkpoint",
     "open_run",
+    "load_state",
     "provenance",
     "replace_dir",
+    "save_state",
     "snapshot_path",
     "snapshot_steps_on_disk",
 ]
@@ -39,7 +56,47 @@ _PACKAGES = ("guardrl", "numpy", "torch", "gymnasium", "stable_baselines3", "cvx
 
 
 class RunConfigMismatch(RuntimeError):
-    """A run folder holds a run made with another configuration."""
+    """A run folder holds a run made with another configuration (or one it cannot check)."""
+
+
+class RunFolderBusy(RuntimeError):
+    """Another process is writing the run folder."""
+
+
+#: What a run folder holds once training has written to it (besides run.yaml).
+TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "done.json")
+
+
+def supersede_hint(out: Path) -> str:
+    """The command that moves a run folder (all of its scale's stale ones) aside."""
+    parts = Path(out).parts
+    root = Path(*parts[:2]) if len(parts) >= 6 and parts[0] == "results" and parts[-3] == "runs" else Path(out)
+    return f"guardrl supersede {root}"
+
+
+@contextlib.contextmanager
+def run_lock(out: Path, command: list[str] | None = None) -> Iterator[Path]:
+    """Hold ``out/.lock`` (``flock``, released on any exit, SIGKILL included) while writing ``out``.
+
+    Raises :class:`RunFolderBusy` at once, naming the holder, if another process holds it.
+    """
+    import fcntl
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
+            raise RunFolderBusy(f"{out} is being written by another process ({holder}); refusing a second writer")
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps({"pid": os.getpid(), "host": platform.node(),
+                                  "command": " ".join(command if command is not None else sys.argv)}).encode(), 0)
+        yield out
+    finally:
+        os.close(fd)
 
 
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
@@ -85,14 +142,27 @@ def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = 
     """
     out = Path(out)
     recorded = out / "run.yaml"
-    if recorded.exists():
-        old = yaml.safe_load(recorded.read_text())
+    try:
+        old = yaml.safe_load(recorded.read_text()) if recorded.exists() else None
+    except (yaml.YAMLError, UnicodeDecodeError):
+        old = "unreadable"
+    if old is not None and not isinstance(old, dict):
+        old = "unreadable"
+    if old is None or old == "unreadable":
+        found = [name for name in TRAINING_OUTPUT if (out / name).exists()]
+        if found or old == "unreadable":
+            raise RunConfigMismatch(
+                f"{out} holds training output ({', '.join(found) or 'run.yaml'}) but no readable run.yaml, so it "
+                f"cannot be checked against this config; refusing to write into it. Move it aside with: "
+                f"{supersede_hint(out)}")
+    if isinstance(old, dict):
         differences = _diff(old, run_config)
         if differences:
             raise RunConfigMismatch(
                 f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "
                 + "\n  ".join(differences)
-                + "\nUse another --out, or delete the folder to start over."
+                + f"\nUse another --out, or move the superseded runs aside (nothing is deleted) with: "
+                f"{supersede_hint(out)}"
             )
     else:
         out.mkdir(parents=True, exist_ok=True)
@@ -106,29 +176,124 @@ def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = 
 
 def snapshot_path(run_dir: Path, step: int) -> Path:
     """Where the policy snapshot after ``step`` training steps lives."""
-    return Path(run_dir) / "snapshots" / f"step_{step:09d}.zip"
+    return Path(run_dir) / "snapshots" / f"step_{step:09d}.pt"
 
 
 def snapshot_steps_on_disk(run_dir: Path) -> list[int]:
     """The steps of the snapshots a run folder holds, sorted."""
     folder = Path(run_dir) / "snapshots"
-    return sorted(int(p.stem.split("_")[1]) for p in folder.glob("step_*.zip")) if folder.exists() else []
+    return sorted(int(p.stem.split("_")[1]) for p in folder.glob("step_*.pt")) if folder.exists() else []
+
+
+#: The ``format`` entry of a policy snapshot.
+POLICY_FORMAT = "guardrl-sac-policy/1"
+
+
+def save_policy(policy, path: str | Path) -> None:
+    """Write an SB3 ``SACPolicy`` as a snapshot: tensors and plain numbers only (see :func:`load_policy`)."""
+    import torch
+
+    box = lambda space: {"low": space.low.tolist(), "high": space.high.tolist()}  # noqa: E731
+    torch.save({"format": POLICY_FORMAT, "state_dict": policy.state_dict(), "net_arch": list(policy.net_arch),
+                "observation_space": box(policy.observation_space), "action_space": box(policy.action_space)},
+               str(path))
+
+
+def load_policy(path: str | Path):
+    """A policy snapshot as an SB3 ``SACPolicy``, ready to act (eval mode, CPU).
+
+    Read with ``torch.load(weights_only=True)``: a snapshot cannot run code when loaded.
+    """
+    import numpy as np
+    import torch
+    from gymnasium import spaces
+    from stable_baselines3.sac.policies import SACPolicy
+
+    try:
+        data = torch.load(str(path), map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, OSError, pickle.UnpicklingError) as err:
+        raise ValueError(f"{path} is not a readable policy snapshot ({type(err).__name__}: {err})") from None
+    if not isinstance(data, dict) or data.get("format") != POLICY_FORMAT:
+        raise ValueError(f"{path} is not a policy snapshot of format {POLICY_FORMAT!r}")
+    box = lambda d: spaces.Box(np.array(d["low"], np.float32), np.array(d["high"], np.float32))  # noqa: E731
+    policy = SACPolicy(box(data["observation_space"]), box(data["action_space"]), lr_schedule=lambda _: 0.0,
+                       net_arch=data["net_arch"])
+    policy.load_state_dict(data["state_dict"])
+    policy.set_training_mode(False)
+    return policy
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:
-    """The resume checkpoint folder, if a complete one exists (see :func:`replace_dir`)."""
+    """The resume checkpoint folder, if an intact one exists (see :func:`replace_dir`).
+
+    A checkpoint whose files do not match its manifest (truncated, overwritten, missing) is
+    moved aside by :func:`quarantine`, with a warning naming the file; the previous one
+    (``checkpoint.old``), if intact, is used instead.
+    """
     run_dir = Path(run_dir)
     for name in ("checkpoint", "checkpoint.old"):
         folder = run_dir / name
-        if (folder / "COMPLETE").exists():
+        if not folder.exists():
+            continue
+        problem = _check_manifest(folder)
+        if problem is None:
             return folder
+        if problem != "incomplete":
+            quarantine(folder, problem)
+    return None
+
+
+def quarantine(folder: Path, why: str) -> Path:
+    """Move a damaged checkpoint aside to ``<run>/damaged/<name>-<k>`` (never deleted); warn."""
+    folder = Path(folder)
+    aside = folder.parent / "damaged"
+    aside.mkdir(exist_ok=True)
+    k = 0
+    while (aside / f"{folder.name}-{k}").exists():
+        k += 1
+    target = aside / f"{folder.name}-{k}"
+    folder.rename(target)
+    logger.warning("%s is damaged (%s); moved it to %s and resume from an earlier checkpoint", folder, why, target)
+    return target
+
+
+_MANIFEST = "MANIFEST.json"
+
+
+def _digest(path: Path) -> str:
+    sha = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            sha.update(block)
+    return sha.hexdigest()
+
+
+def _check_manifest(folder: Path) -> str | None:
+    """None if ``folder`` matches its manifest; "incomplete" if it has none; else what is wrong."""
+    try:
+        manifest = json.loads((folder / _MANIFEST).read_text())
+    except FileNotFoundError:
+        return "incomplete"
+    except (ValueError, UnicodeDecodeError):
+        return f"unreadable {folder / _MANIFEST}"
+    for name, want in manifest.items():
+        path = folder / name
+        if not path.is_file():
+            return f"{path} is missing"
+        if path.stat().st_size != want["size"]:
+            return f"{path} has {path.stat().st_size} bytes, the manifest says {want['size']}"
+        if _digest(path) != want["sha256"]:
+            return f"{path} does not match its SHA-256 in the manifest"
     return None
 
 
 def replace_dir(staging: Path, final: Path) -> None:
     """Swap a fully written ``staging`` folder in for ``final``; a kill at any point leaves one
-    complete folder (``final`` or ``final.old``) behind."""
-    (staging / "COMPLETE").write_text("")
+    complete folder (``final`` or ``final.old``) behind. The manifest of its files' sizes and
+    SHA-256 is written last (atomically): a folder without one is incomplete."""
+    files = sorted(p for p in staging.rglob("*") if p.is_file())
+    manifest = {str(p.relative_to(staging)): {"size": p.stat().st_size, "sha256": _digest(p)} for p in files}
+    _atomic_write_text(staging / _MANIFEST, json.dumps(manifest, indent=1))
     old = final.with_name(final.name + ".old")
     if old.exists():
         shutil.rmtree(old)
@@ -137,6 +302,48 @@ def replace_dir(staging: Path, final: Path) -> None:
     staging.rename(final)
     if old.exists():
         shutil.rmtree(old)
+
+
+def save_state(folder: Path, name: str, state: Any) -> None:
+    """Write nested dicts/lists of numbers, strings and arrays as ``<name>.json`` + ``<name>.npz``
+    (no pickle); :func:`load_state` reads them back (tuples come back as lists)."""
+    import numpy as np
+
+    arrays: dict[str, Any] = {}
+
+    def split(obj: Any) -> Any:
+        if isinstance(obj, np.ndarray) or type(obj).__module__ == "torch":
+            key = f"a{len(arrays)}"
+            arrays[key] = np.asarray(obj)
+            return {"__array__": key}
+        if isinstance(obj, dict):
+            return {str(k): split(v) for k, v in obj.items()}
+        if isinstance(obj, (list, tuple)):
+            return [split(v) for v in obj]
+        if isinstance(obj, np.generic):
+            return obj.item()
+        return obj
+
+    text = json.dumps(split(state))
+    np.savez(Path(folder) / f"{name}.npz", **arrays)
+    (Path(folder) / f"{name}.json").write_text(text)
+
+
+def load_state(folder: Path, name: str) -> Any:
+    """What :func:`save_state` wrote (arrays as numpy arrays, loaded without pickle)."""
+    import numpy as np
+
+    with np.load(Path(folder) / f"{name}.npz", allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+
+    def join(obj: Any) -> Any:
+        if isinstance(obj, dict):
+            return arrays[obj["__array__"]] if set(obj) == {"__array__"} else {k: join(v) for k, v in obj.items()}
+        if isinstance(obj, list):
+            return [join(v) for v in obj]
+        return obj
+
+    return join(json.loads((Path(folder) / f"{name}.json").read_text()))
 
 
 def _atomic_write_text(path: Path, text: str) -> None:

@@ -56,6 +56,36 @@ def _cmd_demo(args: argparse.Namespace) -> None:
     filter_demo.plot(table, args.out, caption="demo, no training")
 
 
+def _cmd_supersede(args: argparse.Namespace) -> None:
+    from guardrl.config import ConfigError, load_config
+    from guardrl.pipeline import stale_runs, supersede
+
+    root = Path(args.path)
+    if not root.exists():
+        raise ConfigError(f"{root} does not exist")
+    if args.all:
+        from guardrl.pipeline import _run_folders
+
+        runs = _run_folders(root)
+    else:
+        parts = root.parts
+        scale_file = Path(args.config) if args.config else (
+            Path("workflow/config") / f"{parts[1]}.yaml" if len(parts) > 1 and parts[0] == "results" else None)
+        if scale_file is None:
+            raise ConfigError(f"{root} is not under results/<scale>/: name the scale's file with --config, or use --all")
+        runs = stale_runs(root, load_config(scale_file))
+    for src, dst in supersede(runs):
+        logger.info("moved %s -> %s", src, dst)
+    logger.info("%d run folder(s) moved aside; rerun the workflow to train them again", len(runs))
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def _write_table(table, out: str) -> None:
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -98,9 +128,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="no training: a policy steering at the obstacle, w/o and w/ the CBF filter")
     p.add_argument("--out", required=True, help="figure (PDF; a PNG is written beside it)")
     p.add_argument("--table", help="also write the trajectories as CSV")
-    p.add_argument("--episodes", type=int, default=12)
-    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--episodes", type=_positive, default=12)
+    p.add_argument("--steps", type=_positive, default=300)
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("supersede", help="move run folders the scale's config no longer matches aside "
+                                         "(results/<scale>/superseded/); never deletes")
+    p.add_argument("path", help="results/<scale> (or any folder under it, or one run folder)")
+    p.add_argument("--config", help="the scale's YAML file; default workflow/config/<scale>.yaml")
+    p.add_argument("--all", action="store_true", help="move every run folder under PATH, whatever its config")
+    p.set_defaults(func=_cmd_supersede)
     return parser
 
 
@@ -111,12 +148,12 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    from guardrl.checkpoints import RunConfigMismatch
+    from guardrl.checkpoints import RunConfigMismatch, RunFolderBusy
     from guardrl.config import ConfigError
 
     try:
         args.func(args)
-    except (ConfigError, RunConfigMismatch) as err:
+    except (ConfigError, RunConfigMismatch, RunFolderBusy) as err:
         logger.error("%s", err)
         return 2
     return 0

@@ -198,6 +198,9 @@ class Config:
         t = self.train
         if t.total_steps % t.eval_every:
             raise ConfigError(f"train.total_steps ({t.total_steps}) must be a multiple of train.eval_every ({t.eval_every})")
+        if t.checkpoint_every > t.total_steps:
+            raise ConfigError(f"train.checkpoint_every ({t.checkpoint_every}) must be <= train.total_steps "
+                              f"({t.total_steps}): the run would never checkpoint")
         if t.checkpoint_every % t.eval_every:
             raise ConfigError(
                 f"train.checkpoint_every ({t.checkpoint_every}) must be a multiple of train.eval_every ({t.eval_every})"
@@ -323,11 +326,25 @@ def _plain(obj: Any) -> Any:
     return obj
 
 
-def validate(data: dict[str, Any], source: str = "config") -> None:
-    """Validate ``data`` against the schema; raise :class:`ConfigError` naming the bad key."""
+def _validator():
+    """Draft 2020-12 with strict types: an integer is an int (not 400.0), a number is finite."""
+    import math
+
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema())
+    def is_integer(checker, value):
+        return isinstance(value, int) and not isinstance(value, bool)
+
+    def is_number(checker, value):
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+    checker = jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many({"integer": is_integer, "number": is_number})
+    return jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=checker)
+
+
+def validate(data: dict[str, Any], source: str = "config") -> None:
+    """Validate ``data`` against the schema; raise :class:`ConfigError` naming the bad key."""
+    validator = _validator()(schema())
     errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
     if errors:
         lines = []
@@ -372,14 +389,58 @@ def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool =
         raise ConfigError(f"{source}: {err}") from None
 
 
-def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
-    """Load a YAML config file (plus optional top-level overrides), validated."""
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """A YAML file's mapping; a one-line :class:`ConfigError` naming the file for anything else."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"config file {path} is a directory, not a YAML file")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"config file {path} does not exist") from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path} is not valid YAML{where}: {getattr(err, 'problem', None) or err}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not a text file") from None
+    data = {} if data is None else data
     if not isinstance(data, dict):
         raise ConfigError(f"{path} must hold a mapping, got {type(data).__name__}")
+    return data
+
+
+def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
+    """Load a YAML config file (plus optional top-level overrides), validated."""
+    data = read_yaml(path)
     data.update(overrides or {})
     return from_dict(data, source=str(path))
+
+
+def workflow_config(scale_file: str | Path, configfiles: list[str | Path] = (),
+                    overrides: dict[str, Any] | None = None) -> tuple[dict[str, Any], str]:
+    """The workflow's config and a name for its source: the scale file, then each ``--configfile``
+    merged over it, then each ``--config KEY=VALUE`` (a VALUE Snakemake hands over as text, a
+    mapping or a list, is read as YAML and merged like a file's). Not yet validated."""
+    data = read_yaml(scale_file)
+    source = str(scale_file)
+    for f in configfiles:
+        data = _merge(data, read_yaml(f))
+        source += f" + {f}"
+    for key, value in (overrides or {}).items():
+        try:
+            value = _yaml_leaves(value)
+        except yaml.YAMLError as err:
+            raise ConfigError(f"--config {key}={value}: not valid YAML ({getattr(err, 'problem', err)})") from None
+        data = _merge(data, {key: value})
+        source += f" + --config {key}={value!r}"
+    return data, source
+
+
+def _yaml_leaves(value: Any) -> Any:
+    """Snakemake hands ``--config`` values over as text, inside mappings and lists too: read each as YAML."""
+    if isinstance(value, dict):
+        return {k: _yaml_leaves(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_yaml_leaves(v) for v in value]
+    return yaml.safe_load(value) if isinstance(value, str) else value

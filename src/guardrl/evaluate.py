@@ -21,10 +21,9 @@ from typing import Any, Callable
 import numpy as np
 import pandas as pd
 import yaml
-from stable_baselines3.sac.policies import SACPolicy
 
 from guardrl.cbf import barrier_gradient
-from guardrl.checkpoints import snapshot_steps_on_disk, snapshot_path
+from guardrl.checkpoints import load_policy, snapshot_path, snapshot_steps_on_disk
 from guardrl.config import Config, ConfigError
 from guardrl.env import make_env
 from guardrl.wrappers import CBFFilter
@@ -50,13 +49,6 @@ def scenarios(cfg: Config) -> list[dict[str, tuple[float, ...]]]:
         env.reset(seed=cfg.evaluation.scenario_seed + k)
         out.append({"agent": tuple(env.pose), "goal": tuple(env.goal), "obstacle": tuple(env.obstacle)})
     return out
-
-
-def load_policy(path: str | Path) -> SACPolicy:
-    """A policy snapshot, ready to act (eval mode, CPU)."""
-    policy = SACPolicy.load(str(path), device="cpu")
-    policy.set_training_mode(False)
-    return policy
 
 
 def evaluate_policy(
@@ -127,12 +119,17 @@ def evaluate_policy(
 
 
 def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
-    """A run's recorded config; refuses a run trained in another env or with another CBF."""
-    recorded = yaml.safe_load((Path(run_dir) / "run.yaml").read_text())
+    """A run's recorded config; refuses a run trained in another env, with another CBF or
+    another training section (another length would evaluate other snapshots)."""
+    path = Path(run_dir) / "run.yaml"
+    try:
+        recorded = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"{path} is missing or unreadable ({type(err).__name__}); is {run_dir} a run folder?") from None
     wanted = cfg.run_config(recorded["method"], recorded["seed"])
-    for key in ("env", "cbf"):
-        if recorded[key] != wanted[key]:
-            raise ConfigError(f"{run_dir} was trained with {key}={recorded[key]}, but the config says {wanted[key]}")
+    for key in ("env", "cbf", "train"):
+        if recorded.get(key) != wanted[key]:
+            raise ConfigError(f"{run_dir} was trained with {key}={recorded.get(key)}, but the config says {wanted[key]}")
     return recorded
 
 

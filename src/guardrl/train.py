@@ -11,6 +11,7 @@ gives the same numbers because a seed's run does not depend on which seeds share
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import shutil
@@ -21,7 +22,7 @@ import pandas as pd
 
 from guardrl.backends import backend
 from guardrl.backends.common import TRAIN_LOG_COLUMNS
-from guardrl.checkpoints import latest_checkpoint, open_run, replace_dir, snapshot_path
+from guardrl.checkpoints import latest_checkpoint, open_run, quarantine, replace_dir, run_lock, snapshot_path
 from guardrl.config import Config
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
@@ -52,6 +53,14 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
     """Train ``method`` on each of ``seeds`` into the matching folder of ``outs``; see the module doc."""
     if len(seeds) != len(outs) or len(set(seeds)) != len(seeds):
         raise ValueError(f"need one run folder per distinct seed, got seeds {seeds} and {len(outs)} folders")
+    with contextlib.ExitStack() as locks:
+        for out in outs:
+            locks.enter_context(run_lock(Path(out), command))
+        return _train_locked(cfg, method, seeds, outs, progress, command)
+
+
+def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | Path], progress: bool | None,
+                  command: list[str] | None) -> list[Path]:
     dirs = [open_run(Path(out), cfg.run_config(method, seed), command) for seed, out in zip(seeds, outs)]
     snapshots = cfg.snapshot_steps()
     total = cfg.train.total_steps
@@ -79,7 +88,9 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
             stop = min([step for step in at.values() if step > start] + [total])
             g_seeds, g_dirs = [s for s, _ in group], [d for _, d in group]
             if start:
-                learner = learner_cls.load(cfg, method, g_seeds, [latest_checkpoint(d) for d in g_dirs])
+                learner = _load(learner_cls, cfg, method, g_seeds, g_dirs)
+                if learner is None:  # a damaged checkpoint was moved aside: look again
+                    continue
                 logger.info("%s seeds %s: resuming from step %d", method, g_seeds, start)
             else:
                 learner = learner_cls.build(cfg, method, g_seeds)
@@ -93,7 +104,7 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
                 for k, run_dir in enumerate(g_dirs):
                     path = snapshot_path(run_dir, step)
                     path.parent.mkdir(exist_ok=True)
-                    tmp = path.with_name(path.stem + ".tmp.zip")
+                    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
                     learner.save_snapshot(k, tmp)
                     tmp.replace(path)
                     _write_log(run_dir, rows[k])
@@ -106,6 +117,27 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
                     _finish(run_dir, snapshots)
                 todo = [(s, d) for s, d in todo if s not in g_seeds]
     return dirs
+
+
+def _load(learner_cls, cfg: Config, method: str, seeds: list[int], dirs: list[Path]):
+    """The learner resumed from the seeds' checkpoints, or None if one would not load (which is
+    then found by loading each alone and moved aside, so the next try resumes from an earlier one)."""
+    try:
+        return learner_cls.load(cfg, method, seeds, [latest_checkpoint(d) for d in dirs])
+    except Exception as err:  # noqa: BLE001 - any failure to read a checkpoint means it is damaged
+        logger.warning("%s seeds %s: a checkpoint does not load (%s: %s)", method, seeds, type(err).__name__, err)
+        failure = err
+    moved = False
+    for seed, run_dir in zip(seeds, dirs):
+        folder = latest_checkpoint(run_dir)
+        try:
+            learner_cls.load(cfg, method, [seed], [folder])
+        except Exception as err:  # noqa: BLE001
+            quarantine(folder, f"{type(err).__name__}: {err}")
+            moved = True
+    if not moved:  # every checkpoint loads alone: not a damaged file, so not ours to hide
+        raise failure
+    return None
 
 
 def _save_checkpoint(learner, k: int, run_dir: Path, step: int) -> None:

@@ -11,7 +11,6 @@ stopped.
 
 from __future__ import annotations
 
-import pickle
 import random
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from guardrl.backends.common import EpisodeStats
+from guardrl.checkpoints import load_state, save_policy, save_state
 from guardrl.config import Config
 from guardrl.wrappers import Guardrail, make_training_env
 
@@ -104,8 +104,7 @@ class SB3Learner:
         venv = DummyVecEnv([lambda: wrapper])
         model = SAC.load(folder / "model.zip", env=venv, device=cfg.train.device)
         model.load_replay_buffer(folder / "replay_buffer.pkl")
-        with open(folder / "state.pkl", "rb") as f:
-            state = pickle.load(f)
+        state = load_state(folder, "state")
         # SB3's load re-seeds everything from the run's seed and asks the VecEnv to reset with
         # it at the next episode end; both would fork the run from the uninterrupted one.
         venv._reset_seeds()
@@ -115,9 +114,10 @@ class SB3Learner:
         model._last_episode_starts = state["last_episode_starts"]
         wrapper.set_state(state["wrapper"])
         model.action_space.np_random.bit_generator.state = state["action_space_rng"]
-        random.setstate(state["python_rng"])
-        np.random.set_state(state["numpy_rng"])
-        torch.set_rng_state(state["torch_rng"])
+        version, internal, gauss = state["python_rng"]
+        random.setstate((version, tuple(internal), gauss))
+        np.random.set_state(tuple(state["numpy_rng"]))
+        torch.set_rng_state(torch.from_numpy(state["torch_rng"]))
         stats = EpisodeStats(1)
         stats.set_state(0, state["episode_stats"])
         assert model.num_timesteps == state["num_timesteps"]
@@ -134,7 +134,7 @@ class SB3Learner:
         return [log.rows]
 
     def save_snapshot(self, k: int, path: Path) -> None:
-        self.model.policy.save(path)
+        save_policy(self.model.policy, path)
 
     def save_checkpoint(self, k: int, folder: Path) -> None:
         model = self.model
@@ -152,5 +152,4 @@ class SB3Learner:
             "torch_rng": torch.get_rng_state(),
             "episode_stats": self.stats.get_state(0),
         }
-        with open(folder / "state.pkl", "wb") as f:
-            pickle.dump(state, f)
+        save_state(folder, "state", state)

@@ -37,6 +37,7 @@ from gymnasium import spaces
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, SACPolicy
 
 from guardrl.backends.common import EpisodeStats
+from guardrl.checkpoints import save_policy
 from guardrl.config import Config
 from guardrl.env import VecUnicycle, make_env
 from guardrl.methods import beta, guard, spec
@@ -452,7 +453,7 @@ class VecSACLearner:
     def save_snapshot(self, k: int, path: Path) -> None:
         policy = self._template_policy()
         policy.load_state_dict(self.nets.sb3_state_dict(k))
-        policy.save(str(path))
+        save_policy(policy, path)
 
     def save_checkpoint(self, k: int, folder: Path) -> None:
         folder = Path(folder)

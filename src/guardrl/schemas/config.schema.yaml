@@ -8,13 +8,15 @@ additionalProperties: false
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   step_count: {type: integer, minimum: 1}
+  # numpy's and torch's seeding take 32-bit seeds
+  seed: {type: integer, minimum: 0, maximum: 4294967295}
   point: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
   # The names of guardrl.methods.REGISTRY; guardrl.config.schema() adds them as an enum.
   method: {type: string, description: "a method of guardrl.methods.REGISTRY"}
 properties:
   scale: {type: string, pattern: "^[a-z][a-z0-9_-]*$", description: "name of the scale; results go to results/<scale>/"}
   methods: {type: array, items: {$ref: "#/$defs/method"}, minItems: 1, uniqueItems: true}
-  seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true}
+  seeds: {type: array, items: {$ref: "#/$defs/seed"}, minItems: 1, uniqueItems: true}
   variants:
     type: object
     description: >
@@ -75,7 +77,7 @@ properties:
     additionalProperties: false
     properties:
       episodes: {$ref: "#/$defs/step_count"}
-      scenario_seed: {type: integer, minimum: 0}
+      scenario_seed: {$ref: "#/$defs/seed"}
   values:
     type: object
     additionalProperties: false
@@ -88,7 +90,7 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      seed: {type: integer, minimum: 0}
+      seed: {$ref: "#/$defs/seed"}
       starts: {type: integer, minimum: 1}
       radius: {$ref: "#/$defs/positive"}
       arc_deg: {type: number, exclusiveMinimum: 0, maximum: 360}

@@ -1,0 +1,357 @@
+"""Faults and bad input: a second writer, damaged checkpoints, lost run.yaml, superseded runs,
+unsafe snapshots, bad values, and SIGKILL at random moments. Both backends where it applies."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from conftest import kill_at_first_checkpoint, random_states, tiny
+from guardrl.cbf import CBFParams, barrier_gradient, safe_action
+from guardrl.checkpoints import (
+    RunConfigMismatch,
+    RunFolderBusy,
+    latest_checkpoint,
+    load_policy,
+    run_lock,
+    snapshot_path,
+)
+from guardrl.cli import main
+from guardrl.config import ConfigError, from_dict, load_config, workflow_config
+from guardrl.evaluate import evaluate_run
+from guardrl.pipeline import stale_runs, supersede
+from guardrl.train import train_seeds
+
+BACKENDS = ("sb3", "vectorized")
+
+
+def same_snapshots(a: Path, b: Path, steps: list[int]) -> bool:
+    for step in steps:
+        wa = torch.load(snapshot_path(a, step), weights_only=True)["state_dict"]
+        wb = torch.load(snapshot_path(b, step), weights_only=True)["state_dict"]
+        if wa.keys() != wb.keys() or any(not torch.equal(wa[k], wb[k]) for k in wa):
+            return False
+    return True
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def backend(request):
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def reference(backend, tmp_path_factory):
+    """An uninterrupted tiny cbf_filter run of seed 5."""
+    cfg = from_dict(tiny(backend))
+    out = tmp_path_factory.mktemp(f"ref_{backend}") / "seed5"
+    train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    return cfg, out
+
+
+def config_file(tmp_path: Path, data: dict) -> Path:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def train_cmd(cfg_file: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_filter", "--seed", "5",
+            "--config", str(cfg_file), "--out", str(out), "--quiet"]
+
+
+# -- one writer per run folder --------------------------------------------------------------------
+
+
+def test_a_second_writer_is_refused_naming_folder_and_holder(backend, tmp_path):
+    cfg = from_dict(tiny(backend))
+    out = tmp_path / "run"
+    with run_lock(out, ["the", "first", "writer"]):
+        with pytest.raises(RunFolderBusy, match=r"(?s)run.*first writer"):
+            train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    assert not (out / "run.yaml").exists() and not (out / "provenance.json").exists()
+    train_seeds(cfg, "cbf_filter", [5], [out], progress=False)  # released: now it trains
+    assert (out / "done.json").exists()
+    assert len(json.loads((out / "provenance.json").read_text())) == 1  # no start lost, none doubled
+
+
+def test_two_concurrent_trainings_one_refused_at_once(tmp_path):
+    cfg_file = config_file(tmp_path, tiny("sb3"))
+    out = tmp_path / "run"
+    first = subprocess.Popen(train_cmd(cfg_file, out), stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not (out / "run.yaml").exists() and time.time() < deadline:
+        time.sleep(0.02)
+    second = subprocess.run(train_cmd(cfg_file, out), capture_output=True, text=True, timeout=60)
+    first.communicate(timeout=300)
+    assert second.returncode == 2 and "another process" in second.stderr and str(out) in second.stderr
+    assert first.returncode == 0 and (out / "done.json").exists()
+
+
+def test_the_lock_dies_with_its_holder(tmp_path):
+    out = tmp_path / "run"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from guardrl.checkpoints import run_lock\n"
+                               f"with run_lock({str(out)!r}):\n    print('held', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(RunFolderBusy, match=str(holder.pid)):
+        with run_lock(out):
+            pass
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=30)
+    with run_lock(out):  # free again
+        pass
+
+
+# -- damaged checkpoints --------------------------------------------------------------------------
+
+
+def killed_at_checkpoint(backend: str, tmp_path: Path) -> tuple[Path, list[str]]:
+    cfg_file = config_file(tmp_path, tiny(backend))
+    out = tmp_path / "run"
+    cmd = train_cmd(cfg_file, out)
+    kill_at_first_checkpoint(cmd, out, signal.SIGKILL)
+    assert latest_checkpoint(out) is not None and not (out / "done.json").exists()
+    return out, cmd
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "delete"])
+def test_a_damaged_checkpoint_is_named_kept_aside_and_the_run_ends_the_same(reference, backend, damage, tmp_path):
+    cfg, ref = reference
+    out, cmd = killed_at_checkpoint(backend, tmp_path)
+    folder = latest_checkpoint(out)
+    victim = max((p for p in folder.iterdir() if p.name != "MANIFEST.json"), key=lambda p: p.stat().st_size)
+    if damage == "truncate":
+        victim.write_bytes(victim.read_bytes()[: victim.stat().st_size // 2])
+    elif damage == "garbage":
+        victim.write_bytes(os.urandom(victim.stat().st_size))
+    else:
+        victim.unlink()
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert victim.name in res.stderr and "damaged" in res.stderr
+    kept = list((out / "damaged").iterdir())
+    assert len(kept) == 1 and (damage == "delete" or (kept[0] / victim.name).exists())
+    assert same_snapshots(ref, out, cfg.snapshot_steps())
+
+
+def test_a_checkpoint_that_matches_its_manifest_but_does_not_load_is_kept_aside(reference, backend, tmp_path,
+                                                                                caplog):
+    from guardrl.checkpoints import replace_dir
+
+    cfg, ref = reference
+    out, _ = killed_at_checkpoint(backend, tmp_path)
+    folder = latest_checkpoint(out)
+    staging = out / "rewritten"
+    folder.rename(staging)
+    (staging / "MANIFEST.json").unlink()
+    victim = next(p for p in staging.iterdir() if p.suffix in (".zip", ".pt"))
+    victim.write_bytes(b"not a checkpoint")
+    replace_dir(staging, out / "checkpoint")  # a valid manifest of a bad file
+    with caplog.at_level(logging.WARNING):
+        train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    assert "does not load" in caplog.text and (out / "damaged").exists()
+    assert same_snapshots(ref, out, cfg.snapshot_steps())
+
+
+# -- refusals of run folders ----------------------------------------------------------------------
+
+
+def test_a_folder_with_training_output_but_no_run_yaml_is_refused(reference, backend, tmp_path):
+    cfg, _ = reference
+    out, _ = killed_at_checkpoint(backend, tmp_path)
+    (out / "run.yaml").unlink()
+    other = from_dict(tiny(backend, sac={"batch_size": 16}))
+    with pytest.raises(RunConfigMismatch, match="no readable run.yaml"):
+        train_seeds(other, "cbf_filter", [5], [out], progress=False)
+    assert not (out / "run.yaml").exists()
+
+
+def test_a_changed_scale_names_the_supersede_command_which_moves_runs_aside(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "workflow/config").mkdir(parents=True)
+    old = {**tiny("vectorized"), "scale": "mine", "seeds": [0, 1], "methods": ["sac"]}
+    new = {**old, "sac": {**old["sac"], "batch_size": 16}}
+    runs = [Path(f"results/mine/base/runs/sac/seed{s}") for s in (0, 1)]
+    train_seeds(from_dict(old), "sac", [0, 1], runs, progress=False)
+    (tmp_path / "workflow/config/mine.yaml").write_text(yaml.safe_dump(new))
+    with pytest.raises(RunConfigMismatch, match="guardrl supersede results/mine"):
+        train_seeds(from_dict(new), "sac", [0, 1], runs, progress=False)
+    assert stale_runs("results/mine", load_config("workflow/config/mine.yaml")) == runs
+    assert main(["supersede", "results/mine"]) == 0
+    assert not runs[0].exists() and (tmp_path / "results/mine/superseded/base/runs/sac/seed0/done.json").exists()
+    train_seeds(from_dict(new), "sac", [0, 1], runs, progress=False)  # the rerun proceeds
+    assert stale_runs("results/mine", load_config("workflow/config/mine.yaml")) == []
+    moved = supersede([runs[0]])  # a second time: kept beside the first, never over it
+    assert moved[0][1].name == "seed0.1"
+
+
+def test_evaluation_refuses_a_run_of_another_length(reference, backend):
+    cfg, ref = reference
+    shorter = from_dict(tiny(backend, train={"total_steps": 400}, values={"fractions": [0.5, 1.0]}))
+    with pytest.raises(ConfigError, match="train"):
+        evaluate_run(ref, shorter, progress=False)
+
+
+# -- snapshots are read without unpickling --------------------------------------------------------
+
+
+class _Payload:
+    def __reduce__(self):
+        return (os.system, ("touch PWNED",))
+
+
+def test_snapshots_load_weights_only_and_refuse_pickled_code(reference, tmp_path, monkeypatch):
+    cfg, ref = reference
+    policy = load_policy(snapshot_path(ref, cfg.train.total_steps))
+    assert policy.actor.latent_pi[0].in_features == 4
+    monkeypatch.chdir(tmp_path)
+    bad = tmp_path / "bad.pt"
+    torch.save({"format": "guardrl-sac-policy/1", "state_dict": _Payload()}, bad)
+    with pytest.raises(ValueError, match="not a readable policy snapshot"):
+        load_policy(bad)
+    assert not (tmp_path / "PWNED").exists()
+
+
+def test_resume_state_holds_no_pickle(reference, backend, tmp_path):
+    out, _ = killed_at_checkpoint(backend, tmp_path)
+    names = {p.name for p in latest_checkpoint(out).iterdir()}
+    assert not any(n.endswith(".pkl") and n != "replay_buffer.pkl" for n in names), names
+    assert "MANIFEST.json" in names
+
+
+# -- config values ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("override, named", [
+    ({"train": {"total_steps": 400.0}}, "total_steps"),
+    ({"seeds": [2**40]}, "seeds"),
+    ({"env": {"collision_reward": float("-inf")}}, "collision_reward"),
+    ({"env": {"goal_reward": float("nan")}}, "goal_reward"),
+    ({"env": {"dt": float("inf")}}, "dt"),
+    ({"sac": {"learning_rate": float("inf")}}, "learning_rate"),
+    ({"values": {"goal": [float("inf"), 0.5]}}, "values.goal"),
+    ({"robot": {"track": float("nan")}}, "robot.track"),
+    ({"train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 2000}}, "checkpoint_every"),
+])
+def test_bad_values_are_refused_at_parse_time_naming_the_key(override, named, tmp_path):
+    with pytest.raises(ConfigError, match=named.replace(".", r"\.")):
+        from_dict(override)
+    cfg_file = tmp_path / "bad.yaml"
+    cfg_file.write_text(yaml.safe_dump(override))
+    out = tmp_path / "run"
+    assert main(["train", "--method", "sac", "--seed", "0", "--config", str(cfg_file), "--out", str(out)]) == 2
+    assert not out.exists()
+
+
+def test_nested_and_list_overrides_are_read_as_yaml_and_errors_name_them(tmp_path):
+    scale = config_file(tmp_path, {"scale": "s", "train": {"total_steps": 1000, "eval_every": 200,
+                                                             "checkpoint_every": 200}})
+    data, source = workflow_config(scale, [], {"train": {"total_steps": "400", "eval_every": "200",
+                                                        "checkpoint_every": "200"}, "seeds": ["0", "3"]})
+    assert data["train"] == {"total_steps": 400, "eval_every": 200, "checkpoint_every": 200} and data["seeds"] == [0, 3]
+    data, _ = workflow_config(scale, [], {"train": "{eval_every: 100}"})
+    assert data["train"] == {"total_steps": 1000, "eval_every": 100, "checkpoint_every": 200}
+    data, source = workflow_config(scale, [], {"train": {"total_steps": "400.0"}})
+    with pytest.raises(ConfigError, match=r"--config train=.*total_steps"):
+        from_dict(data, source=source)
+
+
+@pytest.mark.parametrize("text, named", [("train: {total_steps: 5\n", "line"), (None, "directory")])
+def test_unreadable_config_files_give_one_line_errors(text, named, tmp_path, caplog):
+    path = tmp_path / "cfg.yaml"
+    if text is None:
+        path.mkdir()
+    else:
+        path.write_text(text)
+    assert main(["train", "--method", "sac", "--seed", "0", "--config", str(path), "--out", str(tmp_path / "r")]) == 2
+    errors = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
+    assert len(errors) == 1 and named in errors[0] and str(path) in errors[0] and "\n" not in errors[0]
+
+
+def test_demo_refuses_zero_episodes(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["demo", "--out", "x.pdf", "--episodes", "0"])
+    assert exit_.value.code == 2 and "--episodes" in capsys.readouterr().err
+
+
+# -- the QP on every valid parameter set -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("draw", range(8))
+def test_closed_form_equals_cvxpy_for_random_valid_params(draw):
+    """Property test: random valid CBFParams, half of them with a zero-width v box (v_min == v_des)."""
+    rng = np.random.default_rng(1000 + draw)
+    v_des = float(rng.uniform(0.05, 0.5))
+    params = CBFParams(delta=float(rng.uniform(0.1, 0.6)), eps=float(rng.uniform(0.01, 0.3)),
+                       gamma=float(10 ** rng.uniform(-1, 0.7)), kappa=float(10 ** rng.uniform(0, 3)), v_des=v_des,
+                       omega_max=float(rng.uniform(0.2, 2.0)),
+                       v_min=v_des if draw % 2 == 0 else float(rng.uniform(0, v_des)))
+    s = random_states(45, seed=draw, params=params)
+    v_c, w_c = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, "closed_form")
+    v_r, w_r = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, "cvxpy")
+    h, a_v, a_w = barrier_gradient(s["pose"], s["obstacle"], params)
+    margin_c, margin_r = a_v * v_c + a_w * w_c + params.gamma * h, a_v * v_r + a_w * w_r + params.gamma * h
+    assert np.all(margin_c >= np.minimum(margin_r, 0) - 1e-9)  # never more violation than the reference
+    np.testing.assert_allclose(v_c, v_r, atol=1e-4)
+    np.testing.assert_allclose(w_c, w_r, atol=1e-4)
+
+
+# -- SIGKILL at random moments ---------------------------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_sigkill_at_random_moments_ends_with_the_same_snapshots(backend_name, tmp_path):
+    """Kill a tiny training 12 times at seeded random moments, restarting it each time, then let
+    it finish: the snapshots equal an uninterrupted run's. Each kill is drawn among: the moment a
+    given snapshot appears, while a snapshot or checkpoint is being written (a ``.tmp`` on disk),
+    and a random delay after a snapshot. Prints where each kill landed."""
+    data = tiny(backend_name, train={"total_steps": 2000, "eval_every": 100, "checkpoint_every": 200})
+    cfg = from_dict(data)
+    ref = tmp_path / "ref"
+    train_seeds(cfg, "cbf_filter", [5], [ref], progress=False)
+    out = tmp_path / "run"
+    cmd = train_cmd(config_file(tmp_path, data), out)
+    rng = np.random.default_rng(20261213)
+    steps = cfg.snapshot_steps()[:-1]
+
+    def writing() -> list[str]:
+        return sorted(p.name for p in out.rglob("*.tmp*")) if out.exists() else []
+
+    landed = []
+    for _ in range(12):
+        todo = [s for s in steps if not snapshot_path(out, s).exists()]
+        if not todo:
+            break
+        kind, step = str(rng.choice(["at_snapshot", "while_writing", "after_delay"])), int(rng.choice(todo[:3]))
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.time() + 120
+        while proc.poll() is None and time.time() < deadline:
+            if kind == "while_writing" and writing() or kind != "while_writing" and snapshot_path(out, step).exists():
+                break
+            time.sleep(0.0005)
+        if kind == "after_delay":
+            time.sleep(float(rng.uniform(0.0, 0.5)))
+        seen = writing()
+        at = max([s for s in cfg.snapshot_steps() if snapshot_path(out, s).exists()], default=0)
+        if proc.poll() is not None:
+            landed.append(f"{kind}: finished first")
+            continue
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        landed.append(f"{kind} ({step}): last snapshot {at}" + (f", writing {seen}" if seen else ""))
+    subprocess.run(cmd, check=True, timeout=300, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    print(f"\n{backend_name}: {len(landed)} kills:\n  " + "\n  ".join(landed))
+    assert sum("finished first" not in k for k in landed) >= 6
+    assert same_snapshots(ref, out, cfg.snapshot_steps())
