@@ -125,7 +125,8 @@ def killed_at_checkpoint(backend: str, tmp_path: Path) -> tuple[Path, list[str]]
     return out, cmd
 
 
-@pytest.mark.parametrize("damage", ["truncate", "garbage", "delete"])
+@pytest.mark.parametrize("damage", ["truncate", pytest.param("garbage", marks=pytest.mark.slow),
+                                    pytest.param("delete", marks=pytest.mark.slow)])
 def test_a_damaged_checkpoint_is_named_kept_aside_and_the_run_ends_the_same(reference, backend, damage, tmp_path):
     cfg, ref = reference
     out, cmd = killed_at_checkpoint(backend, tmp_path)

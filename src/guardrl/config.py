@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 
 from guardrl.cbf import CBFParams
+from guardrl.env import EnvConfig
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
@@ -56,28 +57,6 @@ _SCALE_KEYS = ("scale", "methods", "seeds", "variants")
 
 class ConfigError(ValueError):
     """A configuration that the schema or a cross-field rule refuses."""
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """The environment's constants (Table I); constructor arguments of the env."""
-
-    arena_half_size: float = 0.75
-    """Half the side (m) of the square arena centred at the origin (1.5 m x 1.5 m)."""
-    agent_radius: float = 0.2
-    """Radius (m) of the robot's disc."""
-    obstacle_radius: float = 0.2
-    """Radius (m) of the obstacle's disc."""
-    goal_radius: float = 0.05
-    """Radius (m) of the goal's disc."""
-    dt: float = 0.1
-    """Simulation time step (s)."""
-    goal_reward: float = 10.0
-    """Reward on reaching the goal (the episode terminates)."""
-    collision_reward: float = -10.0
-    """Reward on every step in collision (no termination)."""
-    max_steps: int = 1000
-    """Steps before truncation."""
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,51 @@ from guardrl.dynamics import unicycle_step
 if TYPE_CHECKING:
     from guardrl.config import Config
 
-__all__ = ["ENV_ID", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "make_env", "observe", "transition"]
+__all__ = ["ENV_ID", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "make_env", "observe", "transition"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 
 Control = Literal["omega", "twist"]
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment's constants (Table I): the one place their defaults are written.
+
+    The env's constructor arguments, the ``env`` section of a config and the env's
+    :meth:`UnicycleObstacleEnv.describe` all read them from here.
+    """
+
+    arena_half_size: float = 0.75
+    """Half the side (m) of the square arena centred at the origin (1.5 m x 1.5 m)."""
+    agent_radius: float = 0.2
+    """Radius (m) of the robot's disc."""
+    obstacle_radius: float = 0.2
+    """Radius (m) of the obstacle's disc."""
+    goal_radius: float = 0.05
+    """Radius (m) of the goal's disc."""
+    dt: float = 0.1
+    """Simulation time step (s)."""
+    goal_reward: float = 10.0
+    """Reward on reaching the goal (the episode terminates)."""
+    collision_reward: float = -10.0
+    """Reward on every step in collision (no termination)."""
+    max_steps: int = 1000
+    """Steps before truncation."""
+
+    def __post_init__(self) -> None:
+        for name in ("arena_half_size", "agent_radius", "obstacle_radius", "goal_radius", "dt"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("goal_reward", "collision_reward"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
+        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+
+
+_DEFAULT = EnvConfig()
 
 
 def observe(pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
@@ -83,30 +123,21 @@ class UnicycleObstacleEnv(gym.Env):
 
     def __init__(
         self,
-        arena_half_size: float = 0.75,
-        agent_radius: float = 0.2,
-        obstacle_radius: float = 0.2,
-        goal_radius: float = 0.05,
-        dt: float = 0.1,
-        goal_reward: float = 10.0,
-        collision_reward: float = -10.0,
-        max_steps: int = 1000,
+        arena_half_size: float = _DEFAULT.arena_half_size,
+        agent_radius: float = _DEFAULT.agent_radius,
+        obstacle_radius: float = _DEFAULT.obstacle_radius,
+        goal_radius: float = _DEFAULT.goal_radius,
+        dt: float = _DEFAULT.dt,
+        goal_reward: float = _DEFAULT.goal_reward,
+        collision_reward: float = _DEFAULT.collision_reward,
+        max_steps: int = _DEFAULT.max_steps,
         cbf: CBFParams = CBFParams(),
         control: Control = "omega",
         render_mode: str | None = None,
         max_reset_tries: int = 10_000,
     ) -> None:
-        for name, value in {
-            "arena_half_size": arena_half_size,
-            "agent_radius": agent_radius,
-            "obstacle_radius": obstacle_radius,
-            "goal_radius": goal_radius,
-            "dt": dt,
-        }.items():
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if int(max_steps) != max_steps or max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.params = EnvConfig(float(arena_half_size), float(agent_radius), float(obstacle_radius),
+                                float(goal_radius), float(dt), float(goal_reward), float(collision_reward), max_steps)
         if control not in ("omega", "twist"):
             raise ValueError(f"control must be 'omega' or 'twist', got {control!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -208,18 +239,7 @@ class UnicycleObstacleEnv(gym.Env):
 
     def describe(self) -> dict[str, Any]:
         """The constructor arguments, for provenance."""
-        return {
-            "arena_half_size": self.arena_half_size,
-            "agent_radius": self.agent_radius,
-            "obstacle_radius": self.obstacle_radius,
-            "goal_radius": self.goal_radius,
-            "dt": self.dt,
-            "goal_reward": self.goal_reward,
-            "collision_reward": self.collision_reward,
-            "max_steps": self.max_steps,
-            "cbf": asdict(self.cbf),
-            "control": self.control,
-        }
+        return {**asdict(self.params), "cbf": asdict(self.cbf), "control": self.control}
 
     # -- rendering -----------------------------------------------------------------------
     def render(self):
