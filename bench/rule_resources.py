@@ -2,8 +2,9 @@
 
     python bench/rule_resources.py results/<scale>
 
-Every rule writes ``results/<scale>/benchmarks/<rule>/...tsv`` (Snakemake measures ``max_rss``
-and seconds per job). Prints, per rule: jobs, the largest peak RSS (MB) and the longest and
+Every rule writes ``results/<scale>/<variant>/benchmarks/<rule>/...tsv`` (scale-level rules:
+``results/<scale>/benchmarks/``; Snakemake measures ``max_rss`` and seconds per job), all variants
+counted together. Prints, per rule: jobs, the largest peak RSS (MB) and the longest and
 total wall time (s), to size ``mem_mb`` and ``runtime`` on a cluster.
 """
 
@@ -16,10 +17,11 @@ import pandas as pd
 
 
 def main(results: str) -> None:
-    root = Path(results) / "benchmarks"
+    root = Path(results)
     rows = []
-    for tsv in sorted(root.rglob("*.tsv")):
-        rule = tsv.relative_to(root).parts[0].removesuffix(".tsv")
+    for tsv in sorted(root.glob("benchmarks/**/*.tsv")) + sorted(root.glob("*/benchmarks/**/*.tsv")):
+        parts = tsv.relative_to(root).parts
+        rule = parts[parts.index("benchmarks") + 1].removesuffix(".tsv")
         table = pd.read_csv(tsv, sep="\t")
         rows.append({"rule": rule, "max_rss_mb": pd.to_numeric(table["max_rss"], errors="coerce").max(),
                      "s": table["s"].max()})

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import re
 from dataclasses import fields
 from pathlib import Path
 
@@ -91,3 +92,28 @@ def test_load_config_errors(tmp_path):
     bad.write_text(yaml.safe_dump([1, 2]))
     with pytest.raises(ConfigError, match="mapping"):
         load_config(bad)
+
+
+def test_a_variant_is_its_overrides_merged_over_the_scale():
+    cfg = from_dict({"seeds": [0, 1], "cbf": {"gamma": 2.0},
+                     "variants": {"eps_0.2": {"cbf": {"eps": 0.2}}, "short": {"evaluation": {"episodes": 3}}}})
+    assert cfg.variant_names() == ["base", "eps_0.2", "short"]
+    eps = cfg.variant("eps_0.2")
+    assert (eps.cbf.eps, eps.cbf.gamma, eps.seeds, eps.variants) == (0.2, 2.0, (0, 1), {})
+    assert cfg.variant_changes("eps_0.2") == {"cbf.eps": 0.2}
+    assert cfg.variant_changes("short") == {"evaluation.episodes": 3} and cfg.variant_changes("base") == {}
+    assert cfg.variant("base").to_dict() == from_dict({"seeds": [0, 1], "cbf": {"gamma": 2.0}}).to_dict()
+    with pytest.raises(ConfigError, match="unknown variant 'nope'"):
+        cfg.variant("nope")
+
+
+@pytest.mark.parametrize("variant, named", [
+    ({"seeds": [0]}, "may not set 'seeds'"),
+    ({"methods": ["sac"]}, "may not set 'methods'"),
+    ({"cbf": {"eps": 0.05}}, "changes nothing"),
+    ({"cbf": {"eps": -1.0}}, "variants.v.cbf.eps"),
+    ({"train": {"total_steps": 7}}, "variants.v: train.total_steps"),
+])
+def test_bad_variants_are_refused_naming_them(variant, named):
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        from_dict({"variants": {"v": variant}})
