@@ -85,6 +85,7 @@ def test_a_second_writer_is_refused_naming_folder_and_holder(backend, tmp_path):
     assert len(json.loads((out / "provenance.json").read_text())) == 1  # no start lost, none doubled
 
 
+@pytest.mark.slow
 def test_two_concurrent_trainings_one_refused_at_once(tmp_path):
     cfg_file = config_file(tmp_path, tiny("sb3"))
     out = tmp_path / "run"
@@ -146,6 +147,7 @@ def test_a_damaged_checkpoint_is_named_kept_aside_and_the_run_ends_the_same(refe
     assert same_snapshots(ref, out, cfg.snapshot_steps())
 
 
+@pytest.mark.slow
 def test_a_checkpoint_that_matches_its_manifest_but_does_not_load_is_kept_aside(reference, backend, tmp_path,
                                                                                 caplog):
     from guardrl.checkpoints import replace_dir
