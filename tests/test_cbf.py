@@ -73,14 +73,16 @@ def test_head_on_the_qp_turns_or_slows():
     assert float(v) < 0.2 or abs(float(w)) > 0
 
 
-def test_solvers_agree_on_10k_states(states_10k):
-    v_c, w_c = safe_action(**states_10k, solver="closed_form")
-    v_r, w_r = safe_action(**states_10k, solver="cvxpy")
-    h, best = box_max(states_10k["pose"], states_10k["obstacle"])
-    # The set really mixes the three kinds of state.
-    assert np.sum(best < 0) > 1000, "too few infeasible states"
-    assert np.sum(np.isclose(h, 0.0, atol=1e-12)) > 3000, "too few boundary states"
-    assert np.sum((best >= 0) & (h < 0)) > 1000, "too few feasible states inside the zone"
+@pytest.mark.parametrize("n", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
+def test_solvers_agree_on_many_states(states_10k, n):
+    states = {k: v[:: 10_000 // n] for k, v in states_10k.items()}  # every kind of state, in proportion
+    v_c, w_c = safe_action(**states, solver="closed_form")
+    v_r, w_r = safe_action(**states, solver="cvxpy")
+    h, best = box_max(states["pose"], states["obstacle"])
+    # The set really mixes the three kinds of state (a third of each).
+    assert np.sum(best < 0) > n // 10, "too few infeasible states"
+    assert np.sum(np.isclose(h, 0.0, atol=1e-12)) > 3 * n // 10, "too few boundary states"
+    assert np.sum((best >= 0) & (h < 0)) > n // 10, "too few feasible states inside the zone"
     np.testing.assert_allclose(v_c, v_r, atol=1e-5)
     np.testing.assert_allclose(w_c, w_r, atol=1e-5)
 

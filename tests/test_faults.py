@@ -226,6 +226,7 @@ def test_snapshots_load_weights_only_and_refuse_pickled_code(reference, tmp_path
     assert not (tmp_path / "PWNED").exists()
 
 
+@pytest.mark.slow
 def test_resume_state_holds_no_pickle(reference, backend, tmp_path):
     out, _ = killed_at_checkpoint(backend, tmp_path)
     names = {p.name for p in latest_checkpoint(out).iterdir()}

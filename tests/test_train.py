@@ -80,7 +80,7 @@ def test_another_seed_differs(reference_run, cfg, tmp_path):
     assert any(not torch.equal(a[k], b[k]) for k in a)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_killed_run_resumes_to_the_same_snapshots(reference_run, cfg, config_file, tmp_path, sig):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "3",

@@ -224,7 +224,7 @@ def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, vec_cfg, 
         _same_runs(a, b, vec_cfg)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("sig", [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
 def test_killed_vectorized_job_resumes_to_the_same_snapshots(reference, vec_cfg, tmp_path, sig):
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(TINY))
