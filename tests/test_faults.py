@@ -359,3 +359,13 @@ def test_sigkill_at_random_moments_ends_with_the_same_snapshots(backend_name, tm
     print(f"\n{backend_name}: {len(landed)} kills:\n  " + "\n  ".join(landed))
     assert sum("finished first" not in k for k in landed) >= 6
     assert same_snapshots(ref, out, cfg.snapshot_steps())
+
+
+def test_supersede_all_moves_any_run_folder_aside(reference, backend, tmp_path):
+    import shutil
+
+    _, ref = reference
+    run = tmp_path / "mine" / "seed5"
+    shutil.copytree(ref, run)
+    assert main(["supersede", str(tmp_path / "mine"), "--all"]) == 0
+    assert not run.exists() and (tmp_path / "mine" / "superseded" / "seed5" / "done.json").exists()

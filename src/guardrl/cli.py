@@ -58,15 +58,13 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 
 def _cmd_supersede(args: argparse.Namespace) -> None:
     from guardrl.config import ConfigError, load_config
-    from guardrl.pipeline import stale_runs, supersede
+    from guardrl.pipeline import run_folders, stale_runs, supersede
 
     root = Path(args.path)
     if not root.exists():
         raise ConfigError(f"{root} does not exist")
     if args.all:
-        from guardrl.pipeline import _run_folders
-
-        runs = _run_folders(root)
+        runs = run_folders(root)
     else:
         parts = root.parts
         scale_file = Path(args.config) if args.config else (

@@ -218,10 +218,7 @@ class Config:
         merged = _merge(base, overrides)
         if merged == base:
             raise ConfigError(f"{where} changes nothing: every value it sets is already the scale's")
-        try:
-            return from_dict(merged, source=where)
-        except ConfigError as err:
-            raise ConfigError(str(err)) from None
+        return from_dict(merged, source=where)
 
     def variant_changes(self, name: str) -> dict[str, Any]:
         """What a variant changes: ``{"section.key": value}`` for every leaf that differs from base."""

@@ -14,8 +14,8 @@ from typing import Any
 
 from guardrl.config import DEFAULT_SCALE, Config, from_dict
 
-__all__ = ["PAPER_FIGURES", "VARIANT_TABLES", "config_from_params", "figure_dir", "results_dir", "setup_logging",
-           "stale_runs", "supersede", "variant_dir"]
+__all__ = ["PAPER_FIGURES", "VARIANT_TABLES", "config_from_params", "figure_dir", "results_dir", "run_folders",
+           "setup_logging", "stale_runs", "supersede", "variant_dir"]
 
 #: The paper's figures (one rule each, drawn from the base variant of a scale).
 PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
@@ -44,7 +44,7 @@ def figure_dir(scale: str) -> str:
 _RUN = re.compile(r"^results/(?P<scale>[^/]+)/(?P<variant>[^/]+)/runs/(?P<method>[^/]+)/seed(?P<seed>\d+)$")
 
 
-def _run_folders(root: Path) -> list[Path]:
+def run_folders(root: Path) -> list[Path]:
     """Run folders at or under ``root`` (a run.yaml or training output), outside superseded/."""
     from guardrl.checkpoints import TRAINING_OUTPUT
 
@@ -67,7 +67,7 @@ def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
     import yaml
 
     stale = []
-    for run in _run_folders(Path(root)):
+    for run in run_folders(Path(root)):
         m = _RUN.match(run.as_posix())
         if not m or m["scale"] != cfg.scale or m["variant"] not in cfg.variant_names():
             continue
