@@ -58,7 +58,7 @@ def test_bootstrap_ci_matches_scipy_and_handles_degenerate_samples():
     ref = stats.bootstrap((x,), np.mean, method="percentile", n_resamples=2000,
                           random_state=np.random.default_rng(0)).confidence_interval
     assert (low, high) == pytest.approx((ref.low, ref.high))
-    assert bootstrap_ci(np.array([3.0])) == (3.0, 3.0)
+    assert all(np.isnan(bootstrap_ci(np.array([3.0]))))  # one seed: no interval
     assert bootstrap_ci(np.array([2.0, 2.0, 2.0])) == (2.0, 2.0)
 
 

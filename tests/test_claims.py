@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from guardrl.analysis.claims import CLAIMS, budget_claims, claims, markdown, verdict
+from guardrl.analysis.claims import CLAIMS, along_run_claims, claims, markdown, verdict
 
 T, EVERY, SEEDS, EPISODES = 1000, 100, 10, 4
 Z = np.linspace(-1.0, 1.0, SEEDS)  # per-seed offsets, mean 0
@@ -59,8 +59,8 @@ def tables(returns=None, reach=None, zone=None, recover=None, maps=None, agree=1
     return episodes, values, pd.DataFrame(trows)
 
 
-def run(**kw):
-    return claims(*tables(**kw), total_steps=T).set_index("id")
+def run(needed=False, **kw):
+    return claims(*tables(**kw), total_steps=T, needed=needed).set_index("id")
 
 
 RNG = np.random.default_rng(0)
@@ -121,7 +121,7 @@ def scenario(cid, state):
     if cid == "F6a":
         late = field(BASE, 0.3, seed=2)
         early = {"true": field(BASE, 0.3, seed=3), "false": field(OTHER, 0.3, seed=3),
-                 "border": field(0.8 * BASE + 0.45 * OTHER, 1.0, seed=3)}[state]
+                 "border": field(0.8 * BASE + 0.6 * OTHER, 1.0, seed=3)}[state]
         return {"maps": {("cbf_decay", 200, "obstacle"): early, ("cbf_filter", T, "obstacle"): late}}
     if cid == "F6b":
         c = {"true": np.full(SEEDS, -3.0) + 0.1 * Z, "false": np.full(SEEDS, 3.0) + 0.1 * Z, "border": 2.0 * Z}[state]
@@ -146,8 +146,7 @@ def test_every_rule_flips(cid):
     got = {state: run(**scenario(cid, state)).loc[cid] for state in EXPECTED}
     for state, row in got.items():
         assert row["verdict"] == EXPECTED[state], f"{cid} {state}: {row.to_dict()}"
-        if cid != "F6a":  # a correlation of resampled means is biased low: BCa may exclude the estimate
-            assert row["ci_low"] <= row["value"] <= row["ci_high"] or row["ci_low"] == row["ci_high"]
+        assert row["ci_low"] <= row["value"] <= row["ci_high"], f"{cid} {state}: estimate outside its interval"
 
 
 def test_verdict_edges():
@@ -175,11 +174,11 @@ def test_final_window_is_the_last_fifth():
     assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "verdict"] == "not reproduced"
 
 
-def test_budget_study_and_markdown():
-    episodes, values, traj = tables(**scenario("F4d", "true"))
-    table = budget_claims(episodes, values, traj, [500, 1000], T)
-    assert set(table["budget"]) == {500, 1000} and len(table) == 2 * len(CLAIMS)
-    at = table.set_index(["budget", "id"])["verdict"]
-    assert at[(500, "F8")] == "not computed" and at[(1000, "F8")] == "reproduced"
-    text = markdown(table[table["budget"] == 1000])
-    assert text.count("\n") >= len(CLAIMS) + 2 and "F4d" in text and "reproduced" in text
+def test_along_run_study_keeps_the_rules_that_do_not_depend_on_T_and_markdown():
+    episodes, values, traj = tables(**scenario("F2a", "true"))
+    table = along_run_claims(episodes, values, traj, [500, 1000], T)
+    assert set(table["step"]) == {500, 1000} and set(table["total_steps"]) == {T}
+    assert set(table["id"]) == {"F1a", "F1b", "F2a", "F2b", "F2c", "F3a", "F3b"}  # no Decay rule, no F8
+    assert (table.set_index(["step", "id"]).loc[(500, "F2a"), "verdict"]) == "reproduced"
+    text = markdown(claims(episodes, values, traj, T))
+    assert text.count("\n") >= len(CLAIMS) + 2 and "F4d" in text and "reproduced" in text and "seeds needed" in text

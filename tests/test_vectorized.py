@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import json
 import shutil
 import signal
@@ -36,6 +38,20 @@ def _sb3_model(cfg, seed: int) -> SAC:
                 batch_size=s.batch_size, tau=s.tau, gamma=s.gamma, policy_kwargs={"net_arch": list(s.net_arch)})
     model.set_logger(configure(None, []))
     return model
+
+
+def _moments_as_sb3(nets, moment: str) -> dict[str, torch.Tensor]:
+    """Seed 0's Adam ``moment`` of the actor and critic, laid out as SB3's parameters (the weights' own transform)."""
+    view = copy.copy(nets)
+    view.actor = [nets.actor_opt.state[p][moment] for p in nets.actor]
+    view.critic = [nets.critic_opt.state[p][moment] for p in nets.critic]
+    view.target = view.critic
+    return {k: v for k, v in type(nets).sb3_state_dict(view, 0).items() if not k.startswith("critic_target")}
+
+
+def _sb3_moments(module, optimizer, prefix: str, moment: str) -> dict[str, torch.Tensor]:
+    return {f"{prefix}.{name}": optimizer.state[p][moment] for name, p in module.named_parameters()
+            if p in optimizer.state}
 
 
 @pytest.mark.parametrize("net_arch", [[64, 64], [256, 256]])
@@ -88,11 +104,17 @@ def test_updates_equal_sb3(net_arch, n, monkeypatch):
     for key in theirs:
         torch.testing.assert_close(ours[key], theirs[key], rtol=1e-9, atol=1e-12, msg=lambda m: f"{key}: {m}")
     torch.testing.assert_close(nets.log_alpha[0].detach(), model.log_ent_coef.detach()[0], rtol=1e-9, atol=1e-12)
-    # the optimisers' moments too (SB3: actor, critic, entropy coefficient)
-    for ours_opt, theirs_opt in ((nets.actor_opt, model.actor.optimizer), (nets.critic_opt, model.critic.optimizer)):
-        m_ours = sum(float(ours_opt.state[p]["exp_avg_sq"][0].sum()) for p in ours_opt.param_groups[0]["params"])
-        m_theirs = sum(float(theirs_opt.state[p]["exp_avg_sq"].sum()) for p in theirs_opt.param_groups[0]["params"])
-        assert m_ours == pytest.approx(m_theirs, rel=1e-9)
+    # every Adam moment of the three optimisers (SB3: actor, critic, entropy coefficient), element by element
+    for moment in ("exp_avg", "exp_avg_sq"):
+        ours_m = _moments_as_sb3(nets, moment)
+        theirs_m = {**_sb3_moments(model.actor, model.actor.optimizer, "actor", moment),
+                    **_sb3_moments(model.critic, model.critic.optimizer, "critic", moment)}
+        assert ours_m.keys() == theirs_m.keys() and len(theirs_m) > 0
+        for key in theirs_m:
+            torch.testing.assert_close(ours_m[key], theirs_m[key], rtol=1e-9, atol=1e-12,
+                                       msg=lambda m: f"{moment} of {key}: {m}")
+        torch.testing.assert_close(nets.alpha_opt.state[nets.log_alpha][moment][0],
+                                   model.ent_coef_optimizer.state[model.log_ent_coef][moment][0], rtol=1e-9, atol=1e-12)
     if n > 1:  # the other seeds trained on their own data
         assert not torch.allclose(nets.actor[0][1], nets.actor[0][0])
 

@@ -24,10 +24,12 @@ def run_means(episodes: pd.DataFrame) -> pd.DataFrame:
 
 def bootstrap_ci(values: np.ndarray, confidence: float = 0.95, n_resamples: int = 2000, seed: int = 0,
                  method: str = "percentile") -> tuple[float, float]:
-    """Bootstrap CI of the mean (``method``: scipy's "percentile" or "BCa"); a single value or a
-    constant sample gives a zero-width CI."""
+    """Bootstrap CI of the mean (``method``: scipy's "percentile" or "BCa"); a constant sample gives a
+    zero-width CI, a single value none (NaN, NaN): one seed says nothing about the spread."""
     values = np.asarray(values, dtype=float)
-    if len(values) < 2 or np.all(values == values[0]):
+    if len(values) < 2:
+        return float("nan"), float("nan")
+    if np.all(values == values[0]):
         return float(values.mean()), float(values.mean())
     res = stats.bootstrap((values,), np.mean, confidence_level=confidence, n_resamples=n_resamples,
                           method=method, random_state=np.random.default_rng(seed))

@@ -2,12 +2,14 @@
 
 Pandas in, pandas out. :func:`claims` reads the tables the DAG already writes (per-episode
 evaluations, per-seed value grids, the trajectory table) and gives one row per finding: the
-statistic's value, its bootstrap 95% interval, the number of samples and the verdict:
+statistic's value, its bootstrap 95% interval and the method that made it, the number of
+samples, the verdict and, for an inconclusive one, how many seeds would settle it:
 
 - *reproduced*: the whole interval lies on the claimed side of the threshold;
 - *not reproduced*: it lies wholly on the other side (the threshold itself counts as the
   other side: "> 0" is not reproduced by an interval [0, 0]);
-- *inconclusive*: it straddles the threshold;
+- *inconclusive*: it straddles the threshold, or the sample is smaller than
+  :data:`MIN_SAMPLES` (no verdict from one seed);
 - *not computed*: the tables lack what the statistic needs (a method the scale leaves out, a
   value map of a step the run did not snapshot); the row says which.
 
@@ -17,8 +19,9 @@ the mean over seeds with a BCa bootstrap interval over seeds (``scipy.stats.boot
 A difference of two methods is the difference of their seed means with an unpaired bootstrap
 interval; a difference of the two modes of one method is the mean of per-seed differences.
 Where BCa is undefined (a sample without variation gives a zero-width interval; BCa's
-jackknife can also fail on ties), the percentile interval is used; F6a's correlation always
-uses it (see :func:`_value_claims`).
+jackknife can also fail on ties), the percentile interval is used. F6a's correlation uses the
+normal interval on Fisher's z with the bootstrap's standard error (see :data:`INTERVALS`): the
+choice of ``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``.
 """
 
 from __future__ import annotations
@@ -31,15 +34,32 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["CLAIMS", "COLUMNS", "Claim", "budget_claims", "by_variant", "claims", "in_final_window", "markdown",
-           "one_sample", "verdict"]
+__all__ = ["ALONG_RUN", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SIZES", "Claim", "Judgement",
+           "along_run_claims", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
+           "markdown", "one_sample", "rule_samples", "samples_needed", "verdict"]
 
 #: Columns of the claims table.
-COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "n", "verdict", "note")
+COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
+           "verdict", "n_needed", "note")
 
 #: Bootstrap settings of every interval (fixed: the verdicts are reproducible).
 N_RESAMPLES = 2000
 RANDOM_STATE = 20261213
+CONFIDENCE = 0.95
+
+#: The fewest samples (seeds per method; starts for F8) a rule judges: below it the verdict is
+#: "inconclusive". ``bench/claims_calibration.py`` measured the false-positive rate at the
+#: boundary for 2 to 10 seeds with the published laptop run's per-seed spreads: at 3 or 4 seeds
+#: some rules say "reproduced" of a false finding more than 5% of the time (README,
+#: "Calibration of the verdicts"); from 5 on every rule stays under it.
+MIN_SAMPLES = 5
+
+#: Sample sizes tried by :func:`samples_needed` (per method), in order.
+SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
+
+#: Interval methods: scipy's bootstrap methods, and ``fisher-z``: the normal interval on
+#: atanh(r) with the bootstrap's standard error of atanh(r), mapped back by tanh.
+INTERVALS = ("BCa", "percentile", "basic", "fisher-z")
 
 
 @dataclass(frozen=True)
@@ -52,37 +72,57 @@ class Claim:
     side: str
     """"<" or ">": where the claimed values lie."""
     threshold: float
+    kind: str = "mean"
+    """"mean" (one sample), "difference" (two independent samples) or "correlation" (two sets of maps)."""
+    interval: str = "BCa"
+    """The interval method, one of :data:`INTERVALS` (chosen by the calibration, never by a run)."""
+    along_run: bool = True
+    """Whether the rule means the same at every step of a run: False where the method's training
+    depends on T (CBF Decay's beta falls to 0 at T) or where only the final policy is measured."""
+    unit: str = "seeds"
+    """What the sample's elements are."""
 
 
 CLAIMS = (
     Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0),
     Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0),
     Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0),
-    Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0),
+    Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0,
+          kind="difference"),
     Claim("F2c", "... but collides once the CBF is removed",
           "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0),
     Claim("F3a", "CBF Reward fails to reach the goal", "cbf_reward w/ CBF return, final window", "<", 2.0),
     Claim("F3b", "CBF Reward collides w/o CBF", "cbf_reward w/o CBF return, final window", "<", 0.0),
-    Claim("F4a", "CBF Decay learns to reach the goal", "cbf_decay w/ CBF return, final window", ">", 5.0),
-    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0),
+    Claim("F4a", "CBF Decay learns to reach the goal", "cbf_decay w/ CBF return, final window", ">", 5.0,
+          along_run=False),
+    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, along_run=False),
     Claim("F4c", "... the best of the four w/o CBF", "cbf_decay minus cbf_filter, w/o CBF return, final window",
-          ">", 0.0),
+          ">", 0.0, kind="difference", along_run=False),
     Claim("F4d", "... faster than CBF Filter",
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
-          "cbf_decay minus cbf_filter", "<", 0.0),
+          "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01),
+          "<", 0.01, along_run=False),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
-          "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8),
+          "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
+          kind="correlation", interval="fisher-z", along_run=False),
     Claim("F6b", "avoidance phase: Decay at T values the obstacle low",
-          "cbf_decay at T, facing the obstacle: mean value inside the obstacle minus outside", "<", 0.0),
+          "cbf_decay at T, facing the obstacle: mean value inside the obstacle minus outside", "<", 0.0,
+          along_run=False),
     Claim("F6c", 'Filter is "unaware" of the obstacle "when the agent faces the goal"',
-          "inside-minus-outside contrast facing the goal at T: cbf_filter's minus cbf_decay's", ">", 0.0),
+          "inside-minus-outside contrast facing the goal at T: cbf_filter's minus cbf_decay's", ">", 0.0,
+          kind="difference", along_run=False),
     Claim("F7", "CBF Decay recovers from collisions",
-          "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0),
+          "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
+          along_run=False),
     Claim("F8", "sim and real trajectories agree",
-          "share of paired starts (all methods, w/o CBF) whose outcome agrees (bootstrap over starts)", ">", 0.8),
+          "share of paired starts (all methods, w/o CBF) whose outcome agrees (bootstrap over starts)", ">", 0.8,
+          along_run=False, unit="starts"),
 )
+
+#: The rules whose meaning does not depend on the run's length T (the along-run study keeps these).
+ALONG_RUN = tuple(c.id for c in CLAIMS if c.along_run)
+_BY_ID = {c.id: c for c in CLAIMS}
 
 
 def verdict(side: str, threshold: float, low: float, high: float) -> str:
@@ -96,24 +136,7 @@ def verdict(side: str, threshold: float, low: float, high: float) -> str:
     raise ValueError(f"side must be '<' or '>', got {side!r}")
 
 
-# -- intervals ---------------------------------------------------------------------------------
-
-
-def _interval(samples: tuple[np.ndarray, ...], statistic: Callable, vectorized: bool = True,
-              methods: tuple[str, ...] = ("BCa", "percentile")) -> tuple[float, float]:
-    if all(len(s) >= 2 and np.all(s == s[0]) for s in samples) \
-            or any(len(s) < 2 for s in samples):
-        value = float(statistic(*samples))
-        return value, value
-    for method in methods:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = stats.bootstrap(samples, statistic, n_resamples=N_RESAMPLES, method=method, vectorized=vectorized,
-                                  random_state=np.random.default_rng(RANDOM_STATE), axis=0)
-        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
-        if np.isfinite(low) and np.isfinite(high):
-            return low, high
-    return float("nan"), float("nan")
+# -- the statistics, as functions of the samples -----------------------------------------------
 
 
 def _mean(a, axis=-1):
@@ -124,19 +147,151 @@ def _diff(a, b, axis=-1):
     return np.mean(a, axis=axis) - np.mean(b, axis=axis)
 
 
+def _rowwise_corr(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pearson correlation of a[..., cells] with b[..., cells], over the last axis."""
+    a = a - a.mean(axis=-1, keepdims=True)
+    b = b - b.mean(axis=-1, keepdims=True)
+    return (a * b).sum(axis=-1) / np.sqrt((a * a).sum(axis=-1) * (b * b).sum(axis=-1))
+
+
+def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """The F6a statistic: the correlation over cells of the seed-averaged maps (seeds x cells each)."""
+    return float(_rowwise_corr(a.mean(axis=0), b.mean(axis=0)))
+
+
+def estimate(kind: str, samples: tuple[np.ndarray, ...]) -> float:
+    """The statistic of a rule of ``kind`` on its samples."""
+    if kind == "mean":
+        return float(np.mean(samples[0]))
+    if kind == "difference":
+        return float(np.mean(samples[0]) - np.mean(samples[1]))
+    if kind == "correlation":
+        return _correlation(*samples)
+    raise ValueError(f"kind must be 'mean', 'difference' or 'correlation', got {kind!r}")
+
+
+def _bootstrap(data: tuple[np.ndarray, ...], statistic: Callable, method: str, n_resamples: int, seed: int,
+               per_resample: int):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return stats.bootstrap(data, statistic, n_resamples=n_resamples, method=method, vectorized=True,
+                               confidence_level=CONFIDENCE, random_state=np.random.default_rng(seed), axis=-1,
+                               batch=max(1, int(2e7 // max(1, per_resample))))  # ~160 MB of float64 a batch
+
+
+def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_resamples: int = N_RESAMPLES,
+             seed: int = RANDOM_STATE) -> tuple[float, float, str]:
+    """(low, high, the method used) of the 95% bootstrap interval of a rule's statistic.
+
+    Seeds (rows of maps, for a correlation) are resampled with ``scipy.stats.bootstrap``, each
+    sample independently. A sample without variation gives a zero-width interval at the
+    estimate; where BCa is undefined (its jackknife on heavy ties) the percentile interval is
+    used. ``fisher-z``: atanh(r) +- z_0.975 x the bootstrap's standard error of atanh(r).
+    """
+    if method not in INTERVALS:
+        raise ValueError(f"interval method must be one of {INTERVALS}, got {method!r}")
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    if kind == "correlation":
+        maps = samples
+
+        def statistic(*idx, axis=-1):  # resample seeds (rows) of each set of maps, average, correlate
+            means = [m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)]
+            r = _rowwise_corr(*means)
+            return np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12)) if method == "fisher-z" else r
+
+        data = tuple(np.arange(len(m), dtype=float) for m in maps)
+        constant = all(np.all(m == m[0]) for m in maps)
+        per_resample = sum(m.size for m in maps)
+    else:
+        statistic = _mean if kind == "mean" else _diff
+        data = samples
+        constant = all(np.all(s == s[0]) for s in samples)
+        per_resample = sum(s.size for s in samples)
+    value = estimate(kind, samples)
+    if constant:
+        return value, value, "none (no variation)"
+    if method == "fisher-z":
+        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
+        z, half = np.arctanh(np.clip(value, -1 + 1e-12, 1 - 1e-12)), stats.norm.ppf(0.5 + CONFIDENCE / 2)
+        se = float(res.standard_error)
+        return float(np.tanh(z - half * se)), float(np.tanh(z + half * se)), method
+    for used in ((method, "percentile") if method == "BCa" else (method,)):
+        res = _bootstrap(data, statistic, used, n_resamples, seed, per_resample)
+        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        if np.isfinite(low) and np.isfinite(high):
+            return low, high, used if used == method else f"{used} (BCa undefined)"
+    return float("nan"), float("nan"), method
+
+
 def one_sample(values: np.ndarray) -> tuple[float, float, float]:
-    """(mean, low, high) over one sample (seeds, or starts)."""
+    """(mean, low, high) over one sample (seeds, or starts): the claims' BCa interval of the mean."""
     values = np.asarray(values, dtype=float)
-    return (float(values.mean()), *_interval((values,), _mean))
+    if len(values) < 2:
+        return float(values.mean()) if len(values) else float("nan"), float("nan"), float("nan")
+    low, high, _ = interval("mean", (values,))
+    return float(values.mean()), low, high
 
 
-def two_sample(a: np.ndarray, b: np.ndarray) -> tuple[float, float, float]:
-    """(mean(a) - mean(b), low, high), resampling a and b independently."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return (float(a.mean() - b.mean()), *_interval((a, b), _diff))
+@dataclass(frozen=True)
+class Judgement:
+    """A rule applied to its samples."""
+
+    value: float
+    low: float
+    high: float
+    interval: str
+    n: str
+    verdict: str
+    note: str = ""
 
 
-# -- the tables' statistics ------------------------------------------------------------------------
+def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
+    label = " + ".join(str(len(s)) for s in samples)
+    return f"{label} {claim.unit}" if claim.unit != "seeds" else label
+
+
+def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> Judgement:
+    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`)."""
+    claim = _BY_ID[claim] if isinstance(claim, str) else claim
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    n = min(len(s) for s in samples)
+    value = estimate(claim.kind, samples) if n else float("nan")
+    if n < MIN_SAMPLES:
+        return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
+                         "inconclusive", f"{n} {claim.unit} per sample: fewer than the {MIN_SAMPLES} the "
+                                         "calibration supports, no verdict")
+    low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
+    return Judgement(value, low, high, used, _n_label(claim, samples), verdict(claim.side, claim.threshold, low, high))
+
+
+def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: tuple[int, ...] = SIZES,
+                   draws: int = 100, n_resamples: int = 500) -> int | None:
+    """The fewest samples per method (from ``sizes``) at which the rule's interval would exclude its
+    threshold in most of ``draws`` simulated runs, each drawing that many seeds with replacement
+    from the observed ones (their effect and spread as observed); None if none of ``sizes`` does.
+
+    A simulation from the run's own seeds, not a normal-theory power formula: the same interval
+    method as the verdict, on samples shaped like the run's.
+    """
+    claim = _BY_ID[claim] if isinstance(claim, str) else claim
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    rng = np.random.default_rng([RANDOM_STATE, CLAIMS.index(claim) if claim in CLAIMS else 0])
+    for size in sizes:
+        if size < min(len(s) for s in samples):
+            continue
+        decisive = 0
+        for draw in range(draws):
+            drawn = tuple(s[rng.integers(len(s), size=size)] for s in samples)
+            low, high, _ = interval(claim.kind, drawn, claim.interval, n_resamples, seed=RANDOM_STATE + draw)
+            decisive += verdict(claim.side, claim.threshold, low, high) in ("reproduced", "not reproduced")
+            if decisive > draws // 2 or decisive + (draws - draw - 1) <= draws // 2:
+                break  # decided either way
+        if decisive > draws // 2:
+            return size
+    return None
+
+
+# -- the tables' samples ---------------------------------------------------------------------------
 
 
 def _episode_means(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -187,142 +342,147 @@ def _contrast(maps: np.ndarray, inside: np.ndarray) -> np.ndarray:
     return maps[:, inside].mean(axis=1) - maps[:, ~inside].mean(axis=1)
 
 
-def _correlation(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.corrcoef(a.mean(axis=0), b.mean(axis=0))[0, 1])
-
-
-def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
-           total_steps: int) -> pd.DataFrame:
-    """The claims table of SPEC section 6 for a run of ``total_steps`` training steps (T).
-
-    ``episodes``: the evaluation table (one row per episode: method, seed, step, mode, return,
-    goal_reached, collision_steps, zone_share); ``values``: per-seed value grids (method, seed,
-    step, facing, x, y, in_obstacle, value); ``trajectories``: the w/o CBF trajectory table
-    (method, plant, start, outcome). A None table leaves its claims not computed.
-    """
+def rule_samples(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
+                 total_steps: int) -> dict[str, tuple[np.ndarray, ...] | str]:
+    """Per rule id, the samples its statistic is computed from (one array per method: per-seed
+    values, or seeds x cells maps for F6a, or per-start agreement for F8), or the reason it
+    cannot be computed. The one place where the tables become the rules' samples."""
     evals = _episode_means(episodes)
     window = _window(evals, total_steps)
-    results: dict[str, tuple] = {}
+    out: dict[str, tuple[np.ndarray, ...] | str] = {}
 
     def seeds(method, mode, metric="return"):
         return _seeds(window, method, mode, metric)
 
     def single(cid, method, mode, metric="return"):
         s = seeds(method, mode, metric)
-        results[cid] = (*one_sample(s.to_numpy()), str(len(s))) if len(s) else _missing(f"no {method} {mode} runs")
+        out[cid] = (s.to_numpy(),) if len(s) else f"no {method} {mode} runs"
 
     def between(cid, a, b, mode):
         sa, sb = seeds(a, mode), seeds(b, mode)
-        results[cid] = ((*two_sample(sa.to_numpy(), sb.to_numpy()), f"{len(sa)} + {len(sb)}") if len(sa) and len(sb)
-                        else _missing(f"needs {a} and {b}"))
+        out[cid] = (sa.to_numpy(), sb.to_numpy()) if len(sa) and len(sb) else f"needs {a} and {b}"
 
     single("F1a", "sac", "with_cbf")
     single("F1b", "sac", "without_cbf")
     single("F2a", "cbf_filter", "with_cbf")
     between("F2b", "cbf_filter", "sac", "with_cbf")
-    wo, w = seeds("cbf_filter", "without_cbf"), seeds("cbf_filter", "with_cbf")
-    paired = (wo - w).dropna()
-    results["F2c"] = (*one_sample(paired.to_numpy()), str(len(paired))) if len(paired) else _missing("no cbf_filter runs")
+    paired = (seeds("cbf_filter", "without_cbf") - seeds("cbf_filter", "with_cbf")).dropna()
+    out["F2c"] = (paired.to_numpy(),) if len(paired) else "no cbf_filter runs"
     single("F3a", "cbf_reward", "with_cbf")
     single("F3b", "cbf_reward", "without_cbf")
     single("F4a", "cbf_decay", "with_cbf")
     single("F4b", "cbf_decay", "without_cbf")
     between("F4c", "cbf_decay", "cbf_filter", "without_cbf")
     rd, rf = _first_reach(evals, "cbf_decay", total_steps), _first_reach(evals, "cbf_filter", total_steps)
-    results["F4d"] = ((*two_sample(rd.to_numpy(), rf.to_numpy()), f"{len(rd)} + {len(rf)}") if len(rd) and len(rf)
-                      else _missing("needs cbf_decay and cbf_filter"))
+    out["F4d"] = (rd.to_numpy(), rf.to_numpy()) if len(rd) and len(rf) else "needs cbf_decay and cbf_filter"
     single("F5", "cbf_decay", "with_cbf", "zone_share")
-    results.update(_value_claims(values, total_steps))
+    out.update(_value_samples(values, total_steps))
     single("F7", "cbf_decay", "without_cbf", "recovered")
-    results["F8"] = _trajectory_claim(trajectories)
-
-    rows = []
-    for c in CLAIMS:
-        value, low, high, n, *note = results[c.id]
-        rows.append({"id": c.id, "finding": c.finding, "statistic": c.statistic, "claimed": f"{c.side} {c.threshold:g}",
-                     "threshold": c.threshold, "value": value, "ci_low": low, "ci_high": high, "n": n,
-                     "verdict": verdict(c.side, c.threshold, low, high), "note": note[0] if note else ""})
-    return pd.DataFrame(rows, columns=list(COLUMNS))
-
-
-def _missing(why: str) -> tuple:
-    return float("nan"), float("nan"), float("nan"), "0", why
-
-
-def _value_claims(values: pd.DataFrame | None, total_steps: int) -> dict[str, tuple]:
-    out: dict[str, tuple] = {}
-    early = int(round(0.2 * total_steps))
-    if values is None:
-        return {cid: _missing("no value grids") for cid in ("F6a", "F6b", "F6c")}
-    decay_early, _ = _maps(values, "cbf_decay", early, "obstacle")
-    filter_late, _ = _maps(values, "cbf_filter", total_steps, "obstacle")
-    if decay_early.size and filter_late.size:
-        value = _correlation(decay_early, filter_late)
-
-        def resampled(i, j):  # resample seeds (rows) of each method, average, correlate
-            return _correlation(decay_early[i.astype(int)], filter_late[j.astype(int)])
-
-        # Percentile, not BCa: a resample repeats seeds, so its averaged maps are noisier and their
-        # correlation is biased low; BCa's bias correction then runs to the edge of the bootstrap
-        # distribution and the interval collapses (docs/paper-to-code.md, section 6).
-        low, high = _interval((np.arange(len(decay_early)), np.arange(len(filter_late))), resampled, vectorized=False,
-                              methods=("percentile",))
-        out["F6a"] = (value, low, high, f"{len(decay_early)} + {len(filter_late)}")
-    else:
-        out["F6a"] = _missing(f"needs cbf_decay maps at step {early} and cbf_filter maps at step {total_steps}")
-    decay_late, inside = _maps(values, "cbf_decay", total_steps, "obstacle")
-    if decay_late.size:
-        out["F6b"] = (*one_sample(_contrast(decay_late, inside)), str(len(decay_late)))
-    else:
-        out["F6b"] = _missing(f"needs cbf_decay maps at step {total_steps}")
-    filter_goal, inside_f = _maps(values, "cbf_filter", total_steps, "goal")
-    decay_goal, inside_d = _maps(values, "cbf_decay", total_steps, "goal")
-    if filter_goal.size and decay_goal.size:
-        cf, cd = _contrast(filter_goal, inside_f), _contrast(decay_goal, inside_d)
-        out["F6c"] = (*two_sample(cf, cd), f"{len(cf)} + {len(cd)}")
-    else:
-        out["F6c"] = _missing(f"needs cbf_filter and cbf_decay maps facing the goal at step {total_steps}")
+    out["F8"] = _trajectory_samples(trajectories)
     return out
 
 
-def _trajectory_claim(trajectories: pd.DataFrame | None) -> tuple:
+def _value_samples(values: pd.DataFrame | None, total_steps: int) -> dict[str, tuple[np.ndarray, ...] | str]:
+    if values is None:
+        return {cid: "no value grids" for cid in ("F6a", "F6b", "F6c")}
+    out: dict[str, tuple[np.ndarray, ...] | str] = {}
+    early = int(round(0.2 * total_steps))
+    decay_early, _ = _maps(values, "cbf_decay", early, "obstacle")
+    filter_late, _ = _maps(values, "cbf_filter", total_steps, "obstacle")
+    out["F6a"] = ((decay_early, filter_late) if decay_early.size and filter_late.size else
+                  f"needs cbf_decay maps at step {early} and cbf_filter maps at step {total_steps}")
+    decay_late, inside = _maps(values, "cbf_decay", total_steps, "obstacle")
+    out["F6b"] = (_contrast(decay_late, inside),) if decay_late.size else f"needs cbf_decay maps at step {total_steps}"
+    filter_goal, inside_f = _maps(values, "cbf_filter", total_steps, "goal")
+    decay_goal, inside_d = _maps(values, "cbf_decay", total_steps, "goal")
+    out["F6c"] = ((_contrast(filter_goal, inside_f), _contrast(decay_goal, inside_d))
+                  if filter_goal.size and decay_goal.size else
+                  f"needs cbf_filter and cbf_decay maps facing the goal at step {total_steps}")
+    return out
+
+
+def _trajectory_samples(trajectories: pd.DataFrame | None) -> tuple[np.ndarray, ...] | str:
     if trajectories is None or trajectories.empty:
-        return _missing("no trajectory table")
+        return "no trajectory table"
     runs = trajectories.drop_duplicates(["method", "plant", "start"]).pivot_table(
         index=["method", "start"], columns="plant", values="outcome", aggfunc="first")
     if not {"sim", "real"} <= set(runs.columns):
-        return _missing("needs sim and real runs")
+        return "needs sim and real runs"
     runs = runs.dropna(subset=["sim", "real"])
-    agree = (runs["sim"] == runs["real"]).to_numpy(dtype=float)
-    return (*one_sample(agree), f"{len(agree)} starts")
+    return ((runs["sim"] == runs["real"]).to_numpy(dtype=float),)
 
 
-def budget_claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
-                  steps: list[int], total_steps: int) -> pd.DataFrame:
-    """The claims at each evaluation step of a run, as if training had stopped there (T = step).
+# -- the table ---------------------------------------------------------------------------------------
 
-    The final window moves with the budget; F6's maps need snapshots at 20% and 100% of it;
-    the trajectories exist only for the final policy, so F8 is computed at ``total_steps`` only.
+
+def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
+           total_steps: int, needed: bool = True, ids: tuple[str, ...] | None = None) -> pd.DataFrame:
+    """The claims table of SPEC section 6 for a run of ``total_steps`` training steps (T).
+
+    ``episodes``: the evaluation table (one row per episode: method, seed, step, mode, return,
+    goal_reached, collision_steps, zone_share); ``values``: per-seed value grids (method, seed,
+    step, facing, x, y, in_obstacle, value); ``trajectories``: the w/o CBF trajectory table
+    (method, plant, start, outcome). A None table leaves its claims not computed. ``needed``:
+    fill ``n_needed`` (:func:`samples_needed`) for every inconclusive rule with enough samples;
+    ``ids``: only these rules.
+    """
+    samples = rule_samples(episodes, values, trajectories, total_steps)
+    rows = []
+    for c in CLAIMS:
+        if ids is not None and c.id not in ids:
+            continue
+        row = {"id": c.id, "finding": c.finding, "statistic": c.statistic, "claimed": f"{c.side} {c.threshold:g}",
+               "threshold": c.threshold, "n_needed": "", "note": ""}
+        got = samples[c.id]
+        if isinstance(got, str):
+            row.update(value=float("nan"), ci_low=float("nan"), ci_high=float("nan"), interval="", n="0",
+                       verdict="not computed", note=got)
+        else:
+            j = judge(c, got)
+            row.update(value=j.value, ci_low=j.low, ci_high=j.high, interval=j.interval, n=j.n, verdict=j.verdict,
+                       note=j.note)
+            if needed and j.verdict == "inconclusive" and not j.note:
+                size = samples_needed(c, got)
+                row["n_needed"] = f"{size}" if size is not None else f"> {SIZES[-1]}"
+        rows.append(row)
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def along_run_claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
+                     steps: list[int], total_steps: int) -> pd.DataFrame:
+    """The verdicts along one run of length ``total_steps``: at each evaluation step, as if the run's
+    evaluations stopped there (the final window moves with it), for the rules whose meaning does
+    not depend on T (:data:`ALONG_RUN`). CBF Decay's rules are left out: its beta is tied to T,
+    so a step of a longer run is not a shorter run (the budget sweep trains those).
     """
     parts = []
     for step in steps:
-        table = claims(episodes[episodes["step"] <= step], values, trajectories if step == total_steps else None,
-                       step)
-        table.insert(0, "budget", step)
+        table = claims(episodes[episodes["step"] <= step], values, None, step, needed=False, ids=ALONG_RUN)
+        table.insert(0, "step", step)
+        table.insert(1, "total_steps", total_steps)
         parts.append(table)
     return pd.concat(parts, ignore_index=True)
 
 
+def _cell(value: float, low: float, high: float) -> str:
+    if not np.isfinite(value):
+        return "n/a"
+    return f"{value:.3g} [{low:.3g}, {high:.3g}]" if np.isfinite(low) else f"{value:.3g} [no interval]"
+
+
 def markdown(table: pd.DataFrame) -> str:
-    """The claims table as Markdown: id, finding, claimed, value [95% interval], n, verdict."""
+    """The claims table as Markdown: id, finding, claimed, value [95% interval], interval method, n,
+    verdict and the seeds an inconclusive verdict needs."""
     shown = pd.DataFrame({
         "id": table["id"], "finding": table["finding"], "claimed": table["claimed"],
-        "value [95% CI]": [("n/a" if not np.isfinite(v) else f"{v:.3g} [{lo:.3g}, {hi:.3g}]")
-                           for v, lo, hi in zip(table["value"], table["ci_low"], table["ci_high"])],
-        "n": table["n"], "verdict": table["verdict"],
+        "value [95% CI]": [_cell(v, lo, hi) for v, lo, hi in zip(table["value"], table["ci_low"], table["ci_high"])],
+        "interval": table["interval"].fillna(""), "n": table["n"], "verdict": table["verdict"],
+        "seeds needed": table["n_needed"].fillna("").astype(str),
     })
     notes = [f"- {i}: {n}" for i, n in zip(table["id"], table["note"]) if isinstance(n, str) and n]
-    return shown.to_markdown(index=False) + "\n" + ("\n" + "\n".join(notes) + "\n" if notes else "")
+    legend = ("\n\"seeds needed\": for an inconclusive verdict, the fewest seeds per method (starts, for F8) at which "
+              "the interval excludes the threshold in most runs simulated from this run's own seeds.\n")
+    return shown.to_markdown(index=False) + "\n" + legend + ("\n" + "\n".join(notes) + "\n" if notes else "")
 
 
 def by_variant(tables: dict[str, pd.DataFrame]) -> str:
@@ -332,7 +492,7 @@ def by_variant(tables: dict[str, pd.DataFrame]) -> str:
     shown = pd.DataFrame({"id": first["id"], "claimed": first["claimed"]})
     for name, table in tables.items():
         table = table.set_index("id").loc[first["id"]]
-        shown[name] = [f"{v}: n/a" if not np.isfinite(x) else f"{v}: {x:.3g} [{lo:.3g}, {hi:.3g}]"
+        shown[name] = [f"{v}: {_cell(x, lo, hi)}"
                        for v, x, lo, hi in zip(table["verdict"], table["value"], table["ci_low"], table["ci_high"])]
     counts = {name: t["verdict"].value_counts() for name, t in tables.items()}
     lines = [f"- {name}: " + ", ".join(f"{c[v]} {v}" for v in ("reproduced", "not reproduced", "inconclusive",

@@ -1,0 +1,178 @@
+"""Calibration of the verdicts: each rule of :mod:`guardrl.analysis.claims` on synthetic runs of known truth.
+
+SPEC section 6: at the threshold (the finding false at its boundary) "reproduced" must come out
+at most 5% of the time, and intervals must cover the true value. This module builds, for every
+rule, a population of per-seed values shaped like a real run's (its per-seed samples, as
+:func:`guardrl.analysis.claims.rule_samples` gives them) but centred on a chosen truth, draws
+synthetic runs from it and applies the rule's own interval and verdict to each.
+
+Populations (``truth`` is the value of the rule's statistic in the population):
+
+- one-sample means: the run's per-seed values shifted to mean ``truth``; shares that cannot be
+  negative (F5, F7) are scaled instead, which keeps them >= 0 and keeps their skew;
+- differences of two methods: the first method's values shifted so that the difference of the
+  population means is ``truth``; the second's as observed;
+- F8: each of the run's starts agrees with probability ``truth`` (independent starts);
+- F6a: the run's seed-averaged maps of each method, the Decay map re-mixed so that the
+  noise-free correlation is rho (its part along Filter's map and its part orthogonal to it,
+  the run's own spatial structure), plus per-seed noise drawn as Gaussian with the run's
+  empirical cross-cell covariance of its seed maps (random combinations of its residual maps).
+  The truth is the statistic's expectation at the run's number of seeds, E[r_n], found by
+  bisection on rho; E[r_n] < rho (averaging noisy maps attenuates the correlation), so a
+  verdict on E[r_n] is conservative for the noise-free claim.
+
+States: ``boundary`` (truth at the threshold: the finding is false), ``true`` and ``false`` by
+a margin of 3 standard errors of the statistic at the run's sample size (where the statistic's
+range allows; a share cannot be below 0, so F7 has no "false by a margin").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict
+
+__all__ = ["SCALED", "STATES", "Population", "calibrate", "population", "states"]
+
+#: Rules whose per-seed values are shares (>= 0): their populations are scaled, not shifted.
+SCALED = ("F5", "F7")
+
+#: The states of the truth each rule is calibrated at.
+STATES = ("boundary", "true", "false")
+
+Sampler = Callable[[np.random.Generator, int], tuple[np.ndarray, ...]]
+
+
+@dataclass(frozen=True)
+class Population:
+    """Synthetic runs of one rule: ``draw(rng, n)`` gives samples of n per method whose statistic's
+    truth is ``truth``; ``n`` is the run's own sample size."""
+
+    claim: Claim
+    truth: float
+    draw: Sampler
+    n: int
+
+
+def _resample(values: np.ndarray) -> Callable[[np.random.Generator, int], np.ndarray]:
+    return lambda rng, n: values[rng.integers(len(values), size=n)]
+
+
+def _map_population(claim: Claim, maps: tuple[np.ndarray, np.ndarray], rho: float) -> Sampler:
+    decay, filt = (np.asarray(m, dtype=float) for m in maps)
+    mu_d, mu_f = decay.mean(axis=0), filt.mean(axis=0)
+    zf = (mu_f - mu_f.mean()) / mu_f.std()
+    resid = mu_d - mu_d.mean()
+    orth = resid - (resid @ zf) / (zf @ zf) * zf
+    zo = orth / orth.std() if orth.std() > 0 else np.roll(zf, 1)
+    mixed = mu_d.mean() + mu_d.std() * (rho * zf + np.sqrt(max(0.0, 1 - rho * rho)) * zo)
+    res_d, res_f = decay - mu_d, filt - mu_f
+
+    def draw(rng, n):
+        def noise(res):  # Gaussian with the residuals' empirical covariance (ddof 1)
+            return rng.normal(size=(n, len(res))) @ res / np.sqrt(max(1, len(res) - 1))
+        return mixed + noise(res_d), mu_f + noise(res_f)
+
+    return draw
+
+
+def _expected_r(draw: Sampler, n: int, draws: int = 400, seed: int = 0) -> float:
+    rng = np.random.default_rng(seed)
+    return float(np.mean([estimate("correlation", draw(rng, n)) for _ in range(draws)]))
+
+
+def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: int | None = None) -> Population:
+    """Synthetic runs of ``claim`` shaped like the run ``samples`` came from, with the statistic's truth at
+    ``truth`` (for F6a: E[r_n] at ``n`` seeds, the run's own number by default)."""
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    n = n or min(len(s) for s in samples)
+    if claim.kind == "correlation":
+        lo, hi = -0.999, 0.999
+        for _ in range(30):  # bisection on rho for E[r_n] = truth (monotone in rho)
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _expected_r(_map_population(claim, samples, mid), n) < truth else (lo, mid)
+        return Population(claim, truth, _map_population(claim, samples, 0.5 * (lo + hi)), n)
+    if claim.id == "F8":
+        return Population(claim, truth, lambda rng, k: ((rng.random(k) < truth).astype(float),), n)
+    if claim.kind == "mean":
+        v = samples[0]
+        if claim.id in SCALED:
+            pop = v * (truth / v.mean()) if v.mean() > 0 else np.full_like(v, truth)
+        else:
+            pop = v - v.mean() + truth
+        pick = _resample(pop)
+        return Population(claim, truth, lambda rng, k: (pick(rng, k),), n)
+    a, b = samples
+    pa, pb = _resample(a - a.mean() + b.mean() + truth), _resample(b)
+    return Population(claim, truth, lambda rng, k: (pa(rng, k), pb(rng, k)), n)
+
+
+def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
+    if claim.kind == "correlation":
+        draw = population(claim, samples, claim.threshold).draw
+        rng = np.random.default_rng(1)
+        n = min(len(s) for s in samples)
+        return float(np.std([estimate("correlation", draw(rng, n)) for _ in range(400)]))
+    if claim.id == "F8":
+        return float(np.sqrt(claim.threshold * (1 - claim.threshold) / len(samples[0])))
+    if claim.id in SCALED:
+        v = samples[0]
+        scale = claim.threshold / v.mean() if claim.threshold > 0 and v.mean() > 0 else 1.0
+        return float(np.std(v * scale, ddof=1) / np.sqrt(len(v)))
+    return float(np.sqrt(sum(np.var(s, ddof=1) / len(s) for s in samples)))
+
+
+def states(claim: Claim, samples: tuple[np.ndarray, ...]) -> dict[str, float | None]:
+    """The truth of each state: the threshold, and 3 standard errors to the claimed side and away
+    from it; None where the statistic's range excludes the state (a share below 0)."""
+    se = _standard_error(claim, samples)
+    toward = 1.0 if claim.side == ">" else -1.0
+    lower = 0.0 if (claim.id in SCALED or claim.id == "F8") else -np.inf
+    upper = 1.0 if claim.id == "F8" else (0.99 if claim.kind == "correlation" else np.inf)
+
+    def place(direction):
+        value = claim.threshold + direction * 3 * se
+        bound = lower if direction < 0 else upper
+        if (direction < 0 and value < bound) or (direction > 0 and value > bound):
+            return None if claim.threshold == bound else 0.5 * (claim.threshold + bound)
+        return value
+
+    return {"boundary": claim.threshold, "true": place(toward), "false": place(-toward)}
+
+
+def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n: int | None = None,
+              method: str | None = None, state_names: tuple[str, ...] = STATES, seed: int = 0) -> list[dict]:
+    """Per state: how often each verdict comes out over ``reps`` synthetic runs of ``n`` samples per
+    method (the run's own n by default), and how often the interval covers the truth.
+
+    ``method``: the interval method (the rule's own by default). The verdict is the rule's
+    interval against its threshold, without the minimum-sample rule (so that n below it can be
+    measured).
+    """
+    method = method or claim.interval
+    rows = []
+    truths = states(claim, samples)
+    for state in state_names:
+        truth = truths[state]
+        if truth is None:
+            rows.append({"id": claim.id, "state": state, "truth": np.nan, "n": n, "method": method})
+            continue
+        pop = population(claim, samples, truth, n)
+        size = pop.n
+        rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size])
+        counts = {"reproduced": 0, "not reproduced": 0, "inconclusive": 0, "not computed": 0}
+        covered = inside = 0
+        for rep in range(reps):
+            drawn = pop.draw(rng, size)
+            low, high, _ = interval(claim.kind, drawn, method, seed=rep)
+            counts[verdict(claim.side, claim.threshold, low, high)] += 1
+            covered += low <= truth <= high
+            inside += low <= estimate(claim.kind, drawn) <= high
+        rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method,
+                     "reproduced": counts["reproduced"] / reps, "not_reproduced": counts["not reproduced"] / reps,
+                     "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
+                     "estimate_inside": inside / reps})
+    return rows
