@@ -19,11 +19,11 @@ __all__ = ["PAPER_FIGURES", "VARIANT_TABLES", "config_from_params", "figure_dir"
 
 #: The paper's figures (one rule each, drawn from the base variant of a scale).
 PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-                 "claims_budget")
+                 "claims_along_run")
 
 #: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
 VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",
-                  "sim2real_gap.md", "claims.csv", "claims.md", "claims_by_budget.csv")
+                  "sim2real_gap.md", "claims.csv", "claims.md", "claims_along_run.csv")
 
 
 def results_dir(scale: str) -> str:

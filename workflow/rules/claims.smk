@@ -25,44 +25,84 @@ rule claims:
         "../scripts/claims.py"
 
 
-rule claims_budget:
+rule claims_along_run:
     input:
-        unpack(lambda wc: claims_inputs(wc.variant)),
+        episodes=lambda wc: claims_inputs(wc.variant)["episodes"],
     output:
-        table("{variant}", "claims_by_budget.csv"),
+        table("{variant}", "claims_along_run.csv"),
     log:
-        log("{variant}", "claims_budget"),
+        log("{variant}", "claims_along_run"),
     benchmark:
-        bench("{variant}", "claims_budget")
+        bench("{variant}", "claims_along_run")
     params:
         total_steps=lambda wc: VCFG[wc.variant].train.total_steps,
         steps=lambda wc: VCFG[wc.variant].snapshot_steps(),
     threads: 1
     resources:
         mem_mb=2000,
-        runtime=30,
+        runtime=15,
     conda:
         "../envs/guardrl.yaml"
     script:
-        "../scripts/claims_budget.py"
+        "../scripts/claims_along_run.py"
 
 
-rule fig_claims_budget:
+rule fig_claims_along_run:
     input:
-        table(BASE, "claims_by_budget.csv"),
+        table(BASE, "claims_along_run.csv"),
     output:
-        pdf=figure("claims_budget"),
-        png=report(figure("claims_budget", "png"), caption="../report/claims_budget.rst", category="Claims"),
+        pdf=figure("claims_along_run"),
+        png=report(figure("claims_along_run", "png"), caption="../report/claims_along_run.rst", category="Claims"),
     log:
-        log(None, "figures/claims_budget"),
+        log(None, "figures/claims_along_run"),
     benchmark:
-        bench(None, "figures/claims_budget")
+        bench(None, "figures/claims_along_run")
     params:
         scale=SCALE,
     conda:
         "../envs/guardrl.yaml"
     script:
-        "../scripts/fig_claims_budget.py"
+        "../scripts/fig_claims_along_run.py"
+
+
+# The budget sweep: variants that differ in T (train.total_steps), each trained to its own T.
+rule budget_sweep_table:
+    input:
+        [table(v, "claims.csv") for v in BUDGETS],
+    output:
+        report(scale_table("budget_sweep.csv"), caption="../report/budget_sweep_table.rst", category="Claims"),
+    log:
+        log(None, "budget_sweep_table"),
+    benchmark:
+        bench(None, "budget_sweep_table")
+    params:
+        budgets=BUDGETS,
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/budget_sweep_table.py"
+
+
+rule fig_budget_sweep:
+    input:
+        scale_table("budget_sweep.csv"),
+    output:
+        pdf=figure("budget_sweep"),
+        png=report(figure("budget_sweep", "png"), caption="../report/budget_sweep.rst", category="Claims"),
+    log:
+        log(None, "figures/budget_sweep"),
+    benchmark:
+        bench(None, "figures/budget_sweep")
+    params:
+        scale=SCALE,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/fig_budget_sweep.py"
 
 
 rule claims_by_variant:

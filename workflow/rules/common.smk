@@ -205,4 +205,13 @@ if len(VARIANTS) > 1:
     TABLES += [scale_table("claims_by_variant.md")]
 if SWEEPS:
     TABLES += [scale_table("ablation.csv"), scale_table("ablation.md")]
+
+#: The budget sweep: where the scale's variants train to different lengths, each variant and
+#: its T (every run's schedules end at its own T), in increasing T.
+BUDGETS = dict(sorted(((v, c.train.total_steps) for v, c in VCFG.items()), key=lambda kv: kv[1]))
+if len(set(BUDGETS.values())) < 2:
+    BUDGETS = {}
+if BUDGETS:
+    TABLES += [scale_table("budget_sweep.csv")]
+    FIGURES += [figure("budget_sweep")]
     FIGURES += [figure(f"ablation_{key}") for key in SWEEPS]

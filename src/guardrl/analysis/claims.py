@@ -34,8 +34,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["ALONG_RUN", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SIZES", "Claim", "Judgement",
-           "along_run_claims", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
+__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SIZES", "Claim", "Judgement",
+           "along_run_claims", "budget_sweep", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
            "markdown", "one_sample", "rule_samples", "samples_needed", "verdict"]
 
 #: Columns of the claims table.
@@ -462,6 +462,20 @@ def along_run_claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajec
         table.insert(1, "total_steps", total_steps)
         parts.append(table)
     return pd.concat(parts, ignore_index=True)
+
+
+#: The findings the budget sweep is drawn for: CBF Decay's, whose meaning depends on T.
+BUDGET_IDS = ("F4a", "F4b", "F4c", "F4d", "F5", "F7")
+
+
+def budget_sweep(tables: dict[str, pd.DataFrame], budgets: dict[str, int]) -> pd.DataFrame:
+    """The claims of runs trained to different lengths in one tidy table: per variant (its T in
+    ``budgets``) and rule, the value, interval, verdict and samples, sorted by T."""
+    parts = [table.assign(variant=name, total_steps=int(budgets[name])) for name, table in tables.items()]
+    out = pd.concat(parts, ignore_index=True)
+    first = ["variant", "total_steps"]
+    return out[first + [c for c in out.columns if c not in first]].sort_values(["total_steps", "id"], kind="stable",
+                                                                              ignore_index=True)
 
 
 def _cell(value: float, low: float, high: float) -> str:
