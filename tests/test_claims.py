@@ -7,7 +7,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from guardrl.analysis.claims import CLAIMS, along_run_claims, claims, markdown, verdict
+from scipy import stats
+
+from guardrl.analysis.calibration import calibrate
+from guardrl.analysis.claims import (CLAIMS, MIN_SAMPLES, N_RESAMPLES, RANDOM_STATE, SIZES, along_run_claims,
+                                     budget_sweep, claims, interval, judge, markdown, samples_needed, verdict)
+from guardrl.plots import budget_sweep as budget_plot
 
 T, EVERY, SEEDS, EPISODES = 1000, 100, 10, 4
 Z = np.linspace(-1.0, 1.0, SEEDS)  # per-seed offsets, mean 0
@@ -182,3 +187,136 @@ def test_along_run_study_keeps_the_rules_that_do_not_depend_on_T_and_markdown():
     assert (table.set_index(["step", "id"]).loc[(500, "F2a"), "verdict"]) == "reproduced"
     text = markdown(claims(episodes, values, traj, T))
     assert text.count("\n") >= len(CLAIMS) + 2 and "F4d" in text and "reproduced" in text and "seeds needed" in text
+
+
+# -- values, not only verdicts ---------------------------------------------------------------------
+
+
+def _hand(cid, kw, episodes, values, traj):
+    """The statistic of ``cid`` computed by hand from the synthetic inputs (not through claims.py)."""
+    r = kw.get("returns", {})
+    mean = {key: val[0] for key, val in r.items()}
+    if cid in ("F1a", "F1b", "F2a", "F3a", "F3b", "F4a", "F4b"):
+        (key,) = r.keys()
+        return mean[key]
+    if cid == "F2b":
+        return mean[("cbf_filter", "with_cbf")] - mean[("sac", "with_cbf")]
+    if cid == "F2c":
+        return mean[("cbf_filter", "without_cbf")] - mean[("cbf_filter", "with_cbf")]
+    if cid == "F4c":
+        return mean[("cbf_decay", "without_cbf")] - mean[("cbf_filter", "without_cbf")]
+    if cid == "F4d":  # first evaluation step (every 100 of 1000) at or after the reach fraction
+        first = lambda f: np.ceil(np.maximum(f * T, EVERY) / EVERY) * EVERY / T  # noqa: E731
+        return float(np.mean(first(kw["reach"]["cbf_decay"])) - np.mean(first(kw["reach"]["cbf_filter"])))
+    if cid == "F5":
+        return kw["zone"][("cbf_decay", "with_cbf")][0]
+    if cid == "F6a":
+        a, b = kw["maps"][("cbf_decay", 200, "obstacle")], kw["maps"][("cbf_filter", T, "obstacle")]
+        return float(np.corrcoef(a.mean(axis=0), b.mean(axis=0))[0, 1])
+    if cid == "F6b":
+        g = kw["maps"][("cbf_decay", T, "obstacle")]
+        return float(np.mean(g[:, INSIDE].mean(axis=1) - g[:, ~INSIDE].mean(axis=1)))
+    if cid == "F6c":
+        f, d = kw["maps"][("cbf_filter", T, "goal")], kw["maps"][("cbf_decay", T, "goal")]
+        c = lambda g: np.mean(g[:, INSIDE].mean(axis=1) - g[:, ~INSIDE].mean(axis=1))  # noqa: E731
+        return float(c(f) - c(d))
+    if cid == "F7":
+        return float(np.mean(np.round(kw["recover"] * EPISODES) / EPISODES))
+    if cid == "F8":
+        return round(kw["agree"] * 40) / 40
+    raise KeyError(cid)
+
+
+@pytest.mark.parametrize("cid", [c.id for c in CLAIMS])
+@pytest.mark.parametrize("state", ["true", "border"])
+def test_every_statistic_equals_a_hand_computed_value(cid, state):
+    kw = scenario(cid, state)
+    got = claims(*tables(**kw), total_steps=T, needed=False).set_index("id").loc[cid, "value"]
+    assert got == pytest.approx(_hand(cid, kw, *tables(**kw)), abs=1e-12)
+
+
+def test_paired_difference_is_paired_and_method_difference_unpaired():
+    """Seeds that share a large offset in both modes: the paired F2c sees the small consistent
+    difference, an unpaired interval on the same numbers would not; F2b, whose two methods share
+    the same offsets by construction here, must not exploit them (its seeds are independent runs)."""
+    offsets = 10.0 * Z
+    kw = {"returns": {("cbf_filter", "with_cbf"): (5.0, 10.0), ("cbf_filter", "without_cbf"): (4.0, 10.0),
+                      ("sac", "with_cbf"): (4.0, 10.0)}}
+    table = run(**kw)
+    assert table.loc["F2c", "value"] == pytest.approx(-1.0) and table.loc["F2c", "verdict"] == "reproduced"
+    low, high, _ = interval("difference", (4.0 + offsets, 5.0 + offsets))
+    assert low < 0 < high  # unpaired, the same data straddle 0
+    assert table.loc["F2b", "value"] == pytest.approx(1.0) and table.loc["F2b", "verdict"] == "inconclusive"
+
+
+def test_bca_not_percentile_decides_a_skewed_sample():
+    """A skewed sample placed so that F2a's threshold lies between the BCa and percentile lower
+    bounds: the verdict follows BCa, as SPEC section 6 says."""
+    x = np.random.default_rng(3).lognormal(0.0, 1.0, SEEDS)
+    lows = {}
+    for method in ("BCa", "percentile"):
+        res = stats.bootstrap((x,), np.mean, method=method, n_resamples=N_RESAMPLES,
+                              random_state=np.random.default_rng(RANDOM_STATE))
+        lows[method] = res.confidence_interval.low
+    assert abs(lows["BCa"] - lows["percentile"]) > 0.02
+    shifted = x + 5.0 - 0.5 * (lows["BCa"] + lows["percentile"])  # intervals move with the sample
+    j = judge("F2a", (shifted,))
+    assert j.interval == "BCa" and j.low == pytest.approx(lows["BCa"] + shifted[0] - x[0])
+    assert j.verdict == ("reproduced" if lows["BCa"] > lows["percentile"] else "inconclusive")
+
+
+@pytest.mark.parametrize("n_seeds", [1, MIN_SAMPLES - 1])
+def test_fewer_seeds_than_the_minimum_is_inconclusive(n_seeds):
+    episodes, values, traj = tables(**scenario("F2a", "true"), **{k: v for k, v in scenario("F6b", "true").items()})
+    keep = episodes["seed"] < n_seeds
+    table = claims(episodes[keep], values[values["seed"] < n_seeds], traj, T).set_index("id")
+    for cid in ("F1a", "F1b", "F2a", "F2b", "F2c", "F3a", "F4a", "F4d", "F5", "F6b", "F7"):
+        assert table.loc[cid, "verdict"] == "inconclusive", cid
+        assert f"fewer than the {MIN_SAMPLES}" in table.loc[cid, "note"] and table.loc[cid, "interval"] == "none (too few)"
+        assert np.isnan(table.loc[cid, "ci_low"])
+    assert table.loc["F8", "verdict"] == "reproduced"  # its sample is the 40 starts, not seeds
+    one_vs_ten = judge("F2b", (np.array([9.0]), np.linspace(0, 1, 10)))
+    assert one_vs_ten.verdict == "inconclusive" and one_vs_ten.n == "1 + 10"
+
+
+def test_seeds_needed_grows_as_the_effect_shrinks():
+    rng = np.random.default_rng(5)
+    noise = rng.normal(size=SEEDS)
+    noise = (noise - noise.mean()) / noise.std(ddof=1)
+    big, small = (samples_needed("F2a", (5.0 + effect + 2.0 * noise,), draws=60) for effect in (1.2, 0.6))
+    assert judge("F2a", (5.0 + 0.6 + 2.0 * noise,)).verdict == "inconclusive"
+    assert big is not None and small is not None and SEEDS <= big < small <= SIZES[-1]
+    assert samples_needed("F2a", (5.0 + 2.0 * noise,), draws=30) is None  # the estimate sits on the threshold
+    table = claims(*tables(**mode_returns("F2a", "border")), total_steps=T).set_index("id")
+    assert table.loc["F2a", "verdict"] == "inconclusive" and table.loc["F2a", "n_needed"] != ""
+    assert (table.loc[table["verdict"] != "inconclusive", "n_needed"] == "").all()
+
+
+def test_f6a_calibration_boundary_holds_its_false_positive_rate_and_the_estimate():
+    """The calibration's boundary case for F6a (truth: E[r] at 10 seeds = 0.8; per-seed noise 1.3
+    map SDs, as in the issue's example): the chosen interval says "reproduced" rarely, covers the
+    truth and holds its estimate; the old percentile interval misses the truth, and BCa (like the
+    basic interval, it aims at the noise-free correlation, above E[r]) says "reproduced" of the
+    false finding far too often."""
+    rng = np.random.default_rng(11)
+    base = rng.normal(size=GRID.size ** 2)
+    maps = (base + 1.3 * rng.normal(size=(SEEDS, base.size)), base + 1.3 * rng.normal(size=(SEEDS, base.size)))
+    claim = next(c for c in CLAIMS if c.id == "F6a")
+    (chosen,) = calibrate(claim, maps, reps=60, state_names=("boundary",))
+    assert chosen["truth"] == 0.8 and chosen["reproduced"] <= 0.1 and chosen["estimate_inside"] == 1.0
+    assert chosen["coverage"] >= 0.85
+    (old,) = calibrate(claim, maps, reps=60, method="percentile", state_names=("boundary",))
+    assert old["coverage"] < 0.8 and old["estimate_inside"] < 0.95
+    (bca,) = calibrate(claim, maps, reps=60, method="BCa", state_names=("boundary",))
+    assert bca["reproduced"] > 0.2
+
+
+def test_budget_sweep_table_and_figure(tmp_path):
+    short = claims(*tables(**scenario("F4a", "false")), total_steps=T, needed=False)
+    long = claims(*tables(**scenario("F4a", "true")), total_steps=T, needed=False)
+    table = budget_sweep({"t240k": long, "base": short}, {"base": 1000, "t240k": 4000})
+    assert list(table["total_steps"].unique()) == [1000, 4000] and len(table) == 2 * len(CLAIMS)
+    at = table.set_index(["total_steps", "id"])["verdict"]
+    assert at[(1000, "F4a")] == "not reproduced" and at[(4000, "F4a")] == "reproduced"
+    budget_plot.plot(table, tmp_path / "sweep.pdf", scale="test")
+    assert (tmp_path / "sweep.pdf").stat().st_size > 5000 and (tmp_path / "sweep.png").exists()

@@ -131,7 +131,12 @@ def states(claim: Claim, samples: tuple[np.ndarray, ...]) -> dict[str, float | N
     se = _standard_error(claim, samples)
     toward = 1.0 if claim.side == ">" else -1.0
     lower = 0.0 if (claim.id in SCALED or claim.id == "F8") else -np.inf
-    upper = 1.0 if claim.id == "F8" else (0.99 if claim.kind == "correlation" else np.inf)
+    upper = 1.0 if claim.id == "F8" else np.inf
+    if claim.kind == "correlation":  # the most E[r_n] the run's noise allows (noise-free rho -> 1)
+        upper = _expected_r(_map_population(claim, samples, 0.999), min(len(s) for s in samples))
+        if upper <= claim.threshold:
+            raise ValueError(f"{claim.id}: with this run's per-seed noise E[r] is at most {upper:.3f}, below the "
+                             f"threshold {claim.threshold}: no population puts the finding at its boundary")
 
     def place(direction):
         value = claim.threshold + direction * 3 * se
