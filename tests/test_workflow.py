@@ -200,3 +200,18 @@ def test_nested_and_list_config_overrides_work_and_a_bad_one_is_named():
     assert jobs["train_seed0"] == 4 and jobs["evaluate"] == 4
     rc, out = dry_run(config=["scale=smoke", "train={total_steps: 400.0}"])
     assert rc != 0 and "--config train=" in out and "total_steps" in out
+
+
+def test_the_budget_sweep_trains_each_T_and_draws_the_sweep():
+    """Each T of the budget scale is its own set of runs (Decay's beta ends at its T), evaluated as
+    the laptop scale is; the sweep's figure needs every variant's claims and nothing else's."""
+    rc, out = dry_run("figures/budget/budget_sweep.pdf", config=["scale=budget"], quiet=False)
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["train_seeds0_9"] == 8 and jobs["claims"] == 4 and jobs["budget_sweep_table"] == 1  # 4 T x 2 methods
+    assert jobs["evaluate"] == 80  # 4 T x 2 methods x 10 seeds
+    for variant, steps in (("t30k", 30000), ("base", 120000), ("t240k", 240000)):
+        assert f"results/budget/{variant}/tables/claims.csv" in out
+    assert "fig_rew_ep_length" not in jobs and "claims_along_run" not in jobs
+    rc, out = dry_run(config=["scale=laptop"])
+    assert rc == 0 and "budget_sweep_table" not in job_counts(out)  # one T: no sweep

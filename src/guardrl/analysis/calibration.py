@@ -19,7 +19,9 @@ Populations (``truth`` is the value of the rule's statistic in the population):
   empirical cross-cell covariance of its seed maps (random combinations of its residual maps).
   The truth is the statistic's expectation at the run's number of seeds, E[r_n], found by
   bisection on rho; E[r_n] < rho (averaging noisy maps attenuates the correlation), so a
-  verdict on E[r_n] is conservative for the noise-free claim.
+  verdict on E[r_n] is conservative for the noise-free claim. Where the run's maps are so noisy
+  that E[r_n] cannot reach the threshold with a margin, the noise is scaled down
+  (:func:`map_noise`; the factor is reported).
 
 States: ``boundary`` (truth at the threshold: the finding is false), ``true`` and ``false`` by
 a margin of 3 standard errors of the statistic at the run's sample size (where the statistic's
@@ -35,7 +37,7 @@ import numpy as np
 
 from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict
 
-__all__ = ["SCALED", "STATES", "Population", "calibrate", "population", "states"]
+__all__ = ["SCALED", "STATES", "Population", "calibrate", "map_noise", "population", "states"]
 
 #: Rules whose per-seed values are shares (>= 0): their populations are scaled, not shifted.
 SCALED = ("F5", "F7")
@@ -61,7 +63,7 @@ def _resample(values: np.ndarray) -> Callable[[np.random.Generator, int], np.nda
     return lambda rng, n: values[rng.integers(len(values), size=n)]
 
 
-def _map_population(claim: Claim, maps: tuple[np.ndarray, np.ndarray], rho: float) -> Sampler:
+def _map_population(claim: Claim, maps: tuple[np.ndarray, np.ndarray], rho: float, noise: float = 1.0) -> Sampler:
     decay, filt = (np.asarray(m, dtype=float) for m in maps)
     mu_d, mu_f = decay.mean(axis=0), filt.mean(axis=0)
     zf = (mu_f - mu_f.mean()) / mu_f.std()
@@ -69,12 +71,12 @@ def _map_population(claim: Claim, maps: tuple[np.ndarray, np.ndarray], rho: floa
     orth = resid - (resid @ zf) / (zf @ zf) * zf
     zo = orth / orth.std() if orth.std() > 0 else np.roll(zf, 1)
     mixed = mu_d.mean() + mu_d.std() * (rho * zf + np.sqrt(max(0.0, 1 - rho * rho)) * zo)
-    res_d, res_f = decay - mu_d, filt - mu_f
+    res_d, res_f = noise * (decay - mu_d), noise * (filt - mu_f)
 
     def draw(rng, n):
-        def noise(res):  # Gaussian with the residuals' empirical covariance (ddof 1)
+        def seed_noise(res):  # Gaussian with the residuals' empirical covariance (ddof 1)
             return rng.normal(size=(n, len(res))) @ res / np.sqrt(max(1, len(res) - 1))
-        return mixed + noise(res_d), mu_f + noise(res_f)
+        return mixed + seed_noise(res_d), mu_f + seed_noise(res_f)
 
     return draw
 
@@ -84,17 +86,33 @@ def _expected_r(draw: Sampler, n: int, draws: int = 400, seed: int = 0) -> float
     return float(np.mean([estimate("correlation", draw(rng, n)) for _ in range(draws)]))
 
 
-def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: int | None = None) -> Population:
+def map_noise(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
+    """F6a: the factor on the run's per-seed map noise used by the calibration: 1 (the run's own)
+    where the boundary E[r_n] = threshold is reachable with some margin above it (E[r_n] at
+    rho -> 1 at least threshold + (1 - threshold) / 2), else the largest of 0.8, 0.6, ... that
+    makes it so (a run whose maps are nearly flat cannot put the finding at its boundary)."""
+    n = min(len(s) for s in samples)
+    need = claim.threshold + 0.5 * (1 - claim.threshold)
+    for noise in (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1, 0.05):
+        if _expected_r(_map_population(claim, samples, 0.999, noise), n, draws=200) >= need:
+            return noise
+    return 0.05
+
+
+def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: int | None = None,
+               noise: float = 1.0) -> Population:
     """Synthetic runs of ``claim`` shaped like the run ``samples`` came from, with the statistic's truth at
-    ``truth`` (for F6a: E[r_n] at ``n`` seeds, the run's own number by default)."""
+    ``truth`` (for F6a: E[r_n] at ``n`` seeds, the run's own number by default, with the run's
+    per-seed map noise times ``noise``)."""
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     n = n or min(len(s) for s in samples)
     if claim.kind == "correlation":
         lo, hi = -0.999, 0.999
         for _ in range(30):  # bisection on rho for E[r_n] = truth (monotone in rho)
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if _expected_r(_map_population(claim, samples, mid), n) < truth else (lo, mid)
-        return Population(claim, truth, _map_population(claim, samples, 0.5 * (lo + hi)), n)
+            below = _expected_r(_map_population(claim, samples, mid, noise), n) < truth
+            lo, hi = (mid, hi) if below else (lo, mid)
+        return Population(claim, truth, _map_population(claim, samples, 0.5 * (lo + hi), noise), n)
     if claim.id == "F8":
         return Population(claim, truth, lambda rng, k: ((rng.random(k) < truth).astype(float),), n)
     if claim.kind == "mean":
@@ -110,9 +128,9 @@ def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: i
     return Population(claim, truth, lambda rng, k: (pa(rng, k), pb(rng, k)), n)
 
 
-def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
+def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) -> float:
     if claim.kind == "correlation":
-        draw = population(claim, samples, claim.threshold).draw
+        draw = population(claim, samples, claim.threshold, noise=noise).draw
         rng = np.random.default_rng(1)
         n = min(len(s) for s in samples)
         return float(np.std([estimate("correlation", draw(rng, n)) for _ in range(400)]))
@@ -125,15 +143,17 @@ def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
     return float(np.sqrt(sum(np.var(s, ddof=1) / len(s) for s in samples)))
 
 
-def states(claim: Claim, samples: tuple[np.ndarray, ...]) -> dict[str, float | None]:
+def states(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) -> dict[str, float | None]:
     """The truth of each state: the threshold, and 3 standard errors to the claimed side and away
     from it; None where the statistic's range excludes the state (a share below 0)."""
-    se = _standard_error(claim, samples)
+    se = _standard_error(claim, samples, noise)
+    if se == 0:
+        return {"boundary": claim.threshold, "true": None, "false": None}
     toward = 1.0 if claim.side == ">" else -1.0
     lower = 0.0 if (claim.id in SCALED or claim.id == "F8") else -np.inf
     upper = 1.0 if claim.id == "F8" else np.inf
     if claim.kind == "correlation":  # the most E[r_n] the run's noise allows (noise-free rho -> 1)
-        upper = _expected_r(_map_population(claim, samples, 0.999), min(len(s) for s in samples))
+        upper = _expected_r(_map_population(claim, samples, 0.999, noise), min(len(s) for s in samples))
         if upper <= claim.threshold:
             raise ValueError(f"{claim.id}: with this run's per-seed noise E[r] is at most {upper:.3f}, below the "
                              f"threshold {claim.threshold}: no population puts the finding at its boundary")
@@ -159,13 +179,14 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
     """
     method = method or claim.interval
     rows = []
-    truths = states(claim, samples)
+    noise = map_noise(claim, samples) if claim.kind == "correlation" else 1.0
+    truths = states(claim, samples, noise)
     for state in state_names:
         truth = truths[state]
         if truth is None:
-            rows.append({"id": claim.id, "state": state, "truth": np.nan, "n": n, "method": method})
+            rows.append({"id": claim.id, "state": state, "truth": np.nan, "n": n, "method": method, "noise": noise})
             continue
-        pop = population(claim, samples, truth, n)
+        pop = population(claim, samples, truth, n, noise)
         size = pop.n
         rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size])
         counts = {"reproduced": 0, "not reproduced": 0, "inconclusive": 0, "not computed": 0}
@@ -176,7 +197,7 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
             counts[verdict(claim.side, claim.threshold, low, high)] += 1
             covered += low <= truth <= high
             inside += low <= estimate(claim.kind, drawn) <= high
-        rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method,
+        rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method, "noise": noise,
                      "reproduced": counts["reproduced"] / reps, "not_reproduced": counts["not reproduced"] / reps,
                      "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
                      "estimate_inside": inside / reps})
