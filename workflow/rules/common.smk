@@ -205,6 +205,7 @@ if len(VARIANTS) > 1:
     TABLES += [scale_table("claims_by_variant.md")]
 if SWEEPS:
     TABLES += [scale_table("ablation.csv"), scale_table("ablation.md")]
+    FIGURES += [figure(f"ablation_{key}") for key in SWEEPS]
 
 #: The budget sweep: where the scale's variants train to different lengths, each variant and
 #: its T (every run's schedules end at its own T), in increasing T.
@@ -214,4 +215,3 @@ if len(set(BUDGETS.values())) < 2:
 if BUDGETS:
     TABLES += [scale_table("budget_sweep.csv")]
     FIGURES += [figure("budget_sweep")]
-    FIGURES += [figure(f"ablation_{key}") for key in SWEEPS]

@@ -24,8 +24,9 @@ Populations (``truth`` is the value of the rule's statistic in the population):
   (:func:`map_noise`; the factor is reported).
 
 States: ``boundary`` (truth at the threshold: the finding is false), ``true`` and ``false`` by
-a margin of 3 standard errors of the statistic at the run's sample size (where the statistic's
-range allows; a share cannot be below 0, so F7 has no "false by a margin").
+a margin of 3 standard errors of the statistic at the run's sample size, or half the way to a
+bound of the statistic's range where that is nearer (a share lies in [0, 1]; F6a's E[r_n] below
+what the run's noise allows); a share cannot be below 0, so F7 has no "false by a margin".
 """
 
 from __future__ import annotations
@@ -158,12 +159,11 @@ def states(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) ->
             raise ValueError(f"{claim.id}: with this run's per-seed noise E[r] is at most {upper:.3f}, below the "
                              f"threshold {claim.threshold}: no population puts the finding at its boundary")
 
-    def place(direction):
-        value = claim.threshold + direction * 3 * se
+    def place(direction):  # 3 standard errors, or half the way to a bound of the statistic's range
         bound = lower if direction < 0 else upper
-        if (direction < 0 and value < bound) or (direction > 0 and value > bound):
-            return None if claim.threshold == bound else 0.5 * (claim.threshold + bound)
-        return value
+        if claim.threshold == bound:
+            return None
+        return claim.threshold + direction * min(3 * se, 0.5 * abs(bound - claim.threshold))
 
     return {"boundary": claim.threshold, "true": place(toward), "false": place(-toward)}
 

@@ -258,8 +258,8 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
     value = estimate(claim.kind, samples) if n else float("nan")
     if n < MIN_SAMPLES:
         return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
-                         "inconclusive", f"{n} {claim.unit} per sample: fewer than the {MIN_SAMPLES} the "
-                                         "calibration supports, no verdict")
+                         "inconclusive", f"{n} {claim.unit if n != 1 else claim.unit[:-1]} per sample: fewer "
+                                         f"than the {MIN_SAMPLES} the calibration supports, no verdict")
     low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict(claim.side, claim.threshold, low, high))
 
