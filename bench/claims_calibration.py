@@ -4,8 +4,8 @@
 
 For every one of the 17 rules, synthetic per-seed data shaped like a real run's (its per-seed
 samples: by default the published laptop run's, stored in ``bench/claims_calibration_shapes.npz``;
-``--run`` reads another run's tables and ``--save-shapes`` stores them), replicated --reps times at
-three truths: the finding false at its threshold (``boundary``), true by a margin and false by a
+``--run`` reads another run's tables and ``--save-shapes`` stores them), replicated --reps times (twice that at the
+boundary) at three truths: the finding false at its threshold (``boundary``), true by a margin and false by a
 margin (3 standard errors; see :mod:`guardrl.analysis.calibration`). Printed per rule: how
 often each verdict comes out, the interval's coverage of the truth, how often the estimate
 lies inside its interval, and the power (``reproduced`` when true by the margin). Then F6a's
@@ -33,6 +33,7 @@ from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, rule_samples
 ROOT = Path(__file__).resolve().parent
 SHAPES = ROOT / "claims_calibration_shapes.npz"
 F6A_METHODS = ("percentile", "basic", "BCa", "fisher-z")
+OTHER_METHODS = ("BCa", "percentile", "basic", "t-se")
 SWEEP_N = (2, 3, 4, 5, 6, 8, 10)
 log = logging.getLogger("claims_calibration")
 
@@ -91,13 +92,15 @@ def main() -> None:
     log.info("shapes: %s (%s per rule)", args.run or SHAPES.name, ", ".join(f"{k} {v}" for k, v in sizes.items()))
 
     rows = []
-    for claim in tqdm(CLAIMS, desc="rules"):
-        rows += calibrate(claim, samples[claim.id], reps=args.reps)
+    for claim in tqdm(CLAIMS, desc="rules"):  # the boundary twice as often: its rate is the target
+        rows += calibrate(claim, samples[claim.id], reps=2 * args.reps, state_names=("boundary",))
+        rows += calibrate(claim, samples[claim.id], reps=args.reps, state_names=("true", "false"))
     long = pd.DataFrame(rows)
     long.to_csv(args.out / "calibration_long.csv", index=False)
     wide = summary(long)
     wide.to_csv(args.out / "calibration.csv", index=False)
-    print(f"\n## Per rule ({args.reps} synthetic runs per state, the run's own sample sizes)\n")
+    print(f"\n## Per rule ({2 * args.reps} synthetic runs at the boundary, {args.reps} at each margin; "
+          "the run's own sample sizes)\n")
     print(to_markdown(wide, args.out / "calibration.md"))
 
     f6a = next(c for c in CLAIMS if c.id == "F6a")
@@ -107,6 +110,17 @@ def main() -> None:
     print("\n## F6a's candidate intervals (truth: E[r] at the run's number of seeds)\n")
     print(to_markdown(f6[["method", "state", "truth", "reproduced", "not_reproduced", "inconclusive", "coverage",
                           "estimate_inside"]], args.out / "calibration_f6a.md"))
+
+    others = []
+    for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="methods compared"):
+        for m in OTHER_METHODS:
+            others += calibrate(claim, samples[claim.id], reps=args.sweep_reps, method=m)
+    others = pd.DataFrame(others)
+    others.to_csv(args.out / "calibration_methods.csv", index=False)
+    cmp = compare(others)
+    print(f"\n## Every other rule under each candidate interval ({args.sweep_reps} runs per state): "
+          "false-positive rate at the boundary / worst coverage at the two margins\n")
+    print(to_markdown(cmp, args.out / "calibration_methods.md"))
 
     sweep = []
     for claim in tqdm([c for c in CLAIMS if c.unit == "seeds"], desc="seed sweep"):
@@ -129,6 +143,16 @@ def main() -> None:
     print(f"\ntargets: worst false-positive rate at the boundary {fpr:.3f} (target <= 0.05: "
           f"{'met' if fpr <= 0.05 else 'MISSED'}); worst coverage at the margins {cov:.3f} "
           f"(target >= 0.90: {'met' if cov >= 0.90 else 'MISSED'}); {time.time() - t0:.0f} s")
+
+
+def compare(long: pd.DataFrame) -> pd.DataFrame:
+    """Per rule, one column per interval method: "FPR / worst margin coverage"."""
+    out = {}
+    for (cid, method), part in long.groupby(["id", "method"], sort=False):
+        by = part.set_index("state")
+        cov = by.loc[[s for s in ("true", "false") if np.isfinite(by.loc[s, "truth"])], "coverage"].min()
+        out.setdefault(cid, {})[method] = f"{by.loc['boundary', 'reproduced']:.3f} / {cov:.3f}"
+    return pd.DataFrame.from_dict(out, orient="index").rename_axis("id").reset_index()
 
 
 def summary(long: pd.DataFrame) -> pd.DataFrame:

@@ -6,8 +6,11 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
+
+from guardrl.analysis.claims import CLAIMS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,3 +49,22 @@ def test_agreement_flags_a_backend_that_learns_differently():
     assert ok[("sac", "sb3")] and ok[("sac", "vectorized")]
     assert not ok[("cbf_filter", "sb3")] and not ok[("cbf_filter", "vectorized")]
     assert (table["ci_low"] <= table["goal_rate"]).all() and (table["goal_rate"] <= table["ci_high"]).all()
+
+
+def test_claims_calibration_summary_reads_the_boundary_and_margins():
+    bench = _load("claims_calibration")
+    rows = []
+    for c in CLAIMS:
+        rows += [{"id": c.id, "state": "boundary", "truth": c.threshold, "n": 10, "method": c.interval,
+                  "reproduced": 0.04, "not_reproduced": 0.01, "inconclusive": 0.95, "coverage": 0.95,
+                  "estimate_inside": 1.0},
+                 {"id": c.id, "state": "true", "truth": c.threshold + 1, "n": 10, "method": c.interval,
+                  "reproduced": 0.7, "not_reproduced": 0.0, "inconclusive": 0.3, "coverage": 0.91,
+                  "estimate_inside": 1.0},
+                 {"id": c.id, "state": "false", "truth": np.nan, "n": 10, "method": c.interval}]
+    long = pd.DataFrame(rows)
+    wide = bench.summary(long).set_index("id")
+    assert (wide["fpr_boundary"] == 0.04).all() and (wide["power_true"] == 0.7).all()
+    assert wide["coverage_false"].isna().all() and (wide["coverage_true"] == 0.91).all()
+    cmp = bench.compare(long).set_index("id")
+    assert cmp.loc["F1a"].iloc[0] == "0.040 / 0.910"

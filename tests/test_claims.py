@@ -320,3 +320,16 @@ def test_budget_sweep_table_and_figure(tmp_path):
     assert at[(1000, "F4a")] == "not reproduced" and at[(4000, "F4a")] == "reproduced"
     budget_plot.plot(table, tmp_path / "sweep.pdf", scale="test")
     assert (tmp_path / "sweep.pdf").stat().st_size > 5000 and (tmp_path / "sweep.png").exists()
+
+
+def test_t_se_interval_is_the_t_quantile_times_the_bootstrap_standard_error():
+    x = np.array([1.0, 2.0, 4.0, 3.0, 7.0])
+    low, high, used = interval("mean", (x,), "t-se")
+    res = stats.bootstrap((x,), np.mean, n_resamples=N_RESAMPLES, method="percentile",
+                          random_state=np.random.default_rng(RANDOM_STATE))
+    half = stats.t.ppf(0.975, 4) * res.standard_error
+    assert used == "t-se" and low == pytest.approx(x.mean() - half) and high == pytest.approx(x.mean() + half)
+    with pytest.raises(ValueError, match="correlations"):
+        interval("mean", (x,), "fisher-z")
+    with pytest.raises(ValueError, match="one of"):
+        interval("mean", (x,), "studentised")

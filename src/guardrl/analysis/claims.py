@@ -57,9 +57,11 @@ MIN_SAMPLES = 5
 #: Sample sizes tried by :func:`samples_needed` (per method), in order.
 SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
 
-#: Interval methods: scipy's bootstrap methods, and ``fisher-z``: the normal interval on
-#: atanh(r) with the bootstrap's standard error of atanh(r), mapped back by tanh.
-INTERVALS = ("BCa", "percentile", "basic", "fisher-z")
+#: Interval methods: scipy's bootstrap methods; ``t-se``: the estimate +- Student's t quantile
+#: (n - 1 degrees of freedom, n the smallest sample) x the bootstrap's standard error; and
+#: ``fisher-z``: the normal interval on atanh(r) with the bootstrap's standard error of
+#: atanh(r), mapped back by tanh (correlations only).
+INTERVALS = ("BCa", "percentile", "basic", "t-se", "fisher-z")
 
 
 @dataclass(frozen=True)
@@ -210,7 +212,13 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     value = estimate(kind, samples)
     if constant:
         return value, value, "none (no variation)"
+    if method == "t-se":
+        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
+        half = stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1) * float(res.standard_error)
+        return value - half, value + half, method
     if method == "fisher-z":
+        if kind != "correlation":
+            raise ValueError("the fisher-z interval is for correlations")
         res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
         z, half = np.arctanh(np.clip(value, -1 + 1e-12, 1 - 1e-12)), stats.norm.ppf(0.5 + CONFIDENCE / 2)
         se = float(res.standard_error)
