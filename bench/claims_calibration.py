@@ -2,15 +2,18 @@
 
     python bench/claims_calibration.py [--run results/laptop/base] [--reps 500] [--out results/calibration]
 
-For every one of the 17 rules, synthetic per-seed data shaped like a real run's (its per-seed
-samples: by default the published laptop run's, stored in ``bench/claims_calibration_shapes.npz``;
-``--run`` reads another run's tables and ``--save-shapes`` stores them), replicated --reps times (twice that at the
-boundary) at three truths: the finding false at its threshold (``boundary``), true by a margin and false by a
-margin (3 standard errors; see :mod:`guardrl.analysis.calibration`). Printed per rule: how
-often each verdict comes out, the interval's coverage of the truth, how often the estimate
-lies inside its interval, and the power (``reproduced`` when true by the margin). Then F6a's
-candidate interval methods side by side, and the false-positive rate at the boundary for 2 to
-10 seeds, which sets ``claims.MIN_SAMPLES``.
+For every one of the 17 rules, synthetic per-seed data with a real run's per-seed spreads
+(by default the published laptop run's, stored in ``bench/claims_calibration_shapes.npz``;
+``--run`` reads another run's tables and ``--save-shapes`` stores them), replicated --reps
+times (twice that at the boundary) at three truths: the finding false at its threshold
+(``boundary``), true by a margin and false by a margin (3 standard errors; the populations are
+``smooth`` ones of :mod:`guardrl.analysis.calibration`). Printed per rule: how often each
+verdict comes out, the interval's coverage of the truth, how often the estimate lies inside its
+interval, the power (``reproduced`` when true by the margin), and the false-positive rate on
+the run's own per-seed values with their skew and ties (``fpr_boundary_run_skew``, a harsher
+test). Then F6a's candidate interval methods side by side, every other rule under each
+candidate interval, and the false-positive rate at the boundary for 2 to 10 seeds, which sets
+``claims.MIN_SAMPLES``.
 
 Targets: "reproduced" at the boundary at most 5% for every rule; coverage at least 90% at the
 two margins. All tables are written to --out as CSV and Markdown.
@@ -96,8 +99,12 @@ def main() -> None:
         rows += calibrate(claim, samples[claim.id], reps=2 * args.reps, state_names=("boundary",))
         rows += calibrate(claim, samples[claim.id], reps=args.reps, state_names=("true", "false"))
     long = pd.DataFrame(rows)
-    long.to_csv(args.out / "calibration_long.csv", index=False)
+    skew = pd.DataFrame([r for c in tqdm(CLAIMS, desc="run's own skew")
+                         for r in calibrate(c, samples[c.id], reps=2 * args.reps, state_names=("boundary",),
+                                            shape="empirical")])
+    pd.concat([long, skew]).to_csv(args.out / "calibration_long.csv", index=False)
     wide = summary(long)
+    wide["fpr_boundary_run_skew"] = skew.set_index("id").loc[wide["id"], "reproduced"].to_numpy()
     wide.to_csv(args.out / "calibration.csv", index=False)
     print(f"\n## Per rule ({2 * args.reps} synthetic runs at the boundary, {args.reps} at each margin; "
           "the run's own sample sizes)\n")

@@ -8,10 +8,13 @@ synthetic runs from it and applies the rule's own interval and verdict to each.
 
 Populations (``truth`` is the value of the rule's statistic in the population):
 
-- one-sample means: the run's per-seed values shifted to mean ``truth``; shares that cannot be
-  negative (F5, F7) are scaled instead, which keeps them >= 0 and keeps their skew;
-- differences of two methods: the first method's values shifted so that the difference of the
-  population means is ``truth``; the second's as observed;
+- one-sample means, shape ``smooth`` (the default): normal with the run's per-seed SD and mean
+  ``truth``; shares that cannot be negative (F5, F7) gamma with the run's coefficient of
+  variation. Shape ``empirical``: the run's own per-seed values shifted to mean ``truth`` (shares
+  scaled), drawn with replacement: their skew and ties too, a harsher test at 10 seeds (a draw
+  that misses the run's one or two outlying seeds looks decisive to any interval);
+- differences of two methods: each method's population as above, the first's mean set so that
+  the difference of the population means is ``truth``;
 - F8: each of the run's starts agrees with probability ``truth`` (independent starts);
 - F6a: the run's seed-averaged maps of each method, the Decay map re-mixed so that the
   noise-free correlation is rho (its part along Filter's map and its part orthogonal to it,
@@ -38,10 +41,14 @@ import numpy as np
 
 from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict
 
-__all__ = ["SCALED", "STATES", "Population", "calibrate", "map_noise", "population", "states"]
+__all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "map_noise", "population", "states"]
 
 #: Rules whose per-seed values are shares (>= 0): their populations are scaled, not shifted.
 SCALED = ("F5", "F7")
+
+#: Population shapes: ``smooth`` (the run's per-seed spread: normal, or gamma for shares) and
+#: ``empirical`` (the run's own per-seed values, shifted or scaled: its skew and ties too).
+SHAPES = ("smooth", "empirical")
 
 #: The states of the truth each rule is calibrated at.
 STATES = ("boundary", "true", "false")
@@ -101,7 +108,7 @@ def map_noise(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
 
 
 def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: int | None = None,
-               noise: float = 1.0) -> Population:
+               noise: float = 1.0, shape: str = "smooth") -> Population:
     """Synthetic runs of ``claim`` shaped like the run ``samples`` came from, with the statistic's truth at
     ``truth`` (for F6a: E[r_n] at ``n`` seeds, the run's own number by default, with the run's
     per-seed map noise times ``noise``)."""
@@ -116,17 +123,40 @@ def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: i
         return Population(claim, truth, _map_population(claim, samples, 0.5 * (lo + hi), noise), n)
     if claim.id == "F8":
         return Population(claim, truth, lambda rng, k: ((rng.random(k) < truth).astype(float),), n)
+    if shape not in SHAPES:
+        raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
     if claim.kind == "mean":
         v = samples[0]
-        if claim.id in SCALED:
-            pop = v * (truth / v.mean()) if v.mean() > 0 else np.full_like(v, truth)
+        if shape == "empirical":
+            pick = _resample(_centred(claim, v, truth))
         else:
-            pop = v - v.mean() + truth
-        pick = _resample(pop)
+            pick = _smooth(claim, v, truth)
         return Population(claim, truth, lambda rng, k: (pick(rng, k),), n)
     a, b = samples
-    pa, pb = _resample(a - a.mean() + b.mean() + truth), _resample(b)
+    if shape == "empirical":
+        pa, pb = _resample(a - a.mean() + b.mean() + truth), _resample(b)
+    else:
+        pa, pb = _smooth(claim, a, b.mean() + truth), _smooth(claim, b, b.mean())
     return Population(claim, truth, lambda rng, k: (pa(rng, k), pb(rng, k)), n)
+
+
+def _centred(claim: Claim, v: np.ndarray, truth: float) -> np.ndarray:
+    if claim.id in SCALED:
+        return v * (truth / v.mean()) if v.mean() > 0 else np.full_like(v, truth)
+    return v - v.mean() + truth
+
+
+def _smooth(claim: Claim, v: np.ndarray, mean: float) -> Callable[[np.random.Generator, int], np.ndarray]:
+    """A continuous population with the run's per-seed spread: normal with its SD (ddof 1); for a
+    share (>= 0), gamma with its coefficient of variation."""
+    sd = float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
+    if claim.id in SCALED:
+        cv = sd / v.mean() if v.mean() > 0 else 0.0
+        if cv == 0 or mean <= 0:
+            return lambda rng, k: np.full(k, mean)
+        shape_k = 1.0 / cv ** 2
+        return lambda rng, k: rng.gamma(shape_k, mean / shape_k, size=k)
+    return lambda rng, k: mean + sd * rng.normal(size=k)
 
 
 def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) -> float:
@@ -169,7 +199,8 @@ def states(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) ->
 
 
 def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n: int | None = None,
-              method: str | None = None, state_names: tuple[str, ...] = STATES, seed: int = 0) -> list[dict]:
+              method: str | None = None, state_names: tuple[str, ...] = STATES, seed: int = 0,
+              shape: str = "smooth") -> list[dict]:
     """Per state: how often each verdict comes out over ``reps`` synthetic runs of ``n`` samples per
     method (the run's own n by default), and how often the interval covers the truth.
 
@@ -186,9 +217,9 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
         if truth is None:
             rows.append({"id": claim.id, "state": state, "truth": np.nan, "n": n, "method": method, "noise": noise})
             continue
-        pop = population(claim, samples, truth, n, noise)
+        pop = population(claim, samples, truth, n, noise, shape)
         size = pop.n
-        rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size])
+        rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size, SHAPES.index(shape)])
         counts = {"reproduced": 0, "not reproduced": 0, "inconclusive": 0, "not computed": 0}
         covered = inside = 0
         for rep in range(reps):
@@ -198,7 +229,7 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
             covered += low <= truth <= high
             inside += low <= estimate(claim.kind, drawn) <= high
         rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method, "noise": noise,
-                     "reproduced": counts["reproduced"] / reps, "not_reproduced": counts["not reproduced"] / reps,
+                     "shape": shape, "reproduced": counts["reproduced"] / reps, "not_reproduced": counts["not reproduced"] / reps,
                      "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
                      "estimate_inside": inside / reps})
     return rows
