@@ -3,10 +3,11 @@ then inconclusive."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
-
 from scipy import stats
 
 from guardrl.analysis.calibration import calibrate
@@ -249,20 +250,22 @@ def test_paired_difference_is_paired_and_method_difference_unpaired():
     assert table.loc["F2b", "value"] == pytest.approx(1.0) and table.loc["F2b", "verdict"] == "inconclusive"
 
 
-def test_bca_not_percentile_decides_a_skewed_sample():
+@pytest.mark.parametrize("method", ["BCa", "percentile"])
+def test_the_rules_interval_method_decides_a_skewed_sample(method):
     """A skewed sample placed so that F2a's threshold lies between the BCa and percentile lower
-    bounds: the verdict follows BCa, as SPEC section 6 says."""
+    bounds: the verdict follows the rule's own interval method, computed as scipy computes it."""
     x = np.random.default_rng(3).lognormal(0.0, 1.0, SEEDS)
     lows = {}
-    for method in ("BCa", "percentile"):
-        res = stats.bootstrap((x,), np.mean, method=method, n_resamples=N_RESAMPLES,
+    for m in ("BCa", "percentile"):
+        res = stats.bootstrap((x,), np.mean, method=m, n_resamples=N_RESAMPLES,
                               random_state=np.random.default_rng(RANDOM_STATE))
-        lows[method] = res.confidence_interval.low
+        lows[m] = res.confidence_interval.low
     assert abs(lows["BCa"] - lows["percentile"]) > 0.02
     shifted = x + 5.0 - 0.5 * (lows["BCa"] + lows["percentile"])  # intervals move with the sample
-    j = judge("F2a", (shifted,))
-    assert j.interval == "BCa" and j.low == pytest.approx(lows["BCa"] + shifted[0] - x[0])
-    assert j.verdict == ("reproduced" if lows["BCa"] > lows["percentile"] else "inconclusive")
+    claim = replace(next(c for c in CLAIMS if c.id == "F2a"), interval=method)
+    j = judge(claim, (shifted,))
+    assert j.interval == method and j.low == pytest.approx(lows[method] + shifted[0] - x[0])
+    assert j.verdict == ("reproduced" if lows[method] > min(lows.values()) else "inconclusive")
 
 
 @pytest.mark.parametrize("n_seeds", [1, MIN_SAMPLES - 1])
