@@ -80,7 +80,8 @@ def main() -> None:
     parser.add_argument("--run", type=Path, help="a run folder whose shapes to use (default: the stored laptop run's)")
     parser.add_argument("--save-shapes", action="store_true", help=f"store --run's shapes in {SHAPES.name}")
     parser.add_argument("--reps", type=int, default=500, help="synthetic runs per rule and state")
-    parser.add_argument("--sweep-reps", type=int, default=300, help="synthetic runs per rule and n in the seed sweep")
+    parser.add_argument("--sweep-reps", type=int, default=200,
+                        help="synthetic runs per rule, state and method (or n) in the method comparison and seed sweep")
     parser.add_argument("--out", type=Path, default=Path("results/calibration"))
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -112,9 +113,9 @@ def main() -> None:
 
     f6a = next(c for c in CLAIMS if c.id == "F6a")
     f6 = pd.DataFrame([r for m in tqdm(F6A_METHODS, desc="F6a methods")
-                       for r in calibrate(f6a, samples["F6a"], reps=args.reps, method=m)])
+                       for r in calibrate(f6a, samples["F6a"], reps=args.sweep_reps, method=m)])
     f6.to_csv(args.out / "calibration_f6a.csv", index=False)
-    print("\n## F6a's candidate intervals (truth: E[r] at the run's number of seeds)\n")
+    print(f"\n## F6a's candidate intervals ({args.sweep_reps} runs per state; truth: E[r] at the run's seeds)\n")
     print(to_markdown(f6[["method", "state", "truth", "reproduced", "not_reproduced", "inconclusive", "coverage",
                           "estimate_inside"]], args.out / "calibration_f6a.md"))
 

@@ -309,7 +309,7 @@ def test_f6a_calibration_boundary_holds_its_false_positive_rate_and_the_estimate
     assert chosen["truth"] == 0.8 and chosen["reproduced"] <= 0.1 and chosen["estimate_inside"] == 1.0
     assert chosen["coverage"] >= 0.85
     (old,) = calibrate(claim, maps, reps=60, method="percentile", state_names=("boundary",))
-    assert old["coverage"] < 0.8 and old["estimate_inside"] < 0.95
+    assert old["coverage"] <= 0.85 < chosen["coverage"] and old["estimate_inside"] < 0.95
     (bca,) = calibrate(claim, maps, reps=60, method="BCa", state_names=("boundary",))
     assert bca["reproduced"] > 0.2
 

@@ -15,13 +15,15 @@ samples, the verdict and, for an inconclusive one, how many seeds would settle i
 
 Statistics. "Final window": the evaluations in the last 20% of training steps (step > 0.8 T).
 Per seed, the mean over the window's evaluations of that evaluation's per-episode mean; then
-the mean over seeds with a BCa bootstrap interval over seeds (``scipy.stats.bootstrap``, seeded).
+the mean over seeds with a bootstrap interval over seeds (``scipy.stats.bootstrap``, seeded).
 A difference of two methods is the difference of their seed means with an unpaired bootstrap
 interval; a difference of the two modes of one method is the mean of per-seed differences.
-Where BCa is undefined (a sample without variation gives a zero-width interval; BCa's
-jackknife can also fail on ties), the percentile interval is used. F6a's correlation uses the
-normal interval on Fisher's z with the bootstrap's standard error (see :data:`INTERVALS`): the
-choice of ``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``.
+Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) are the choice of
+``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``: SPEC's BCa missed the
+calibration's coverage target at 10 seeds, so means and differences use ``t-se`` (the estimate
++- Student's t x the bootstrap standard error), F6a's correlation the normal interval on
+Fisher's z with the bootstrap's standard error. A sample without variation gives a zero-width
+interval; where BCa is asked for and undefined (its jackknife on ties) the percentile one is used.
 """
 
 from __future__ import annotations
@@ -76,8 +78,9 @@ class Claim:
     threshold: float
     kind: str = "mean"
     """"mean" (one sample), "difference" (two independent samples) or "correlation" (two sets of maps)."""
-    interval: str = "BCa"
-    """The interval method, one of :data:`INTERVALS` (chosen by the calibration, never by a run)."""
+    interval: str = "t-se"
+    """The interval method, one of :data:`INTERVALS` (chosen by the calibration, never by a run):
+    SPEC's BCa undercovers at 10 seeds (README, "Calibration of the verdicts")."""
     along_run: bool = True
     """Whether the rule means the same at every step of a run: False where the method's training
     depends on T (CBF Decay's beta falls to 0 at T) or where only the final policy is measured."""
