@@ -30,12 +30,12 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from guardrl.analysis.calibration import calibrate
+from guardrl.analysis.calibration import SCALED, calibrate
 from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, rule_samples
 
 ROOT = Path(__file__).resolve().parent
 SHAPES = ROOT / "claims_calibration_shapes.npz"
-F6A_METHODS = ("percentile", "basic", "BCa", "fisher-z")
+F6A_METHODS = ("percentile", "basic", "BCa", "fisher-z", "fisher-t")
 OTHER_METHODS = ("BCa", "percentile", "basic", "t-se")
 SWEEP_N = (2, 3, 4, 5, 6, 8, 10)
 log = logging.getLogger("claims_calibration")
@@ -121,7 +121,7 @@ def main() -> None:
 
     others = []
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="methods compared"):
-        for m in OTHER_METHODS:
+        for m in OTHER_METHODS + (("log-t",) if claim.id in SCALED else ()):
             others += calibrate(claim, samples[claim.id], reps=args.sweep_reps, method=m)
     others = pd.DataFrame(others)
     others.to_csv(args.out / "calibration_methods.csv", index=False)

@@ -20,10 +20,11 @@ A difference of two methods is the difference of their seed means with an unpair
 interval; a difference of the two modes of one method is the mean of per-seed differences.
 Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) are the choice of
 ``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``: SPEC's BCa missed the
-calibration's coverage target at 10 seeds, so means and differences use ``t-se`` (the estimate
-+- Student's t x the bootstrap standard error), F6a's correlation the normal interval on
-Fisher's z with the bootstrap's standard error. A sample without variation gives a zero-width
-interval; where BCa is asked for and undefined (its jackknife on ties) the percentile one is used.
+calibration's targets at 10 seeds on the laptop run's spreads, so means and differences use
+``t-se`` (the estimate +- Student's t x the bootstrap standard error), the two shares F5 and F7
+``log-t`` (the same on log(mean)), F6a's correlation ``fisher-t`` (the same on Fisher's z);
+F8 (40 starts) keeps BCa, which holds there. A sample without variation gives a zero-width
+interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
 """
 
 from __future__ import annotations
@@ -62,8 +63,11 @@ SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
 #: Interval methods: scipy's bootstrap methods; ``t-se``: the estimate +- Student's t quantile
 #: (n - 1 degrees of freedom, n the smallest sample) x the bootstrap's standard error; and
 #: ``fisher-z``: the normal interval on atanh(r) with the bootstrap's standard error of
-#: atanh(r), mapped back by tanh (correlations only).
-INTERVALS = ("BCa", "percentile", "basic", "t-se", "fisher-z")
+#: atanh(r), mapped back by tanh (correlations only); ``fisher-t``: the same with Student's t
+#: quantile (n - 1 degrees of freedom) in place of the normal one.
+#: ``log-t``: for a mean of shares (>= 0), exp(log(m) +- Student's t x the bootstrap standard
+#: error of log(m)): the interval of a skewed positive mean, which cannot reach below 0.
+INTERVALS = ("BCa", "percentile", "basic", "t-se", "log-t", "fisher-z", "fisher-t")
 
 
 @dataclass(frozen=True)
@@ -107,10 +111,10 @@ CLAIMS = (
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
           "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01, along_run=False),
+          "<", 0.01, interval="log-t", along_run=False),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
           "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
-          kind="correlation", interval="fisher-z", along_run=False),
+          kind="correlation", interval="fisher-t", along_run=False),
     Claim("F6b", "avoidance phase: Decay at T values the obstacle low",
           "cbf_decay at T, facing the obstacle: mean value inside the obstacle minus outside", "<", 0.0,
           along_run=False),
@@ -119,10 +123,10 @@ CLAIMS = (
           kind="difference", along_run=False),
     Claim("F7", "CBF Decay recovers from collisions",
           "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
-          along_run=False),
+          interval="log-t", along_run=False),
     Claim("F8", "sim and real trajectories agree",
           "share of paired starts (all methods, w/o CBF) whose outcome agrees (bootstrap over starts)", ">", 0.8,
-          along_run=False, unit="starts"),
+          interval="BCa", along_run=False, unit="starts"),
 )
 
 #: The rules whose meaning does not depend on the run's length T (the along-run study keeps these).
@@ -202,11 +206,21 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
         def statistic(*idx, axis=-1):  # resample seeds (rows) of each set of maps, average, correlate
             means = [m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)]
             r = _rowwise_corr(*means)
-            return np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12)) if method == "fisher-z" else r
+            return np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12)) if method.startswith("fisher") else r
 
         data = tuple(np.arange(len(m), dtype=float) for m in maps)
         constant = all(np.all(m == m[0]) for m in maps)
         per_resample = sum(m.size for m in maps)
+    elif method == "log-t":
+        if kind != "mean" or any(np.any(s < 0) for s in samples):
+            raise ValueError("the log-t interval is for a mean of non-negative values")
+
+        def statistic(x, axis=-1):
+            return np.log(np.maximum(np.mean(x, axis=axis), 1e-300))
+
+        data = samples
+        constant = all(np.all(s == s[0]) for s in samples)
+        per_resample = sum(s.size for s in samples)
     else:
         statistic = _mean if kind == "mean" else _diff
         data = samples
@@ -215,15 +229,23 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     value = estimate(kind, samples)
     if constant:
         return value, value, "none (no variation)"
+    if method == "log-t":
+        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
+        half = stats.t.ppf(0.5 + CONFIDENCE / 2, len(data[0]) - 1) * float(res.standard_error)
+        if value <= 0 or not np.isfinite(half):
+            return float("nan"), float("nan"), method
+        return float(value * np.exp(-half)), float(value * np.exp(half)), method
     if method == "t-se":
         res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
         half = stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1) * float(res.standard_error)
         return value - half, value + half, method
-    if method == "fisher-z":
+    if method.startswith("fisher"):
         if kind != "correlation":
-            raise ValueError("the fisher-z interval is for correlations")
+            raise ValueError(f"the {method} interval is for correlations")
         res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
-        z, half = np.arctanh(np.clip(value, -1 + 1e-12, 1 - 1e-12)), stats.norm.ppf(0.5 + CONFIDENCE / 2)
+        q = (stats.norm.ppf(0.5 + CONFIDENCE / 2) if method == "fisher-z" else
+             stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1))
+        z, half = np.arctanh(np.clip(value, -1 + 1e-12, 1 - 1e-12)), q
         se = float(res.standard_error)
         return float(np.tanh(z - half * se)), float(np.tanh(z + half * se)), method
     for used in ((method, "percentile") if method == "BCa" else (method,)):
