@@ -336,3 +336,16 @@ def test_t_se_interval_is_the_t_quantile_times_the_bootstrap_standard_error():
         interval("mean", (x,), "fisher-z")
     with pytest.raises(ValueError, match="one of"):
         interval("mean", (x,), "studentised")
+
+
+def test_log_t_interval_stays_positive_and_follows_the_log_scale():
+    x = np.array([0.002, 0.017, 0.05, 0.0022, 0.018, 0.018, 0.014, 0.004, 0.0025, 0.009])
+    low, high, used = interval("mean", (x,), "log-t")
+    res = stats.bootstrap((x,), lambda a, axis=-1: np.log(np.mean(a, axis=axis)), n_resamples=N_RESAMPLES,
+                          method="percentile", random_state=np.random.default_rng(RANDOM_STATE))
+    half = stats.t.ppf(0.975, len(x) - 1) * res.standard_error
+    assert used == "log-t" and 0 < low < x.mean() < high
+    assert low == pytest.approx(x.mean() * np.exp(-half)) and high == pytest.approx(x.mean() * np.exp(half))
+    assert high / x.mean() > x.mean() / low - 1e-12  # symmetric in log(mean): the long side is the upper one
+    with pytest.raises(ValueError, match="non-negative"):
+        interval("mean", (x - 0.01,), "log-t")
