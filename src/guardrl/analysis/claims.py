@@ -51,10 +51,11 @@ RANDOM_STATE = 20261213
 CONFIDENCE = 0.95
 
 #: The fewest samples (seeds per method; starts for F8) a rule judges: below it the verdict is
-#: "inconclusive". ``bench/claims_calibration.py`` measured the false-positive rate at the
-#: boundary for 2 to 10 seeds with the published laptop run's per-seed spreads: at 3 or 4 seeds
-#: some rules say "reproduced" of a false finding more than 5% of the time (README,
-#: "Calibration of the verdicts"); from 5 on every rule stays under it.
+#: "inconclusive" (at least 2: one seed has no spread). ``bench/claims_calibration.py`` measured
+#: the false-positive rate at the boundary for 2 to 10 seeds: with the t-based intervals it does
+#: not rise below 5 seeds on smooth populations (README, "Calibration of the verdicts"), so the
+#: floor of 5 is a design choice, not the study's: with fewer seeds a skewed sample's verdict
+#: turns on whether its one or two outlying seeds were drawn, which those populations lack.
 MIN_SAMPLES = 5
 
 #: Sample sizes tried by :func:`samples_needed` (per method), in order.
@@ -215,8 +216,11 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
         if kind != "mean" or any(np.any(s < 0) for s in samples):
             raise ValueError("the log-t interval is for a mean of non-negative values")
 
-        def statistic(x, axis=-1):
-            return np.log(np.maximum(np.mean(x, axis=axis), 1e-300))
+        positive = samples[0][samples[0] > 0]
+        floor = positive.min() / len(samples[0]) if len(positive) else 1.0
+
+        def statistic(x, axis=-1):  # a resample of zeros only counts as the smallest positive mean it could have
+            return np.log(np.maximum(np.mean(x, axis=axis), floor))
 
         data = samples
         constant = all(np.all(s == s[0]) for s in samples)
