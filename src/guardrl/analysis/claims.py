@@ -196,7 +196,9 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     Seeds (rows of maps, for a correlation) are resampled with ``scipy.stats.bootstrap``, each
     sample independently. A sample without variation gives a zero-width interval at the
     estimate; where BCa is undefined (its jackknife on heavy ties) the percentile interval is
-    used. ``fisher-z``: atanh(r) +- z_0.975 x the bootstrap's standard error of atanh(r).
+    used. ``t-se``, ``log-t``, ``fisher-z`` and ``fisher-t`` take only the standard error of
+    scipy's bootstrap distribution (of the mean, log mean or atanh(r)) and put the t (or normal)
+    quantile around the estimate (:data:`INTERVALS`).
     """
     if method not in INTERVALS:
         raise ValueError(f"interval method must be one of {INTERVALS}, got {method!r}")
