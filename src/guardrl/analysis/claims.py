@@ -207,59 +207,52 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
         maps = samples
 
         def statistic(*idx, axis=-1):  # resample seeds (rows) of each set of maps, average, correlate
-            means = [m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)]
-            r = _rowwise_corr(*means)
-            return np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12)) if method.startswith("fisher") else r
+            return _rowwise_corr(*[m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)])
 
         data = tuple(np.arange(len(m), dtype=float) for m in maps)
-        constant = all(np.all(m == m[0]) for m in maps)
-        per_resample = sum(m.size for m in maps)
-    elif method == "log-t":
-        if kind != "mean" or any(np.any(s < 0) for s in samples):
-            raise ValueError("the log-t interval is for a mean of non-negative values")
-
-        positive = samples[0][samples[0] > 0]
-        floor = positive.min() / len(samples[0]) if len(positive) else 1.0
-
-        def statistic(x, axis=-1):  # a resample of zeros only counts as the smallest positive mean it could have
-            return np.log(np.maximum(np.mean(x, axis=axis), floor))
-
-        data = samples
-        constant = all(np.all(s == s[0]) for s in samples)
-        per_resample = sum(s.size for s in samples)
     else:
-        statistic = _mean if kind == "mean" else _diff
-        data = samples
-        constant = all(np.all(s == s[0]) for s in samples)
-        per_resample = sum(s.size for s in samples)
+        statistic, data = (_mean if kind == "mean" else _diff), samples
+    per_resample = sum(s.size for s in samples)
     value = estimate(kind, samples)
-    if constant:
+    if all(np.all(s == s[0]) for s in samples):
         return value, value, "none (no variation)"
-    if method == "log-t":
-        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
-        half = stats.t.ppf(0.5 + CONFIDENCE / 2, len(data[0]) - 1) * float(res.standard_error)
-        if value <= 0 or not np.isfinite(half):
-            return float("nan"), float("nan"), method
-        return float(value * np.exp(-half)), float(value * np.exp(half)), method
-    if method == "t-se":
-        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
-        half = stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1) * float(res.standard_error)
-        return value - half, value + half, method
-    if method.startswith("fisher"):
-        if kind != "correlation":
-            raise ValueError(f"the {method} interval is for correlations")
-        res = _bootstrap(data, statistic, "percentile", n_resamples, seed, per_resample)
-        q = (stats.norm.ppf(0.5 + CONFIDENCE / 2) if method == "fisher-z" else
+    if method in _SE_METHODS:  # the estimate +- a quantile x the bootstrap SE, on a transformed scale
+        scale, quantile = _SE_METHODS[method]
+        if (scale == "atanh") != (kind == "correlation"):
+            raise ValueError(f"the {method} interval is for correlations" if scale == "atanh" else
+                             f"the {method} interval is not for correlations")
+        if scale == "log" and (kind != "mean" or np.any(samples[0] < 0)):
+            raise ValueError("the log-t interval is for a mean of non-negative values")
+        forward, back = _scale(scale, samples[0])
+        res = _bootstrap(data, lambda *x, axis=-1: forward(statistic(*x, axis=axis)), "percentile", n_resamples,
+                         seed, per_resample)
+        q = (stats.norm.ppf(0.5 + CONFIDENCE / 2) if quantile == "z" else
              stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1))
-        z, half = np.arctanh(np.clip(value, -1 + 1e-12, 1 - 1e-12)), q
-        se = float(res.standard_error)
-        return float(np.tanh(z - half * se)), float(np.tanh(z + half * se)), method
+        centre, half = forward(value), q * float(res.standard_error)
+        return float(back(centre - half)), float(back(centre + half)), method
     for used in ((method, "percentile") if method == "BCa" else (method,)):
         res = _bootstrap(data, statistic, used, n_resamples, seed, per_resample)
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
         if np.isfinite(low) and np.isfinite(high):
             return low, high, used if used == method else f"{used} (BCa undefined)"
     return float("nan"), float("nan"), method
+
+
+#: The standard-error intervals: method -> (scale the interval is symmetric on, quantile).
+_SE_METHODS = {"t-se": ("identity", "t"), "log-t": ("log", "t"), "fisher-z": ("atanh", "z"),
+               "fisher-t": ("atanh", "t")}
+
+
+def _scale(name: str, values: np.ndarray) -> tuple[Callable, Callable]:
+    """(forward, back) of an interval's scale. On ``log`` a resample of zeros only counts as the
+    smallest positive mean it could have (the smallest positive value over n)."""
+    if name == "log":
+        positive = values[values > 0]
+        floor = positive.min() / len(values) if len(positive) else 1.0
+        return (lambda m: np.log(np.maximum(m, floor))), np.exp
+    if name == "atanh":
+        return (lambda r: np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12))), np.tanh
+    return (lambda m: m), (lambda m: m)
 
 
 def one_sample(values: np.ndarray) -> tuple[float, float, float]:
