@@ -78,3 +78,71 @@ def kill_at_first_checkpoint(cmd: list[str], run_dir: Path, sig: int, timeout: f
     assert proc.poll() is None, "the run finished before it could be killed"
     proc.send_signal(sig)
     proc.wait(timeout=30)
+
+
+# -- SB3's own SAC, the reference the stacked backends are checked against ----------------------
+
+
+def sb3_model(cfg, seed: int):
+    """SB3's ``SAC`` on the training env, with the config's SAC settings and no logging output."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from guardrl.wrappers import make_training_env
+
+    wrapper = make_training_env(cfg, "sac")
+    s = cfg.sac
+    model = SAC("MlpPolicy", DummyVecEnv([lambda: wrapper]), seed=seed, learning_rate=s.learning_rate,
+                batch_size=s.batch_size, tau=s.tau, gamma=s.gamma, policy_kwargs={"net_arch": list(s.net_arch)})
+    model.set_logger(configure(None, []))
+    return model
+
+
+def sb3_moments(module, optimizer, prefix: str, moment: str) -> dict:
+    """An SB3 optimiser's Adam ``moment`` of each of ``module``'s parameters, by SB3 state-dict name."""
+    return {f"{prefix}.{name}": optimizer.state[p][moment] for name, p in module.named_parameters()
+            if p in optimizer.state}
+
+
+def sb3_update_batches(n: int, batch: int, updates: int, seed: int = 0):
+    """``updates`` random minibatches of ``n`` seeds in float64: obs, actions, rewards, next_obs, dones
+    (each ``(n, B, d)``) and the noise of the current and next observations."""
+    rng = np.random.default_rng(seed)
+    for _ in range(updates):
+        f = lambda *shape: rng.standard_normal((n, batch, *shape))  # noqa: E731
+        obs, next_obs, noise, noise_next = f(4), f(4), f(1), f(1)
+        actions = rng.uniform(-1, 1, (n, batch, 1))
+        rewards = f(1)
+        dones = (rng.random((n, batch, 1)) < 0.1).astype(np.float64)
+        yield obs, actions, rewards, next_obs, dones, noise, noise_next
+
+
+def sb3_stepper(model, monkeypatch):
+    """A function that runs one ``model.train`` iteration (model in float64) on a given seed-0
+    minibatch and noise, and returns SB3's logged losses."""
+    import torch
+    from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+    model.policy.double()
+    model.log_ent_coef.data = model.log_ent_coef.data.double()
+    pending: list = []
+
+    def rsample(self, sample_shape=torch.Size()):  # SB3's Normal.rsample, with our noise
+        return self.loc + pending.pop(0) * self.scale
+
+    monkeypatch.setattr(torch.distributions.Normal, "rsample", rsample)
+    # SB3 casts observations to float32 before its networks; keep them float64 here
+    monkeypatch.setattr("stable_baselines3.common.policies.preprocess_obs", lambda obs, *a, **k: obs)
+
+    def step(obs, actions, rewards, next_obs, dones, noise, noise_next) -> dict[str, float]:
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float64)  # noqa: E731
+        batch = ReplayBufferSamples(t(obs), t(actions), t(next_obs), t(dones), t(rewards))
+        monkeypatch.setattr(model.replay_buffer, "sample", lambda *a, **k: batch)
+        pending[:] = [t(noise), t(noise_next)]
+        model.train(gradient_steps=1, batch_size=len(obs))
+        assert not pending
+        logged = model.logger.name_to_value
+        return {key: logged[f"train/{key}"] for key in ("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss")}
+
+    return step

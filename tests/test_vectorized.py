@@ -15,12 +15,8 @@ import pandas as pd
 import pytest
 import torch
 import yaml
-from stable_baselines3 import SAC
-from stable_baselines3.common.logger import configure
-from stable_baselines3.common.type_aliases import ReplayBufferSamples
-from stable_baselines3.common.vec_env import DummyVecEnv
 
-from conftest import kill_at_first_checkpoint, tiny
+from conftest import kill_at_first_checkpoint, sb3_model, sb3_moments, sb3_stepper, sb3_update_batches, tiny
 from guardrl.backends.common import TRAIN_LOG_COLUMNS
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
 from guardrl.checkpoints import latest_checkpoint, snapshot_path
@@ -31,15 +27,6 @@ from guardrl.train import train_seeds
 from guardrl.wrappers import make_training_env
 
 
-def _sb3_model(cfg, seed: int) -> SAC:
-    wrapper = make_training_env(cfg, "sac")
-    s = cfg.sac
-    model = SAC("MlpPolicy", DummyVecEnv([lambda: wrapper]), seed=seed, learning_rate=s.learning_rate,
-                batch_size=s.batch_size, tau=s.tau, gamma=s.gamma, policy_kwargs={"net_arch": list(s.net_arch)})
-    model.set_logger(configure(None, []))
-    return model
-
-
 def _moments_as_sb3(nets, moment: str) -> dict[str, torch.Tensor]:
     """Seed 0's Adam ``moment`` of the actor and critic, laid out as SB3's parameters (the weights' own transform)."""
     view = copy.copy(nets)
@@ -47,11 +34,6 @@ def _moments_as_sb3(nets, moment: str) -> dict[str, torch.Tensor]:
     view.critic = [nets.critic_opt.state[p][moment] for p in nets.critic]
     view.target = view.critic
     return {k: v for k, v in type(nets).sb3_state_dict(view, 0).items() if not k.startswith("critic_target")}
-
-
-def _sb3_moments(module, optimizer, prefix: str, moment: str) -> dict[str, torch.Tensor]:
-    return {f"{prefix}.{name}": optimizer.state[p][moment] for name, p in module.named_parameters()
-            if p in optimizer.state}
 
 
 @pytest.mark.parametrize("net_arch", [[64, 64], [256, 256]])
@@ -67,37 +49,16 @@ def test_updates_equal_sb3(net_arch, n, monkeypatch):
     code agrees to ~1e-12.
     """
     cfg = from_dict({"sac": {"net_arch": net_arch}})
-    B = cfg.sac.batch_size
-    model = _sb3_model(cfg, seed=7)
-    model.policy.double()
-    model.log_ent_coef.data = model.log_ent_coef.data.double()
-    others = [_sb3_model(cfg, seed=100 + k).policy.state_dict() for k in range(n - 1)]
+    model = sb3_model(cfg, seed=7)
+    step = sb3_stepper(model, monkeypatch)
+    others = [sb3_model(cfg, seed=100 + k).policy.state_dict() for k in range(n - 1)]
     nets = stacked_from_sb3([model.policy.state_dict()] + others, [0.0] * n, 1.0, cfg.sac.learning_rate,
                             cfg.sac.gamma, cfg.sac.tau, dtype=torch.float64)
-    rng = np.random.default_rng(0)
-    pending: list[torch.Tensor] = []
-
-    def rsample(self, sample_shape=torch.Size()):  # SB3's Normal.rsample, with our noise
-        return self.loc + pending.pop(0) * self.scale
-
-    monkeypatch.setattr(torch.distributions.Normal, "rsample", rsample)
-    # SB3 casts observations to float32 before its networks; keep them float64 here
-    monkeypatch.setattr("stable_baselines3.common.policies.preprocess_obs", lambda obs, *a, **k: obs)
-    for update in range(100):
-        f = lambda *shape: torch.as_tensor(rng.standard_normal((n, B, *shape)), dtype=torch.float64)  # noqa: E731
-        obs, next_obs, noise, noise_next = f(4), f(4), f(1), f(1)
-        actions = torch.as_tensor(rng.uniform(-1, 1, (n, B, 1)), dtype=torch.float64)
-        rewards = f(1)
-        dones = torch.as_tensor(rng.random((n, B, 1)) < 0.1, dtype=torch.float64)
-        batch = ReplayBufferSamples(obs[0], actions[0], next_obs[0], dones[0], rewards[0])
-        monkeypatch.setattr(model.replay_buffer, "sample", lambda *a, batch=batch, **k: batch)
-        pending[:] = [noise[0], noise_next[0]]
-        model.train(gradient_steps=1, batch_size=B)
-        assert not pending
-        losses = nets.update(obs, actions, rewards, next_obs, dones, noise, noise_next)
-        logged = model.logger.name_to_value
-        for key in ("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss"):
-            np.testing.assert_allclose(losses[key][0].item(), logged[f"train/{key}"], rtol=1e-9, atol=1e-12,
+    for update, batch in enumerate(sb3_update_batches(n, cfg.sac.batch_size, 100)):
+        logged = step(*(x[0] for x in batch))
+        losses = nets.update(*(torch.as_tensor(x, dtype=torch.float64) for x in batch))
+        for key, value in logged.items():
+            np.testing.assert_allclose(losses[key][0].item(), value, rtol=1e-9, atol=1e-12,
                                        err_msg=f"update {update}: {key}")
     ours, theirs = nets.sb3_state_dict(0), model.policy.state_dict()
     assert ours.keys() == theirs.keys()
@@ -107,8 +68,8 @@ def test_updates_equal_sb3(net_arch, n, monkeypatch):
     # every Adam moment of the three optimisers (SB3: actor, critic, entropy coefficient), element by element
     for moment in ("exp_avg", "exp_avg_sq"):
         ours_m = _moments_as_sb3(nets, moment)
-        theirs_m = {**_sb3_moments(model.actor, model.actor.optimizer, "actor", moment),
-                    **_sb3_moments(model.critic, model.critic.optimizer, "critic", moment)}
+        theirs_m = {**sb3_moments(model.actor, model.actor.optimizer, "actor", moment),
+                    **sb3_moments(model.critic, model.critic.optimizer, "critic", moment)}
         assert ours_m.keys() == theirs_m.keys() and len(theirs_m) > 0
         for key in theirs_m:
             torch.testing.assert_close(ours_m[key], theirs_m[key], rtol=1e-9, atol=1e-12,
@@ -123,7 +84,7 @@ def test_initial_weights_are_sb3s():
     cfg = from_dict({"sac": {"net_arch": [32, 32]}, "train": {"backend": "vectorized"}})
     learner = VecSACLearner.build(cfg, "sac", [4, 5])
     for k, seed in enumerate((4, 5)):
-        theirs = _sb3_model(cfg, seed).policy.state_dict()
+        theirs = sb3_model(cfg, seed).policy.state_dict()
         ours = learner.nets.sb3_state_dict(k)
         assert all(torch.equal(ours[key], theirs[key]) for key in theirs)
 

@@ -31,6 +31,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guardrl.xp import is_numpy, namespace
+
 __all__ = [
     "CBFParams",
     "barrier",
@@ -86,14 +88,16 @@ class CBFParams:
 
 
 def _pose_parts(pose: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
-    pose = np.asarray(pose, dtype=np.float64)
+    xp = namespace(pose)
+    pose = xp.asarray(pose, dtype=xp.float64)
     if pose.shape[-1:] != (3,):
         raise ValueError(f"pose must have shape (..., 3) (x, y, theta), got {pose.shape}")
-    return pose[..., :2], np.cos(pose[..., 2]), np.sin(pose[..., 2])
+    return pose[..., :2], xp.cos(pose[..., 2]), xp.sin(pose[..., 2])
 
 
 def _as_points(obstacle: ArrayLike) -> NDArray:
-    obstacle = np.asarray(obstacle, dtype=np.float64)
+    xp = namespace(obstacle)
+    obstacle = xp.asarray(obstacle, dtype=xp.float64)
     if obstacle.shape[-1:] != (2,):
         raise ValueError(f"obstacle must have shape (..., 2) (x, y), got {obstacle.shape}")
     return obstacle
@@ -102,13 +106,13 @@ def _as_points(obstacle: ArrayLike) -> NDArray:
 def shifted_point(pose: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
     """The point ``x' = p + eps (cos theta, sin theta)``, shape ``(..., 2)``."""
     p, c, s = _pose_parts(pose)
-    return p + params.eps * np.stack([c, s], axis=-1)
+    return p + params.eps * namespace(p).stack([c, s], axis=-1)
 
 
 def barrier(pose: ArrayLike, obstacle: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
     """The barrier ``h = |x' - o|^2 - (delta + eps)^2``; safe where ``h >= 0``."""
     d = shifted_point(pose, params) - _as_points(obstacle)
-    return np.sum(d * d, axis=-1) - params.zone_radius**2
+    return namespace(d).sum(d * d, axis=-1) - params.zone_radius**2
 
 
 def in_zone(pose: ArrayLike, obstacle: ArrayLike, params: CBFParams = CBFParams()) -> NDArray:
@@ -121,7 +125,7 @@ def barrier_gradient(
 ) -> tuple[NDArray, NDArray, NDArray]:
     """``(h, a_v, a_w)`` with ``h_dot = a_v v + a_w omega`` under unicycle dynamics."""
     p, c, s = _pose_parts(pose)
-    d = p + params.eps * np.stack([c, s], axis=-1) - _as_points(obstacle)
+    d = p + params.eps * namespace(p).stack([c, s], axis=-1) - _as_points(obstacle)
     dx, dy = d[..., 0], d[..., 1]
     h = dx * dx + dy * dy - params.zone_radius**2
     a_v = 2.0 * (dx * c + dy * s)
@@ -142,9 +146,10 @@ def safe_action(
     shapes broadcast. The answer is always inside the box and never NaN for finite input.
     """
     h, a_v, a_w = barrier_gradient(pose, obstacle, params)
-    omega_rl = np.asarray(omega_rl, dtype=np.float64)
-    h, a_v, a_w, omega_rl = np.broadcast_arrays(h, a_v, a_w, omega_rl)
-    if not (np.all(np.isfinite(h)) and np.all(np.isfinite(omega_rl))):
+    xp = namespace(h, omega_rl)
+    omega_rl = xp.asarray(omega_rl, dtype=xp.float64)
+    h, a_v, a_w, omega_rl = xp.broadcast_arrays(h, a_v, a_w, omega_rl)
+    if is_numpy(xp) and not (np.all(np.isfinite(h)) and np.all(np.isfinite(omega_rl))):
         raise ValueError("safe_action needs finite pose, obstacle and omega_rl")
     if solver == "closed_form":
         return _solve_closed_form(h, a_v, a_w, omega_rl, params)
@@ -184,50 +189,53 @@ def _solve_closed_form(
        convex quadratic, whose minimiser is its unconstrained one clipped to the segment.
     3. If no box point satisfies it, the answer maximises a.u over the box (a corner, or an
        edge where a component of a is zero, on which the objective picks the point).
-    """
-    lo = np.array([p.v_min, -p.omega_max])
-    hi = np.array([p.v_des, p.omega_max])
-    b = p.gamma * h
-    a = np.stack([a_v, a_w], axis=-1)
-    weight = np.array([p.kappa, 1.0])
 
-    target = np.stack([np.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
-    u_box = np.clip(target, lo, hi)
+    NumPy or jax arrays (:mod:`guardrl.xp`): the same lines run eagerly or trace to XLA.
+    """
+    xp = namespace(h, a_v, a_w, omega_rl)
+    lo = xp.asarray([p.v_min, -p.omega_max], dtype=xp.float64)
+    hi = xp.asarray([p.v_des, p.omega_max], dtype=xp.float64)
+    b = p.gamma * h
+    a = xp.stack([a_v, a_w], axis=-1)
+    weight = xp.asarray([p.kappa, 1.0], dtype=xp.float64)
+
+    target = xp.stack([xp.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
+    u_box = xp.clip(target, lo, hi)
     # A control whose whole range moves h_dot by less than _NO_EFFECT (a zero-width box,
     # v_min == v_des, or a ~0 coefficient) is fixed where the objective wants it, its part of
     # a.u folded into b; the rest of the solution only moves the other control.
-    fixed = np.abs(a) * (hi - lo) < _NO_EFFECT
-    b = b + np.sum(np.where(fixed, a * u_box, 0.0), axis=-1)
-    a = np.where(fixed, 0.0, a)
-    slack_box = np.sum(a * u_box, axis=-1) + b
+    fixed = xp.abs(a) * (hi - lo) < _NO_EFFECT
+    b = b + xp.sum(xp.where(fixed, a * u_box, 0.0), axis=-1)
+    a = xp.where(fixed, 0.0, a)
+    slack_box = xp.sum(a * u_box, axis=-1) + b
 
     # Case 3: the box point that maximises a.u; components with a_i = 0 follow the objective.
-    u_max = np.where(a > 0, hi, np.where(a < 0, lo, u_box))
-    best = np.sum(a * u_max, axis=-1) + b
+    u_max = xp.where(a > 0, hi, xp.where(a < 0, lo, u_box))
+    best = xp.sum(a * u_max, axis=-1) + b
 
     # Case 2: minimise the weighted distance to the target on the line a.u = -b, inside the box.
-    norm2 = np.sum(a * a, axis=-1)
-    safe_norm2 = np.where(norm2 > 0, norm2, 1.0)
+    norm2 = xp.sum(a * a, axis=-1)
+    safe_norm2 = xp.where(norm2 > 0, norm2, 1.0)
     foot = -(b / safe_norm2)[..., None] * a  # a point of the line
-    direction = np.stack([-a[..., 1], a[..., 0]], axis=-1)  # along the line
-    curvature = np.sum(weight * direction * direction, axis=-1)
-    t_star = -np.sum(weight * direction * (foot - target), axis=-1) / np.where(curvature > 0, curvature, 1.0)
+    direction = xp.stack([-a[..., 1], a[..., 0]], axis=-1)  # along the line
+    curvature = xp.sum(weight * direction * direction, axis=-1)
+    t_star = -xp.sum(weight * direction * (foot - target), axis=-1) / xp.where(curvature > 0, curvature, 1.0)
     moving = direction != 0
-    safe_dir = np.where(moving, direction, 1.0)
+    safe_dir = xp.where(moving, direction, 1.0)
     t1 = (lo - foot) / safe_dir
     t2 = (hi - foot) / safe_dir
-    t_lo = np.max(np.where(moving, np.minimum(t1, t2), -np.inf), axis=-1)
-    t_hi = np.min(np.where(moving, np.maximum(t1, t2), np.inf), axis=-1)
+    t_lo = xp.max(xp.where(moving, xp.minimum(t1, t2), -np.inf), axis=-1)
+    t_hi = xp.min(xp.where(moving, xp.maximum(t1, t2), np.inf), axis=-1)
     # Rounding can leave a feasible segment of zero length inverted by an ulp: meet in the middle.
-    t_lo, t_hi = np.minimum(t_lo, t_hi), np.maximum(t_lo, t_hi)
-    t = np.clip(t_star, t_lo, t_hi)
-    t = np.where(np.isfinite(t), t, 0.0)
+    t_lo, t_hi = xp.minimum(t_lo, t_hi), xp.maximum(t_lo, t_hi)
+    t = xp.clip(t_star, t_lo, t_hi)
+    t = xp.where(xp.isfinite(t), t, 0.0)
     u_line = foot + t[..., None] * direction
 
     feasible_box = slack_box >= 0
     feasible = best >= 0
-    u = np.where(feasible_box[..., None], u_box, np.where(feasible[..., None], u_line, u_max))
-    u = np.clip(u, lo, hi)
+    u = xp.where(feasible_box[..., None], u_box, xp.where(feasible[..., None], u_line, u_max))
+    u = xp.clip(u, lo, hi)
     return u[..., 0], u[..., 1]
 
 

@@ -98,11 +98,11 @@ class TrainConfig:
     checkpoint_every: int = 100_000
     """Steps between two full resume checkpoints (only the latest is kept)."""
     backend: str = "sb3"
-    """Training backend: "sb3" (stable-baselines3, one seed per job) or "vectorized" (N seeds per job)."""
+    """Training backend: "sb3" (SB3, one seed per job), "vectorized" (torch) or "jax" (compiled): N seeds per job."""
     seeds_per_job: int = 10
-    """With the vectorized backend: seeds one job trains at once (does not change the numbers)."""
+    """With the vectorized and jax backends: seeds one job trains at once (does not change the numbers)."""
     device: str = "cpu"
-    """Torch device of the learner ("cpu", or e.g. "cuda" where one exists)."""
+    """Device of the learner ("cpu", or e.g. "cuda" where one exists; jax: "cpu" or "cuda[:N]")."""
 
 
 @dataclass(frozen=True)

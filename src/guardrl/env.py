@@ -12,11 +12,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, barrier
 from guardrl.dynamics import unicycle_step
+from guardrl.xp import namespace
 
 if TYPE_CHECKING:
     from guardrl.config import Config
 
-__all__ = ["ENV_ID", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "make_env", "observe", "transition"]
+__all__ = ["ENV_ID", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "goal_fits",
+           "make_env", "observe", "start_fits", "transition"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 
@@ -69,14 +71,15 @@ def observe(pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
     Works on batches: ``pose`` ``(..., 3)``, ``goal`` and ``obstacle`` ``(..., 2)``. The frame
     is the robot's: its first axis points along the heading, its second to the robot's left.
     """
-    pose = np.asarray(pose, dtype=np.float64)
-    c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])
+    xp = namespace(pose, goal, obstacle)
+    pose = xp.asarray(pose, dtype=xp.float64)
+    c, s = xp.cos(pose[..., 2]), xp.sin(pose[..., 2])
 
     def to_body(point: NDArray) -> NDArray:
-        d = np.asarray(point, dtype=np.float64) - pose[..., :2]
-        return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+        d = xp.asarray(point, dtype=xp.float64) - pose[..., :2]
+        return xp.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
 
-    return np.concatenate([to_body(goal), to_body(obstacle)], axis=-1).astype(np.float32)
+    return xp.concatenate([to_body(goal), to_body(obstacle)], axis=-1).astype(xp.float32)
 
 
 class UnicycleObstacleEnv(gym.Env):
@@ -251,25 +254,27 @@ class UnicycleObstacleEnv(gym.Env):
 
 
 # -- the env's dynamics, rewards and resets as functions of arrays ----------------------------
-# One implementation, used by the gymnasium env (a batch of one) and by :class:`VecUnicycle`
-# (the vectorised training backend's N scenarios). ``env`` supplies the constants only.
+# One implementation, used by the gymnasium env (a batch of one), by :class:`VecUnicycle` (the
+# vectorised training backend's N scenarios) and, traced with jax arrays, by the jax backend's
+# compiled loop (:mod:`guardrl.xp`: no in-place updates). ``env`` supplies the constants only.
 
 
 def clipped_obs(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
     """:func:`observe`, clipped to the env's observation bound."""
-    return np.clip(observe(pose, goal, obstacle), -env.obs_bound, env.obs_bound)
+    return namespace(pose).clip(observe(pose, goal, obstacle), -env.obs_bound, env.obs_bound)
 
 
 def events(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> dict[str, NDArray]:
     """Goal, collision, arena and zone flags (and ``h``) of a batch of poses, shape ``(...)``."""
-    pose = np.asarray(pose, dtype=np.float64)
+    xp = namespace(pose, goal, obstacle)
+    pose = xp.asarray(pose, dtype=xp.float64)
     g = pose[..., :2] - goal
     o = pose[..., :2] - obstacle
     h = barrier(pose, obstacle, env.cbf)
     return {
-        "goal_reached": np.sqrt(g[..., 0] ** 2 + g[..., 1] ** 2) <= env.goal_distance,
-        "in_collision": np.sqrt(o[..., 0] ** 2 + o[..., 1] ** 2) < env.collision_distance,
-        "out_of_arena": np.any(np.abs(pose[..., :2]) > env.arena_half_size, axis=-1),
+        "goal_reached": xp.sqrt(g[..., 0] ** 2 + g[..., 1] ** 2) <= env.goal_distance,
+        "in_collision": xp.sqrt(o[..., 0] ** 2 + o[..., 1] ** 2) < env.collision_distance,
+        "out_of_arena": xp.any(xp.abs(pose[..., :2]) > env.arena_half_size, axis=-1),
         "h": h,
         "in_cbf_zone": h <= 0.0,
     }
@@ -297,10 +302,11 @@ def transition(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle:
     step in collision), termination on the goal and truncation at ``max_steps``.
     """
     p = env.cbf
-    v = np.clip(np.asarray(v, dtype=np.float64), p.v_min, p.v_des)
-    omega = np.clip(np.asarray(omega, dtype=np.float64), -p.omega_max, p.omega_max)
+    xp = namespace(pose, v, omega)
+    v = xp.clip(xp.asarray(v, dtype=xp.float64), p.v_min, p.v_des)
+    omega = xp.clip(xp.asarray(omega, dtype=xp.float64), -p.omega_max, p.omega_max)
     pose = unicycle_step(pose, v, omega, env.dt)
-    steps = np.asarray(steps) + 1
+    steps = xp.asarray(steps) + 1
     ev = events(env, pose, goal, obstacle)
     reward = env.goal_reward * ev["goal_reached"] + env.collision_reward * ev["in_collision"]
     terminated = ev["goal_reached"]
@@ -308,9 +314,27 @@ def transition(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle:
     return Transition(pose, steps, v, omega, reward, terminated, truncated, ev)
 
 
+def goal_fits(env: UnicycleObstacleEnv, goal: NDArray, obstacle: NDArray) -> NDArray:
+    """Whether a drawn goal keeps clear of the obstacle (a reset's first test)."""
+    xp = namespace(goal, obstacle)
+    return ~(xp.linalg.norm(goal - obstacle, axis=-1) < env.goal_radius + env.obstacle_radius)
+
+
+def start_fits(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
+    """Whether a drawn start is off the goal, out of collision and outside the CBF zone (the second)."""
+    xp = namespace(pose, goal, obstacle)
+    return ~((xp.linalg.norm(pose[..., :2] - goal, axis=-1) <= env.goal_distance)
+             | (xp.linalg.norm(pose[..., :2] - obstacle, axis=-1) < env.collision_distance)
+             | (barrier(pose, obstacle, env.cbf) <= 0.0))
+
+
 def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
                   pinned: dict[str, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
-    """``(pose, goal, obstacle)`` drawn from ``rng`` by rejection (the env's reset, see its docstring)."""
+    """``(pose, goal, obstacle)`` drawn from ``rng`` by rejection (the env's reset, see its docstring).
+
+    Uniform on the scenarios that pass :func:`goal_fits` and :func:`start_fits`; the jax
+    backend draws from the same law with its own keys (``guardrl.backends.jax_sac``).
+    """
     pinned = pinned or {}
     half = env.arena_half_size
     for _ in range(env.max_reset_tries):
@@ -320,16 +344,12 @@ def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
         goal = pinned.get("goal")
         if goal is None:
             goal = rng.uniform(-half, half, size=2)
-            if np.linalg.norm(goal - obstacle) < env.goal_radius + env.obstacle_radius:
+            if not goal_fits(env, goal, obstacle):
                 continue
         pose = pinned.get("agent")
         if pose is None:
             pose = np.concatenate([rng.uniform(-half, half, size=2), rng.uniform(-np.pi, np.pi, size=1)])
-            if np.linalg.norm(pose[:2] - goal) <= env.goal_distance:
-                continue
-            if np.linalg.norm(pose[:2] - obstacle) < env.collision_distance:
-                continue
-            if barrier(pose, obstacle, env.cbf) <= 0.0:
+            if not start_fits(env, pose, goal, obstacle):
                 continue
         return pose.astype(np.float64), goal.astype(np.float64), obstacle.astype(np.float64)
     raise RuntimeError(f"could not draw a scenario fitting the pinned {sorted(pinned)} in {env.max_reset_tries} tries")

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, Solver, in_zone, safe_action
+from guardrl.xp import is_numpy, namespace
 
 __all__ = ["METHODS", "REGISTRY", "GuardStep", "MethodSpec", "beta", "guard", "method_names", "spec"]
 
@@ -90,10 +91,14 @@ def beta(steps_done: int, total_steps: int) -> float:
     """CBF Decay's weight: 1 at the first training step, minus 1/T per step, 0 at the end.
 
     SPEC section 3's reading of the paper's "beta initialized at 0, beta = beta - 1/T".
+    ``steps_done`` may be an array (a traced step count in the jax backend).
     """
     if total_steps <= 0:
         raise ValueError(f"total_steps must be > 0, got {total_steps}")
-    return max(0.0, 1.0 - steps_done / total_steps)
+    xp = namespace(steps_done)
+    if is_numpy(xp) and np.ndim(steps_done) == 0:
+        return max(0.0, 1.0 - steps_done / total_steps)
+    return xp.maximum(0.0, 1.0 - steps_done / total_steps)
 
 
 @dataclass(frozen=True)
@@ -132,23 +137,25 @@ def guard(
     The single implementation of the table above, used by :class:`guardrl.wrappers.Guardrail`
     (a batch of one) and by the vectorised backend (one state per seed). Inside the zone the
     applied action is ``w a_cbf + (1 - w) (v_des, omega_rl)`` with ``w = method.cbf_weight(beta)``;
-    outside it, ``(v_des, omega_rl)``.
+    outside it, ``(v_des, omega_rl)``. NumPy or jax arrays (:mod:`guardrl.xp`); with jax the
+    QP is solved wherever the method uses it (a traced zone mask cannot skip it).
     """
     p = params
-    omega_rl = np.clip(np.asarray(omega_rl, dtype=np.float64), -p.omega_max, p.omega_max)
-    zone = np.asarray(in_zone(pose, obstacle, p))
-    omega_rl = np.broadcast_to(omega_rl, zone.shape)
-    weight = np.where(zone, method.cbf_weight(beta_now), 0.0)
-    v_cbf = np.full(zone.shape, p.v_des)
+    xp = namespace(pose, obstacle, omega_rl, beta_now)
+    omega_rl = xp.clip(xp.asarray(omega_rl, dtype=xp.float64), -p.omega_max, p.omega_max)
+    zone = xp.asarray(in_zone(pose, obstacle, p))
+    omega_rl = xp.broadcast_to(omega_rl, zone.shape)
+    weight = xp.where(zone, method.cbf_weight(beta_now), 0.0)
+    v_cbf = xp.full(zone.shape, p.v_des)
     omega_cbf = omega_rl
-    if method.needs_qp and zone.any():
+    if method.needs_qp and (not is_numpy(xp) or zone.any()):
         v_qp, w_qp = safe_action(pose, obstacle, omega_rl, p, solver)
-        v_cbf = np.where(zone, v_qp, v_cbf)
-        omega_cbf = np.where(zone, w_qp, omega_rl)
+        v_cbf = xp.where(zone, v_qp, v_cbf)
+        omega_cbf = xp.where(zone, w_qp, omega_rl)
     v = weight * v_cbf + (1.0 - weight) * p.v_des
     omega = weight * omega_cbf + (1.0 - weight) * omega_rl
     if method.penalise_deviation:
-        shaping = np.where(zone, -(np.abs(v_cbf - p.v_des) + np.abs(omega_cbf - omega_rl)), 0.0)
+        shaping = xp.where(zone, -(xp.abs(v_cbf - p.v_des) + xp.abs(omega_cbf - omega_rl)), 0.0)
     else:
-        shaping = np.zeros(zone.shape)
+        shaping = xp.zeros(zone.shape)
     return GuardStep(v, omega, omega_rl, v_cbf, omega_cbf, zone, weight > 0, shaping)

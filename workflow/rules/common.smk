@@ -125,7 +125,7 @@ def chunks(items, size):
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
-#: Seeds trained together by one job of the vectorized backend (the same for every variant).
+#: Seeds trained together by one job of the vectorized or jax backend (the same for every variant).
 SEED_CHUNKS = chunks(SEEDS, CFG.train.seeds_per_job)
 
 
@@ -140,7 +140,7 @@ def chunk_rule_name(chunk):
 #: Seed-steps per second per core that the SLURM runtime plans for, per backend: about half
 #: of what bench/training_throughput.py measured at SB3's [256, 256] networks (sb3 ~75,
 #: vectorized ~140 at 10 seeds), so a slower node still finishes; twice that on a retry.
-STEPS_PER_S = {"sb3": 40, "vectorized": 70}
+STEPS_PER_S = {"sb3": 40, "vectorized": 70, "jax": 70}
 
 
 def train_runtime(variant, n_seeds):

@@ -2,7 +2,8 @@
 
 ``sb3`` is stable-baselines3's SAC, one seed per process: the reference. ``vectorized`` is
 the same algorithm for N seeds of one method in one process (networks stacked along a seed
-axis). Both write the same run folders, with SB3 ``SACPolicy`` snapshots that evaluation,
+axis); ``jax`` is it again as one compiled JAX program (the whole loop, env and CBF included,
+``vmap``-ped over seeds). All write the same run folders, with SB3 ``SACPolicy`` snapshots that evaluation,
 values and export read. :func:`guardrl.train.train_seeds` drives either.
 """
 
@@ -16,7 +17,8 @@ if TYPE_CHECKING:
 __all__ = ["BACKENDS", "backend"]
 
 #: Backend name -> module path of its :class:`~guardrl.backends.common.Learner` class.
-BACKENDS = {"sb3": "guardrl.backends.sb3:SB3Learner", "vectorized": "guardrl.backends.vectorized:VecSACLearner"}
+BACKENDS = {"sb3": "guardrl.backends.sb3:SB3Learner", "vectorized": "guardrl.backends.vectorized:VecSACLearner",
+            "jax": "guardrl.backends.jax_sac:JaxSACLearner"}
 
 
 def backend(name: str) -> "type[Backend]":

@@ -1,4 +1,5 @@
-"""What the two training backends share: the learner interface and the per-episode training log."""
+"""What the training backends share: the learner interface, the per-episode training log, and
+the SB3 policy that the stacked backends (vectorized, jax) start from and write snapshots as."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from numpy.typing import NDArray
 
 from guardrl.config import Config
 
-__all__ = ["Backend", "EpisodeStats", "Learner", "TRAIN_LOG_COLUMNS"]
+__all__ = ["Backend", "EpisodeStats", "Learner", "TRAIN_LOG_COLUMNS", "policy_spaces", "sb3_initial_states",
+           "sb3_policy"]
 
 #: Columns of a run's ``train_log.csv``, one row per finished training episode.
 TRAIN_LOG_COLUMNS = (
@@ -91,3 +93,38 @@ class EpisodeStats:
         """Restore what :meth:`get_state` returned."""
         for f in self._FIELDS:
             self.sums[f][k] = state[f]
+
+
+# -- the SB3 policy of a config: spaces, initial weights, the snapshot template ---------------
+
+
+def policy_spaces(cfg: Config):
+    """``(observation_space, action_space)`` of the learner: the env's observation Box and
+    :class:`~guardrl.wrappers.Guardrail`'s action Box, the policy's omega in ``[-omega_max, omega_max]``."""
+    from gymnasium import spaces
+
+    from guardrl.env import make_env
+
+    w = cfg.cbf.omega_max
+    env = make_env(cfg, control="twist").unwrapped  # the observation Box is the same in both control modes
+    return env.observation_space, spaces.Box(-w, w, shape=(1,), dtype=np.float32)
+
+
+def sb3_policy(cfg: Config):
+    """A fresh SB3 ``SACPolicy`` of the config's spaces and network sizes (weights from torch's RNG)."""
+    from stable_baselines3.sac.policies import SACPolicy
+
+    obs_space, act_space = policy_spaces(cfg)
+    return SACPolicy(obs_space, act_space, lambda _: cfg.sac.learning_rate, net_arch=list(cfg.sac.net_arch))
+
+
+def sb3_initial_states(cfg: Config, seeds: list[int]) -> list[dict[str, Any]]:
+    """Per seed, the ``SACPolicy`` state dict that ``SAC(seed=s)`` starts from (SB3 seeds torch, then builds it)."""
+    import torch
+
+    states = []
+    for seed in seeds:
+        with torch.random.fork_rng():
+            torch.manual_seed(int(seed))
+            states.append(sb3_policy(cfg).state_dict())
+    return states

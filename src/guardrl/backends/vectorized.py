@@ -33,10 +33,9 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
-from gymnasium import spaces
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, SACPolicy
 
-from guardrl.backends.common import EpisodeStats
+from guardrl.backends.common import EpisodeStats, policy_spaces, sb3_initial_states, sb3_policy
 from guardrl.checkpoints import save_policy
 from guardrl.config import Config
 from guardrl.env import VecUnicycle, make_env
@@ -323,9 +322,7 @@ class VecSACLearner:
         torch.set_num_threads(s.torch_threads)
         self.env = make_env(cfg, control="twist").unwrapped
         self.venv = VecUnicycle(self.env, self.seeds)
-        w = cfg.cbf.omega_max
-        self.observation_space = self.env.observation_space  # the same Box in both control modes
-        self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)  # Guardrail's: the policy's omega
+        self.observation_space, self.action_space = policy_spaces(cfg)
         self.n = len(self.seeds)
         self.capacity = min(s.buffer_size, cfg.train.total_steps)
         d_obs = self.observation_space.shape[0]
@@ -344,10 +341,6 @@ class VecSACLearner:
         self._template: SACPolicy | None = None
         self.nets: StackedSAC
 
-    def _policy(self) -> SACPolicy:
-        return SACPolicy(self.observation_space, self.action_space, lambda _: self.cfg.sac.learning_rate,
-                         net_arch=list(self.cfg.sac.net_arch))
-
     def _stack(self, states: list[dict[str, torch.Tensor]], log_alphas: list[float] | None) -> StackedSAC:
         s = self.cfg.sac
         fixed = 1.0 if s.ent_coef == "auto" else float(s.ent_coef)
@@ -356,13 +349,8 @@ class VecSACLearner:
     @classmethod
     def build(cls, cfg: Config, method: str, seeds: list[int]) -> "VecSACLearner":
         self = cls(cfg, method, seeds)
-        states = []
-        for seed in self.seeds:  # SB3's initial weights: SAC(seed=s) seeds torch, then builds the policy
-            with torch.random.fork_rng():
-                torch.manual_seed(int(seed))
-                states.append(self._policy().state_dict())
         auto = cfg.sac.ent_coef == "auto"
-        self.nets = self._stack(states, [0.0] * self.n if auto else None)  # SB3: log(1.0)
+        self.nets = self._stack(sb3_initial_states(cfg, self.seeds), [0.0] * self.n if auto else None)  # SB3: log(1.0)
         return self
 
     @classmethod
@@ -447,7 +435,7 @@ class VecSACLearner:
 
     def _template_policy(self) -> SACPolicy:
         if self._template is None:
-            self._template = self._policy()
+            self._template = sb3_policy(self.cfg)
         return self._template
 
     def save_snapshot(self, k: int, path: Path) -> None:

@@ -69,7 +69,7 @@ properties:
       total_steps: {$ref: "#/$defs/step_count"}
       eval_every: {$ref: "#/$defs/step_count"}
       checkpoint_every: {$ref: "#/$defs/step_count"}
-      backend: {enum: [sb3, vectorized], description: "sb3: one seed per job; vectorized: seeds_per_job seeds per job"}
+      backend: {enum: [sb3, vectorized, jax], description: "sb3: one seed per job; vectorized (torch) and jax (one compiled program): seeds_per_job seeds per job"}
       seeds_per_job: {$ref: "#/$defs/step_count"}
       device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?|mps)$"}
   evaluation:

@@ -1,0 +1,263 @@
+"""The jax backend is stable-baselines3's SAC: update for update, env step for env step, resume for resume."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+pytest.importorskip("jax")
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+
+from conftest import random_states, sb3_model, sb3_moments, sb3_stepper, sb3_update_batches, tiny  # noqa: E402
+from guardrl.backends.jax_sac import (  # noqa: E402
+    Buffer,
+    JaxSACLearner,
+    _ACT,
+    _consts,
+    draw_scenario,
+    exploration,
+    init_state,
+    minibatch,
+    sac_update,
+    seed_keys,
+    to_sb3,
+)
+from guardrl.checkpoints import latest_checkpoint, load_policy, snapshot_path  # noqa: E402
+from guardrl.config import from_dict  # noqa: E402
+from guardrl.env import VecUnicycle, clipped_obs, make_env, start_fits, goal_fits, transition  # noqa: E402
+from guardrl.methods import METHODS, guard, spec  # noqa: E402
+from guardrl.train import train_seeds  # noqa: E402
+
+TOL = dict(rtol=1e-9, atol=1e-12)
+
+
+# -- the update: SB3's SAC.train, element by element ---------------------------------------
+
+
+@pytest.mark.parametrize("net_arch", [[64, 64], [256, 256]])
+@pytest.mark.parametrize("n", [1, 3])
+def test_updates_equal_sb3(net_arch, n, monkeypatch):
+    """Seed 0 of a vmapped batch of n, fed SB3's initial weights, SB3's minibatches and its noise,
+    follows SB3's own SAC.train for 100 updates in float64: every loss, weight, target weight,
+    log alpha and Adam moment of the three optimisers; the other seeds see other data."""
+    cfg = from_dict({"sac": {"net_arch": net_arch}})
+    model = sb3_model(cfg, seed=7)
+    step = sb3_stepper(model, monkeypatch)
+    c = _consts(cfg)
+    others = [sb3_model(cfg, seed=100 + k).policy.state_dict() for k in range(n - 1)]
+    states = [init_state(c, sd, 0.0, dtype=jnp.float64) for sd in [model.policy.state_dict(), *others]]
+    st = jax.tree.map(lambda *xs: jnp.stack(xs), *states)
+    update = jax.jit(jax.vmap(lambda s, *d: sac_update(c, s, *d)))
+    for i, batch in enumerate(sb3_update_batches(n, cfg.sac.batch_size, 100)):
+        logged = step(*(x[0] for x in batch))
+        st, losses = update(st, *(jnp.asarray(x) for x in batch))
+        for key, value in logged.items():
+            np.testing.assert_allclose(float(losses[key][0]), value, **TOL, err_msg=f"update {i}: {key}")
+    seed0 = jax.tree.map(lambda x: x[0], st)
+    ours, theirs = to_sb3(seed0), model.policy.state_dict()
+    assert ours.keys() == theirs.keys()
+    for key in theirs:
+        np.testing.assert_allclose(ours[key], theirs[key].numpy(), **TOL, err_msg=key)
+    np.testing.assert_allclose(float(seed0.log_alpha), model.log_ent_coef.item(), **TOL)
+    for moment, field in (("exp_avg", "mu"), ("exp_avg_sq", "nu")):
+        theirs_m = {**sb3_moments(model.actor, model.actor.optimizer, "actor", moment),
+                    **sb3_moments(model.critic, model.critic.optimizer, "critic", moment)}
+        ours_m = {**{f"actor.{k}": v for k, v in getattr(seed0.actor_opt[0], field).items()},
+                  **{f"critic.{k}": v for k, v in getattr(seed0.critic_opt[0], field).items()}}
+        assert ours_m.keys() == theirs_m.keys() and len(theirs_m) > 0
+        for key in theirs_m:
+            np.testing.assert_allclose(np.asarray(ours_m[key]), theirs_m[key].numpy(), **TOL, err_msg=f"{moment} {key}")
+        np.testing.assert_allclose(float(getattr(seed0.alpha_opt[0], field)),
+                                   model.ent_coef_optimizer.state[model.log_ent_coef][moment][0].item(), **TOL)
+    assert int(seed0.actor_opt[0].count) == 100
+    if n > 1:  # the other seeds trained on their own data
+        assert not np.allclose(np.asarray(st.actor["mu.weight"][1]), np.asarray(st.actor["mu.weight"][0]))
+
+
+# -- the environment and guard: the NumPy functions, traced -------------------------------
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_jnp_env_and_guard_equal_numpy(method):
+    """From every state of a NumPy rollout of 4 seeds (CBF zone visited, resets included), one
+    traced step of guard + transition gives the NumPy one: values to 1e-12, flags exactly."""
+    cfg = from_dict({"env": {"max_steps": 60}})
+    env = make_env(cfg, control="twist").unwrapped
+    m, p = spec(method), cfg.cbf
+    venv = VecUnicycle(env, [3, 4, 5, 6])
+
+    @jax.jit
+    def jstep(pose, goal, obstacle, steps, omega, b):
+        g = guard(m, pose, obstacle, omega, b, p)
+        out = transition(env, pose, goal, obstacle, steps, g.v.astype(jnp.float32), g.omega.astype(jnp.float32))
+        return vars(g), vars(out), clipped_obs(env, out.pose, goal, obstacle)
+
+    rng = np.random.default_rng(1)
+    zone_steps = 0
+    for t in range(300):
+        obs = venv.obs()
+        omega = rng.uniform(-0.8, 0.8, 4)
+        omega[::2] = np.clip(3.0 * np.arctan2(obs[::2, 3], obs[::2, 2]), -0.7, 0.7)  # steer at the obstacle
+        b = 1.0 - t / 300
+        state = (venv.pose.copy(), venv.goal.copy(), venv.obstacle.copy(), venv.steps.copy())
+        g = guard(m, venv.pose, venv.obstacle, omega, b, p)
+        out = venv.step(g.v.astype(np.float32), g.omega.astype(np.float32))
+        gj, outj, obsj = jstep(*state, jnp.asarray(omega), jnp.asarray(b))
+        for name in ("v", "omega", "omega_rl", "v_cbf", "omega_cbf", "shaping"):
+            np.testing.assert_allclose(np.asarray(gj[name]), getattr(g, name), rtol=1e-12, atol=1e-12)
+        for name in ("zone", "cbf_active"):
+            np.testing.assert_array_equal(np.asarray(gj[name]), getattr(g, name))
+        np.testing.assert_allclose(np.asarray(outj["pose"]), out.pose, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(obsj), venv.obs(), rtol=1e-6, atol=1e-6)
+        for name in ("reward", "terminated", "truncated", "steps"):
+            np.testing.assert_array_equal(np.asarray(outj[name]), getattr(out, name), err_msg=name)
+        for name, value in out.events.items():
+            np.testing.assert_allclose(np.asarray(outj["events"][name]), value, rtol=1e-12, atol=1e-12, err_msg=name)
+        zone_steps += int(g.zone.sum())
+        venv.reset(out.terminated | out.truncated)
+    assert zone_steps > 20
+
+
+def test_jax_resets_draw_the_env_law():
+    """The jax reset draws only scenarios that the NumPy reset's tests accept, and covers the arena as it does."""
+    cfg = from_dict({})
+    env = make_env(cfg, control="twist").unwrapped
+    keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(jax.random.key(0), jnp.arange(2000))
+    pose, goal, obstacle = (np.asarray(x) for x in jax.jit(jax.vmap(lambda k: draw_scenario(env, k)))(keys))
+    assert goal_fits(env, goal, obstacle).all() and start_fits(env, pose, goal, obstacle).all()
+    assert np.abs(pose[:, :2]).max() <= env.arena_half_size and np.abs(pose[:, 2]).max() <= np.pi
+    venv = VecUnicycle(env, list(range(2000)))  # the NumPy law, one draw per seed
+    for ours, theirs in ((pose, venv.pose), (goal, venv.goal), (obstacle, venv.obstacle)):
+        se = np.sqrt(2 / len(ours)) * theirs.std(0)  # of a difference of two means
+        assert np.all(np.abs(ours.mean(0) - theirs.mean(0)) < 4 * se)
+        np.testing.assert_allclose(ours.std(0), theirs.std(0), rtol=0.08)
+    d_ours = np.linalg.norm(pose[:, :2] - obstacle, axis=1)
+    d_theirs = np.linalg.norm(venv.pose[:, :2] - venv.obstacle, axis=1)
+    assert abs(np.median(d_ours) - np.median(d_theirs)) < 0.05  # the start's rejection near the obstacle
+
+
+# -- SB3's rollout rules -----------------------------------------------------------------------
+
+TINY = tiny("jax")
+
+
+@pytest.fixture(scope="module")
+def jax_cfg():
+    return from_dict(TINY)
+
+
+def test_rollout_rules(jax_cfg):
+    """On a scripted run of 300 steps (learning_starts 50): uniform warm-up actions drawn from
+    the seed's stream, one update per step after learning_starts, the policy's scaled action and
+    the true final observation stored, done on termination only, the ring's untouched rows zero."""
+    cfg = jax_cfg
+    learner = JaxSACLearner.build(cfg, "cbf_filter", [5, 6])
+    ls = cfg.sac.learning_starts
+    learner.learn(ls)
+    assert int(learner.carry.n_updates) == 0
+    keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(seed_keys(5)[_ACT], jnp.arange(ls))
+    warm = np.asarray(jax.vmap(exploration)(keys)[0])[:, 0]
+    np.testing.assert_array_equal(np.asarray(learner.carry.seeds.buf.actions[0, :ls, 0]), warm)
+    learner.learn(300)
+    assert int(learner.carry.n_updates) == 300 - ls  # train_freq 1, gradient_steps 1, from step ls + 1
+    buf = jax.tree.map(np.asarray, learner.carry.seeds.buf)
+    assert np.all(np.abs(buf.actions[:, :300]) <= 1.0) and not buf.obs[:, 300:].any()
+    env = make_env(cfg, control="twist").unwrapped
+    reached = np.linalg.norm(buf.next_obs[:, :300, :2], axis=-1) <= env.goal_distance + 1e-6
+    np.testing.assert_array_equal(buf.dones[:, :300, 0].astype(bool), reached)  # termination only
+    follows = np.all(buf.obs[:, 1:300] == buf.next_obs[:, :299], axis=-1)
+    # where an episode ended, the next row starts a fresh scenario: the stored next_obs is the final one
+    ended = ~follows
+    assert ended.sum() >= 2 and (ended.sum(axis=1) <= 300 // cfg.env.max_steps + reached.sum(axis=1) + 1).all()
+
+
+def test_minibatches_are_drawn_with_replacement_from_the_filled_rows():
+    cap, upper = 100, 7
+    buf = Buffer(*(jnp.arange(cap, dtype=jnp.float32)[:, None] for _ in range(5)))
+    rows = np.asarray(minibatch(buf, jax.random.key(3), jnp.asarray(upper), 256)[0])[:, 0]
+    assert set(rows) == set(range(upper))  # every filled row, none beyond, repeats (256 > 7)
+
+
+# -- runs: snapshots, independence of seeds, resume ----------------------------------------------
+
+
+def _weights(path):
+    return torch.load(path, weights_only=True)["state_dict"]
+
+
+def _same_runs(a, b, cfg) -> None:
+    for step in cfg.snapshot_steps():
+        wa, wb = _weights(snapshot_path(a, step)), _weights(snapshot_path(b, step))
+        assert wa.keys() == wb.keys()
+        for key in wa:
+            assert torch.equal(wa[key], wb[key]), f"{a} vs {b}, step {step}: {key} differs"
+    pd.testing.assert_frame_equal(pd.read_csv(a / "train_log.csv"), pd.read_csv(b / "train_log.csv"))
+
+
+@pytest.fixture(scope="module")
+def reference(jax_cfg, tmp_path_factory):
+    """Seeds 0, 1, 2 of cbf_decay, uninterrupted, in one batch."""
+    root = tmp_path_factory.mktemp("jax")
+    return train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], [root / f"seed{s}" for s in (0, 1, 2)], progress=False)
+
+
+def test_a_seed_does_not_depend_on_its_batch(reference, jax_cfg, tmp_path):
+    alone = train_seeds(jax_cfg, "cbf_decay", [1], [tmp_path / "seed1"], progress=False)[0]
+    _same_runs(reference[1], alone, jax_cfg)
+    a, b = _weights(snapshot_path(reference[0], 1000)), _weights(snapshot_path(reference[1], 1000))
+    assert any(not torch.equal(a[k], b[k]) for k in a)  # and seeds differ
+
+
+def test_same_seed_same_numbers(reference, jax_cfg, tmp_path):
+    again = train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], [tmp_path / f"seed{s}" for s in (0, 1, 2)], progress=False)
+    for a, b in zip(reference, again):
+        _same_runs(a, b, jax_cfg)
+
+
+def test_snapshot_is_the_trained_actor(reference, jax_cfg):
+    """The snapshot SB3 loads acts as the jax actor does (evaluation reads it unchanged)."""
+    from guardrl.backends.jax_sac import actor_dist
+
+    policy = load_policy(snapshot_path(reference[0], 1000))
+    obs = np.random.default_rng(0).uniform(-1, 1, (64, 4)).astype(np.float32)
+    with torch.no_grad():
+        theirs = policy.actor(torch.from_numpy(obs), deterministic=True).numpy()
+    actor = {k[len("actor."):]: jnp.asarray(v.numpy()) for k, v in policy.state_dict().items() if k.startswith("actor.")}
+    np.testing.assert_allclose(np.tanh(np.asarray(actor_dist(actor, jnp.asarray(obs))[0])), theirs, rtol=1e-5, atol=1e-6)
+    log = pd.read_csv(reference[0] / "train_log.csv")
+    assert len(log) >= 1000 // 150 and (log["length"] <= 150).all() and log["length"].sum() <= 1000
+    np.testing.assert_array_equal(log["return"], 10 * log["goal_reached"] - 10 * log["collision_steps"])
+    assert (log["beta"].diff().dropna() < 0).all()
+
+
+def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, jax_cfg, tmp_path, monkeypatch):
+    """Stopped after step 600; then seed 1's checkpoint is lost, so seeds 0 and 2 resume at 600
+    and seed 1 restarts from 0 alone: all end bit for bit as the uninterrupted run."""
+    dirs = [tmp_path / f"seed{s}" for s in (0, 1, 2)]
+    real_learn = JaxSACLearner.learn
+
+    def learn(self, until, bar=None):
+        if until > 600:
+            raise KeyboardInterrupt
+        return real_learn(self, until, bar)
+
+    monkeypatch.setattr(JaxSACLearner, "learn", learn)
+    with pytest.raises(KeyboardInterrupt):
+        train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
+    monkeypatch.setattr(JaxSACLearner, "learn", real_learn)
+    folder = latest_checkpoint(dirs[0])
+    assert folder is not None and not snapshot_path(dirs[0], 800).exists()
+    assert {"buffer.npz", "env.npz", "learner.npz", "state.json"} <= {p.name for p in folder.iterdir()}
+    for name in ("buffer.npz", "env.npz", "learner.npz"):  # plain arrays: loads without pickle
+        with np.load(folder / name, allow_pickle=False) as data:
+            assert all(data[k].dtype != object for k in data)
+    shutil.rmtree(latest_checkpoint(dirs[1]))
+    train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
+    for a, b in zip(reference, dirs):
+        _same_runs(a, b, jax_cfg)
