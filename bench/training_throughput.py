@@ -1,14 +1,14 @@
-"""Training throughput of the two backends on this machine, against the matmul peak, in one run.
+"""Training throughput of the three backends on this machine, against the matmul peak, in one run.
 
-    python bench/training_throughput.py [--steps 600] [--seeds 10]
+    python bench/training_throughput.py [--steps 600] [--seeds 10 40]
 
-For SB3's SAC (one seed) and the vectorized backend (--seeds seeds in one process), at
-[64, 64] and [256, 256] networks, on one torch thread (one core, as a pipeline job runs):
-env steps per second per core (seed-steps for the vectorized backend) measured after warm-up
-with learning on (one gradient step per env step, batch 256), each one's share of the
-arithmetic limit (matmul peak / FLOPs of one SAC update), and the ratios. The issue's
-targets: at [64, 64] at least 1,000 seed-steps/s per core (more than 5x SB3, half the
-limit); at [256, 256] at least 80% of the matmul peak.
+For SB3's SAC (one seed), the torch vectorized backend and the jax backend (each with
+--seeds seeds in one process), at [64, 64] and [256, 256] networks, on one thread (one core,
+as a pipeline job runs): env steps per second per core (seed-steps for the stacked backends)
+measured after warm-up (and, for jax, after compiling) with learning on (one gradient step per
+env step, batch 256), each one's share of the arithmetic limit (matmul peak / FLOPs of one SAC
+update), and the ratios to SB3 and to the vectorized backend. Issue 17's targets: jax at
+[64, 64] at least 1.6x the vectorized backend with 10 seeds; at [256, 256], whichever is faster.
 """
 
 from __future__ import annotations
@@ -69,35 +69,48 @@ def sb3_rate(net_arch: list[int], steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def vectorized_rate(net_arch: list[int], steps: int, seeds: int) -> float:
-    """Vectorized backend seed-steps/s with learning on (timed after the first 300 steps)."""
-    from guardrl.backends.vectorized import VecSACLearner
+#: The laptop scale's T: the stacked backends' replay buffers are as large as in a laptop run.
+LAPTOP_T = 120_000
 
-    learner = VecSACLearner.build(_cfg(net_arch, "vectorized", 300 + steps), "cbf_filter", list(range(seeds)))
+
+def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int) -> float:
+    """Seed-steps/s of a stacked backend (vectorized or jax) with learning on, in a run of the
+    laptop scale's length (buffer sizes included): the first ``steps`` steps warm up (and compile
+    the jax program of that length), the next ``steps`` are timed."""
+    from guardrl.backends import backend as learner_class
+
+    learner = learner_class(backend).build(_cfg(net_arch, backend, LAPTOP_T), "cbf_filter", list(range(seeds)))
     torch.set_num_threads(1)
-    learner.learn(300)
+    learner.learn(steps)
     t0 = time.perf_counter()
-    learner.learn(300 + steps)
+    learner.learn(2 * steps)
     return steps * seeds / (time.perf_counter() - t0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per measurement")
-    parser.add_argument("--seeds", type=int, default=10, help="seeds of the vectorized backend")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[10, 40], help="seeds of the stacked backends")
     args = parser.parse_args()
     torch.set_num_threads(1)
     peak = matmul_peak()
     print(f"matmul peak (256^3 float32, 1 thread): {peak / 1e9:.1f} GFLOP/s")
-    print(f"{'net':<10} {'backend':<18} {'steps/s/core':>13} {'GFLOP/s':>8} {'of peak':>8} {'vs sb3':>7}")
+    print(f"{'net':<10} {'backend':<18} {'steps/s/core':>13} {'GFLOP/s':>8} {'of peak':>8} {'vs sb3':>7} "
+          f"{'vs vectorized':>14}")
     for arch in ([64, 64], [256, 256]):
         flops = update_flops(arch)
         steps = args.steps if arch == [64, 64] else max(100, args.steps // 5)
-        sb3 = sb3_rate(arch, steps)
-        vec = vectorized_rate(arch, steps, args.seeds)
-        for name, rate in (("sb3 (1 seed)", sb3), (f"vectorized ({args.seeds})", vec)):
+        rates = {"sb3 (1 seed)": sb3_rate(arch, steps)}
+        for n in args.seeds:
+            for name in ("vectorized", "jax"):
+                rates[f"{name} ({n})"] = stacked_rate(name, arch, steps, n)
+        sb3 = rates["sb3 (1 seed)"]
+        for name, rate in rates.items():
+            seeds = name.split("(")[1].rstrip(")").split()[0]
+            vec = rates.get(f"vectorized ({seeds})")
+            ratio = f"{rate / vec:>14.2f}" if vec else f"{'':>14}"
             print(f"{str(arch):<10} {name:<18} {rate:>13.0f} {rate * flops / 1e9:>8.1f} {rate * flops / peak:>8.0%} "
-                  f"{rate / sb3:>7.2f}")
+                  f"{rate / sb3:>7.2f} {ratio}")
         print(f"{'':<10} arithmetic limit: {peak / flops:.0f} updates/s ({flops / 1e6:.0f} MFLOP per update)")
 
 

@@ -11,6 +11,13 @@ import pytest
 
 from guardrl.cbf import CBFParams, barrier_gradient, shifted_point
 
+# One torch thread, as every training job runs (sac.torch_threads): on a machine whose other
+# core is busy, torch's second thread waits on it, and SB3's [256, 256] update ran 50x slower
+# with two threads than with one (measured: 20 updates in 22.4 s against 0.46 s).
+import torch  # noqa: E402
+
+torch.set_num_threads(1)
+
 
 #: A run of a thousand steps with tiny networks: seconds to train, with snapshots and checkpoints.
 TINY = {

@@ -163,10 +163,11 @@ def test_rollout_rules(jax_cfg):
     assert int(learner.carry.n_updates) == 0
     keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(seed_keys(5)[_ACT], jnp.arange(ls))
     warm = np.asarray(jax.vmap(exploration)(keys)[0])[:, 0]
-    np.testing.assert_array_equal(np.asarray(learner.carry.seeds.buf.actions[0, :ls, 0]), warm)
-    learner.learn(300)
+    np.testing.assert_array_equal(np.asarray(learner.carry.buf.actions[0, :ls, 0]), warm)
+    for until in range(2 * ls, 301, ls):  # chunks of one length: one compiled program
+        learner.learn(until)
     assert int(learner.carry.n_updates) == 300 - ls  # train_freq 1, gradient_steps 1, from step ls + 1
-    buf = jax.tree.map(np.asarray, learner.carry.seeds.buf)
+    buf = jax.tree.map(np.asarray, learner.carry.buf)
     assert np.all(np.abs(buf.actions[:, :300]) <= 1.0) and not buf.obs[:, 300:].any()
     env = make_env(cfg, control="twist").unwrapped
     reached = np.linalg.norm(buf.next_obs[:, :300, :2], axis=-1) <= env.goal_distance + 1e-6

@@ -227,7 +227,7 @@ class EnvState(NamedTuple):
 
 
 class Buffer(NamedTuple):
-    """A seed's replay ring buffer, ``(capacity, ...)`` float32."""
+    """The replay ring buffers, ``(N, capacity, ...)`` float32 (one seed's: ``(capacity, ...)``)."""
 
     obs: jax.Array
     actions: jax.Array
@@ -237,21 +237,22 @@ class Buffer(NamedTuple):
 
 
 class Seed(NamedTuple):
-    """One seed's part of the loop's state (a leading seed axis in :class:`Carry`)."""
+    """One seed's learner and episode (a leading seed axis in :class:`Carry`)."""
 
     sac: SACState
     env: EnvState
-    buf: Buffer
     keys: jax.Array
     """The seed's stream keys, indexed by ``_ACT``, ``_BATCH``, ``_ENV``."""
 
 
 class Carry(NamedTuple):
-    """The compiled loop's whole state: the shared step and update counts, and every seed's."""
+    """The compiled loop's whole state: the shared step and update counts, every seed's learner
+    and episode, and every seed's replay buffer."""
 
     t: jax.Array
     n_updates: jax.Array
     seeds: Seed
+    buf: Buffer
 
 
 def draw_scenario(env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -301,10 +302,13 @@ def seed_keys(seed: int) -> jax.Array:
 def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "map"):
     """A jitted ``Carry -> (Carry, records)`` running ``length`` steps of every seed.
 
-    One seed's step (:func:`seed_step` inside) is written once and mapped over the seeds:
-    ``seed_axis="map"`` (CPU) runs it as a loop over seeds, so every seed runs the very same
-    compiled code whatever the batch, and its numbers do not depend on the batch bit for bit;
-    ``"vmap"`` (GPU) runs the seeds as one wide program, equal to the loop up to rounding.
+    One seed's act-and-step (``act_step`` inside) and one seed's update are written once and
+    mapped over the seeds: ``seed_axis="map"`` (CPU) runs them as a loop over seeds, so every
+    seed runs the very same compiled code whatever its batch and its numbers do not depend on
+    the batch bit for bit; ``"vmap"`` (GPU) runs the seeds as one wide program, equal to the
+    loop up to rounding. The replay buffers stay outside the map (a loop over seeds would copy
+    them each step): the step writes every seed's transition at once, and each update gathers
+    every seed's minibatch at once before the mapped update.
     ``records``: per step, ``done`` ``(L, N)``, the per-episode sums after the step ``(L, N, 5)``,
     ``goal`` ``(L, N)`` and ``beta`` ``(L,)``: what the training log's rows are made of.
     """
@@ -316,13 +320,14 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
     _, act_space = policy_spaces(cfg)
     low, high = jnp.asarray(act_space.low), jnp.asarray(act_space.high)
     f32 = lambda x: jnp.asarray(x, dtype=jnp.float32)  # noqa: E731
+    over_seeds = {"map": lax.map, "vmap": lambda f, xs: jax.vmap(f)(xs)}[seed_axis]
 
     def learns(t):
         return (t > s.learning_starts) & (t % s.train_freq == 0)
 
-    def seed_step(t: jax.Array, n_updates: jax.Array, sd: Seed) -> tuple[Seed, tuple]:
-        """One env step of one seed, then its updates (SB3's order); ``t`` steps done before it."""
-        e, buf = sd.env, sd.buf
+    def act_step(t: jax.Array, sd: Seed) -> tuple[EnvState, tuple, tuple]:
+        """One seed's env step from ``t`` steps done: its new episode state, its transition, its record."""
+        e = sd.env
         obs = clipped_obs(env, e.pose, e.goal, e.obstacle)  # (4,) float32
         uniform, noise = exploration(jax.random.fold_in(sd.keys[_ACT], t))
         policy = sample(sd.sac.actor, obs[None], noise[None])[0][0]
@@ -332,33 +337,33 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
         out = transition(env, e.pose, e.goal, e.obstacle, e.steps, g.v.astype(jnp.float32),
                          g.omega.astype(jnp.float32))  # as Guardrail's float32 twist
         learner_reward = out.reward + g.shaping
-        pos = t % buf.obs.shape[0]
-        buf = Buffer(buf.obs.at[pos].set(obs), buf.actions.at[pos].set(f32(scaled)),
-                     buf.rewards.at[pos].set(f32(learner_reward)[None]),
-                     buf.next_obs.at[pos].set(clipped_obs(env, out.pose, e.goal, e.obstacle)),
-                     buf.dones.at[pos].set(f32(out.terminated)[None]))
+        stored = (obs, f32(scaled), f32(learner_reward)[None], clipped_obs(env, out.pose, e.goal, e.obstacle),
+                  f32(out.terminated)[None])
         done = out.terminated | out.truncated
-        t = t + 1
         sums = e.sums + jnp.stack([out.reward, learner_reward, 1.0, out.events["in_collision"], g.zone])
-        pose, goal, obstacle = lax.cond(done, lambda: draw_scenario(env, jax.random.fold_in(sd.keys[_ENV], t)),
+        reset_key = jax.random.fold_in(sd.keys[_ENV], t + 1)
+        pose, goal, obstacle = lax.cond(done, lambda: draw_scenario(env, reset_key),
                                         lambda: (out.pose, e.goal, e.obstacle))
         env_state = EnvState(pose, goal, obstacle, jnp.where(done, 0, out.steps), jnp.where(done, 0.0, sums))
+        return env_state, stored, (done, sums, out.events["goal_reached"])
 
-        def update(i, sac):
-            data = minibatch(buf, jax.random.fold_in(sd.keys[_BATCH], n_updates + i),
-                             jnp.minimum(t, buf.obs.shape[0]), s.batch_size)
-            return sac_update(consts, sac, *data)[0]
-
-        sac = lax.cond(learns(t), lambda x: lax.fori_loop(0, s.gradient_steps, update, x), lambda x: x, sd.sac)
-        return Seed(sac, env_state, buf, sd.keys), (done, sums, out.events["goal_reached"])
-
-    over_seeds = {"map": lax.map, "vmap": lambda f, xs: jax.vmap(f)(xs)}[seed_axis]
+    def update(i: jax.Array, c: Carry) -> Carry:
+        """Gradient step ``n_updates + i`` of every seed: all minibatches gathered, then the mapped update."""
+        upper = jnp.minimum(c.t, c.buf.obs.shape[1])
+        keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(c.seeds.keys[:, _BATCH], c.n_updates + i)
+        data = jax.vmap(minibatch, in_axes=(0, 0, None, None))(c.buf, keys, upper, s.batch_size)
+        sac = over_seeds(lambda x: sac_update(consts, x[0], *x[1])[0], (c.seeds.sac, data))
+        return c._replace(seeds=c.seeds._replace(sac=sac))
 
     def step(c: Carry, _) -> tuple[Carry, tuple]:
-        seeds, (done, sums, goal) = over_seeds(lambda sd: seed_step(c.t, c.n_updates, sd), c.seeds)
+        env_state, stored, (done, sums, goal) = over_seeds(lambda sd: act_step(c.t, sd), c.seeds)
+        pos = c.t % c.buf.obs.shape[1]
+        buf = Buffer(*(b.at[:, pos].set(x) for b, x in zip(c.buf, stored)))
         t = c.t + 1
+        c = Carry(t, c.n_updates, c.seeds._replace(env=env_state), buf)
+        c = lax.cond(learns(t), lambda c: lax.fori_loop(0, s.gradient_steps, update, c), lambda c: c, c)
         n_updates = c.n_updates + jnp.where(learns(t), s.gradient_steps, 0)
-        return Carry(t, n_updates, seeds), (done, sums, goal, beta(c.t, total))
+        return c._replace(n_updates=n_updates), (done, sums, goal, beta(t - 1, total))
 
     def run(c: Carry):
         return lax.scan(step, c, None, length=length)
@@ -407,6 +412,10 @@ def _unflat(template: Any, arrays: dict[str, np.ndarray]) -> Any:
     return jax.tree_util.tree_unflatten(treedef, leaves)
 
 
+#: Compiled chunks by (config, method, length, seed axis): a learner of the same run shape reuses them.
+_CHUNKS: dict[tuple, Any] = {}
+
+
 class JaxSACLearner:
     """N seeds of one method as one compiled program (see :class:`guardrl.backends.common.Learner`)."""
 
@@ -418,23 +427,21 @@ class JaxSACLearner:
         self.device = _device(cfg.train.device)
         self.seed_axis = "map" if self.device.platform == "cpu" else "vmap"
         self.carry = jax.device_put(carry, self.device)
-        self._chunks: dict[int, Any] = {}
         self._template = None
 
     @staticmethod
-    def _seed(cfg: Config, seed: int, sac: SACState, env: EnvState, filled: dict[str, np.ndarray] | None = None) -> Seed:
-        """One seed's loop state; ``filled``: the buffer's first rows (from a checkpoint)."""
+    def _stack(cfg: Config, t: int, n_updates: int, seeds: list[Seed],
+               filled: list[dict[str, np.ndarray]] | None = None) -> Carry:
+        """The loop's state of these seeds; ``filled``: each seed's first buffer rows (from a checkpoint)."""
         cap = min(cfg.sac.buffer_size, cfg.train.total_steps)
         obs_dim = policy_spaces(cfg)[0].shape[0]
         dims = {"obs": obs_dim, "actions": 1, "rewards": 1, "next_obs": obs_dim, "dones": 1}
-        buf = {k: np.zeros((cap, d), dtype=np.float32) for k, d in dims.items()}
-        for k, rows in (filled or {}).items():
-            buf[k][: len(rows)] = rows
-        return Seed(sac, env, Buffer(**{k: jnp.asarray(v) for k, v in buf.items()}), seed_keys(seed))
-
-    @staticmethod
-    def _stack(t: int, n_updates: int, seeds: list[Seed]) -> Carry:
-        return Carry(jnp.asarray(t), jnp.asarray(n_updates), jax.tree.map(lambda *xs: jnp.stack(xs), *seeds))
+        buf = {k: np.zeros((len(seeds), cap, d), dtype=np.float32) for k, d in dims.items()}
+        for i, rows in enumerate(filled or []):
+            for k, v in rows.items():
+                buf[k][i, : len(v)] = v
+        return Carry(jnp.asarray(t), jnp.asarray(n_updates), jax.tree.map(lambda *xs: jnp.stack(xs), *seeds),
+                     Buffer(**{k: jnp.asarray(v) for k, v in buf.items()}))
 
     @classmethod
     def build(cls, cfg: Config, method: str, seeds: list[int]) -> "JaxSACLearner":
@@ -444,8 +451,8 @@ class JaxSACLearner:
         for seed, sd in zip(seeds, sb3_initial_states(cfg, seeds)):
             pose, goal, obstacle = draw_scenario(env, jax.random.fold_in(seed_keys(seed)[_ENV], 0))
             start = EnvState(pose, goal, obstacle, jnp.asarray(0), jnp.zeros(5))
-            parts.append(cls._seed(cfg, seed, init_state(c, sd, 0.0), start))  # SB3: log alpha = log(1.0)
-        return cls(cfg, method, seeds, cls._stack(0, 0, parts))
+            parts.append(Seed(init_state(c, sd, 0.0), start, seed_keys(seed)))  # SB3: log alpha = log(1.0)
+        return cls(cfg, method, seeds, cls._stack(cfg, 0, 0, parts))
 
     @classmethod
     def load(cls, cfg: Config, method: str, seeds: list[int], folders: list[Path]) -> "JaxSACLearner":
@@ -454,24 +461,26 @@ class JaxSACLearner:
         for key in ("t", "n_updates"):
             if len({m[key] for m in metas}) != 1:
                 raise ValueError(f"checkpoints at different {key} cannot share a batch: {[m[key] for m in metas]}")
-        parts = []
+        parts, filled = [], []
         for seed, f in zip(seeds, folders):
             arrays = {}
             for name in ("learner", "env", "buffer"):
                 with np.load(Path(f) / f"{name}.npz", allow_pickle=False) as data:
                     arrays[name] = dict(data)
             env = EnvState(**{k: jnp.asarray(arrays["env"][k]) for k in EnvState._fields})
-            parts.append(cls._seed(cfg, seed, _unflat(template, arrays["learner"]), env, arrays["buffer"]))
-        return cls(cfg, method, seeds, cls._stack(metas[0]["t"], metas[0]["n_updates"], parts))
+            parts.append(Seed(_unflat(template, arrays["learner"]), env, seed_keys(seed)))
+            filled.append(arrays["buffer"])
+        return cls(cfg, method, seeds, cls._stack(cfg, metas[0]["t"], metas[0]["n_updates"], parts, filled))
 
     @property
     def num_timesteps(self) -> int:
         return int(self.carry.t)
 
     def _chunk(self, length: int):
-        if length not in self._chunks:
-            self._chunks[length] = make_chunk(self.cfg, self.method, length, self.seed_axis)
-        return self._chunks[length]
+        key = (json.dumps(self.cfg.to_dict(), sort_keys=True), self.method.name, length, self.seed_axis)
+        if key not in _CHUNKS:  # one compiled program per config, method and length, shared by learners
+            _CHUNKS[key] = make_chunk(self.cfg, self.method, length, self.seed_axis)
+        return _CHUNKS[key]
 
     def learn(self, until: int, bar: Any = None) -> list[list[dict[str, Any]]]:
         rows: list[list[dict[str, Any]]] = [[] for _ in range(self.n)]
@@ -506,6 +515,6 @@ class JaxSACLearner:
         part, t = self._seed_part(k), self.num_timesteps
         np.savez(folder / "learner.npz", **_flat(part.sac))
         np.savez(folder / "env.npz", **{f: np.asarray(getattr(part.env, f)) for f in EnvState._fields})
-        n = min(t, part.buf.obs.shape[0])
-        np.savez(folder / "buffer.npz", **{f: np.asarray(getattr(part.buf, f))[:n] for f in Buffer._fields})
+        n = min(t, self.carry.buf.obs.shape[1])
+        np.savez(folder / "buffer.npz", **{f: np.asarray(getattr(self.carry.buf, f)[k, :n]) for f in Buffer._fields})
         (folder / "state.json").write_text(json.dumps({"t": t, "n_updates": int(self.carry.n_updates)}))
