@@ -1,8 +1,11 @@
-"""Statistical check that the two backends learn alike on the real task.
+"""Statistical check that the backends learn alike on the real task.
 
-    python bench/backend_agreement.py [--steps 50000] [--seeds 10] [--jobs 2] [--out results/backend_agreement]
+    python bench/backend_agreement.py [--steps 50000] [--seeds 10] [--jobs 2] [--backends sb3 vectorized]
+                                      [--methods sac cbf_filter] [--out results/backend_agreement]
 
-Trains ``sac`` and ``cbf_filter`` on --seeds seeds with each backend at the same budget (the
+Trains --methods (default ``sac`` and ``cbf_filter``) on --seeds seeds with each of --backends
+(default sb3 and vectorized; e.g. ``--backends vectorized jax --methods sac cbf_filter cbf_reward
+cbf_decay`` for issue 17's check) at the same budget (the
 laptop scale's settings: [64, 64] networks, SB3's other defaults, the paper's env and CBF),
 evaluates each final policy on the 15 pinned scenarios w/ CBF, and compares per method the
 seed-mean goal rate of the two backends: each mean should lie in the other's bootstrap 95%
@@ -23,6 +26,8 @@ from guardrl.config import from_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("sac", "cbf_filter")
+#: Backends that train all of a method's seeds in one job (sb3 trains one seed per job).
+STACKED = ("vectorized", "jax")
 
 
 def config(backend: str, steps: int):
@@ -72,16 +77,20 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50_000)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=2, help="processes at once (one core each)")
+    parser.add_argument("--backends", nargs=2, default=["sb3", "vectorized"], choices=["sb3", *STACKED])
+    parser.add_argument("--methods", nargs="+", default=list(METHODS))
     parser.add_argument("--out", default=str(ROOT / "results" / "backend_agreement"))
     args = parser.parse_args()
     seeds = list(range(args.seeds))
-    tasks = [("vectorized", m, seeds) for m in METHODS] + [("sb3", m, [s]) for m in METHODS for s in seeds]
+    tasks = [(b, m, seeds) for b in args.backends if b in STACKED for m in args.methods]
+    tasks += [("sb3", m, [s]) for m in args.methods for s in seeds if "sb3" in args.backends]
     with ProcessPoolExecutor(args.jobs) as pool:
         parts = list(pool.map(job, *zip(*tasks), [args.steps] * len(tasks), [args.out] * len(tasks)))
     table = agreement(pd.concat(parts, ignore_index=True))
     out = Path(args.out)
     table.to_csv(out / "agreement.csv", index=False)
-    text = f"{args.steps} steps, {args.seeds} seeds, w/ CBF goal rate of the final policy (15 episodes)\n\n"
+    text = (f"{' vs '.join(args.backends)}: {args.steps} steps, {args.seeds} seeds, w/ CBF goal rate of the final "
+            "policy (15 episodes)\n\n")
     text += table.to_markdown(index=False, floatfmt=".3f") + "\n"
     (out / "agreement.md").write_text(text)
     print(text)

@@ -262,3 +262,28 @@ def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, jax_cfg, 
     train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
     for a, b in zip(reference, dirs):
         _same_runs(a, b, jax_cfg)
+
+
+@pytest.mark.slow
+def test_killed_jax_job_resumes_to_the_same_snapshots(reference, tmp_path):
+    """SIGKILL at the first checkpoint of a `guardrl train` process, then the same command again:
+    the snapshots and training logs of the uninterrupted run, bit for bit."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    from conftest import kill_at_first_checkpoint
+
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "runs" / "seed{seed}"
+    cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "0", "1", "2",
+           "--config", str(config), "--out", str(out), "--quiet"]
+    first = tmp_path / "runs" / "seed0"
+    kill_at_first_checkpoint(cmd, first, 9)
+    assert not snapshot_path(first, 1000).exists()
+    subprocess.run(cmd, check=True, timeout=300)
+    cfg = from_dict(TINY)
+    for s, ref in zip((0, 1, 2), reference):
+        _same_runs(ref, tmp_path / "runs" / f"seed{s}", cfg)
