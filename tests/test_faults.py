@@ -33,7 +33,9 @@ from guardrl.evaluate import evaluate_run
 from guardrl.pipeline import stale_runs, supersede
 from guardrl.train import train_seeds
 
-BACKENDS = ("sb3", "vectorized")
+#: The backends every fault is tried on (jax's runs only in the slow suite: each of its training
+#: processes compiles its loop first).
+BACKENDS = ("sb3", "vectorized", pytest.param("jax", marks=pytest.mark.slow))
 
 
 def same_snapshots(a: Path, b: Path, steps: list[int]) -> bool:
@@ -158,7 +160,7 @@ def test_a_checkpoint_that_matches_its_manifest_but_does_not_load_is_kept_aside(
     staging = out / "rewritten"
     folder.rename(staging)
     (staging / "MANIFEST.json").unlink()
-    victim = next(p for p in staging.iterdir() if p.suffix in (".zip", ".pt"))
+    victim = next(p for p in staging.iterdir() if p.suffix in (".zip", ".pt") or p.name == "learner.npz")
     victim.write_bytes(b"not a checkpoint")
     replace_dir(staging, out / "checkpoint")  # a valid manifest of a bad file
     with caplog.at_level(logging.WARNING):

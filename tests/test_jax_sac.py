@@ -215,6 +215,7 @@ def test_a_seed_does_not_depend_on_its_batch(reference, jax_cfg, tmp_path):
     assert any(not torch.equal(a[k], b[k]) for k in a)  # and seeds differ
 
 
+@pytest.mark.slow  # the batch test above already trains seed 1 twice and compares the bits
 def test_same_seed_same_numbers(reference, jax_cfg, tmp_path):
     again = train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], [tmp_path / f"seed{s}" for s in (0, 1, 2)], progress=False)
     for a, b in zip(reference, again):
