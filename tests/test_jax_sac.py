@@ -1,11 +1,9 @@
-"""The jax backend is stable-baselines3's SAC: update for update, env step for env step, resume for resume."""
+"""The jax backend is stable-baselines3's SAC: update for update, env step for env step, rule for rule
+(its runs and resume: tests/test_stacked_runs.py)."""
 
 from __future__ import annotations
 
-import shutil
-
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 
@@ -14,7 +12,7 @@ pytest.importorskip("jax")
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
-from conftest import random_states, sb3_model, sb3_moments, sb3_stepper, sb3_update_batches, tiny  # noqa: E402
+from conftest import sb3_model, sb3_moments, sb3_stepper, sb3_update_batches, tiny  # noqa: E402
 from guardrl.backends.jax_sac import (  # noqa: E402
     Buffer,
     JaxSACLearner,
@@ -28,11 +26,10 @@ from guardrl.backends.jax_sac import (  # noqa: E402
     seed_keys,
     to_sb3,
 )
-from guardrl.checkpoints import latest_checkpoint, load_policy, snapshot_path  # noqa: E402
+from guardrl.checkpoints import load_policy  # noqa: E402
 from guardrl.config import from_dict  # noqa: E402
 from guardrl.env import VecUnicycle, clipped_obs, make_env, start_fits, goal_fits, transition  # noqa: E402
 from guardrl.methods import METHODS, guard, spec  # noqa: E402
-from guardrl.train import train_seeds  # noqa: E402
 
 TOL = dict(rtol=1e-9, atol=1e-12)
 
@@ -185,106 +182,37 @@ def test_minibatches_are_drawn_with_replacement_from_the_filled_rows():
     assert set(rows) == set(range(upper))  # every filled row, none beyond, repeats (256 > 7)
 
 
-# -- runs: snapshots, independence of seeds, resume ----------------------------------------------
+# -- runs (batch independence, resume, kills): tests/test_stacked_runs.py; here the snapshot ----------
 
 
-def _weights(path):
-    return torch.load(path, weights_only=True)["state_dict"]
-
-
-def _same_runs(a, b, cfg) -> None:
-    for step in cfg.snapshot_steps():
-        wa, wb = _weights(snapshot_path(a, step)), _weights(snapshot_path(b, step))
-        assert wa.keys() == wb.keys()
-        for key in wa:
-            assert torch.equal(wa[key], wb[key]), f"{a} vs {b}, step {step}: {key} differs"
-    pd.testing.assert_frame_equal(pd.read_csv(a / "train_log.csv"), pd.read_csv(b / "train_log.csv"))
-
-
-@pytest.fixture(scope="module")
-def reference(jax_cfg, tmp_path_factory):
-    """Seeds 0, 1, 2 of cbf_decay, uninterrupted, in one batch."""
-    root = tmp_path_factory.mktemp("jax")
-    return train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], [root / f"seed{s}" for s in (0, 1, 2)], progress=False)
-
-
-def test_a_seed_does_not_depend_on_its_batch(reference, jax_cfg, tmp_path):
-    alone = train_seeds(jax_cfg, "cbf_decay", [1], [tmp_path / "seed1"], progress=False)[0]
-    _same_runs(reference[1], alone, jax_cfg)
-    a, b = _weights(snapshot_path(reference[0], 1000)), _weights(snapshot_path(reference[1], 1000))
-    assert any(not torch.equal(a[k], b[k]) for k in a)  # and seeds differ
-
-
-@pytest.mark.slow  # the batch test above already trains seed 1 twice and compares the bits
-def test_same_seed_same_numbers(reference, jax_cfg, tmp_path):
-    again = train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], [tmp_path / f"seed{s}" for s in (0, 1, 2)], progress=False)
-    for a, b in zip(reference, again):
-        _same_runs(a, b, jax_cfg)
-
-
-def test_snapshot_is_the_trained_actor(reference, jax_cfg):
+def test_snapshot_is_the_trained_actor(jax_cfg, tmp_path):
     """The snapshot SB3 loads acts as the jax actor does (evaluation reads it unchanged)."""
     from guardrl.backends.jax_sac import actor_dist
 
-    policy = load_policy(snapshot_path(reference[0], 1000))
+    learner = JaxSACLearner.build(jax_cfg, "cbf_decay", [0])
+    learner.learn(200)
+    learner.save_snapshot(0, tmp_path / "step_200.pt")
+    policy = load_policy(tmp_path / "step_200.pt")
     obs = np.random.default_rng(0).uniform(-1, 1, (64, 4)).astype(np.float32)
     with torch.no_grad():
         theirs = policy.actor(torch.from_numpy(obs), deterministic=True).numpy()
-    actor = {k[len("actor."):]: jnp.asarray(v.numpy()) for k, v in policy.state_dict().items() if k.startswith("actor.")}
-    np.testing.assert_allclose(np.tanh(np.asarray(actor_dist(actor, jnp.asarray(obs))[0])), theirs, rtol=1e-5, atol=1e-6)
-    log = pd.read_csv(reference[0] / "train_log.csv")
-    assert len(log) >= 1000 // 150 and (log["length"] <= 150).all() and log["length"].sum() <= 1000
-    np.testing.assert_array_equal(log["return"], 10 * log["goal_reached"] - 10 * log["collision_steps"])
-    assert (log["beta"].diff().dropna() < 0).all()
+    ours = learner._seed_part(0).sac.actor
+    np.testing.assert_allclose(np.tanh(np.asarray(actor_dist(ours, jnp.asarray(obs))[0])), theirs, rtol=1e-5, atol=1e-6)
+    assert not np.allclose(theirs, theirs[0])  # a policy that depends on the observation
 
 
-def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, jax_cfg, tmp_path, monkeypatch):
-    """Stopped after step 600; then seed 1's checkpoint is lost, so seeds 0 and 2 resume at 600
-    and seed 1 restarts from 0 alone: all end bit for bit as the uninterrupted run."""
-    dirs = [tmp_path / f"seed{s}" for s in (0, 1, 2)]
-    real_learn = JaxSACLearner.learn
-
-    def learn(self, until, bar=None):
-        if until > 600:
-            raise KeyboardInterrupt
-        return real_learn(self, until, bar)
-
-    monkeypatch.setattr(JaxSACLearner, "learn", learn)
-    with pytest.raises(KeyboardInterrupt):
-        train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
-    monkeypatch.setattr(JaxSACLearner, "learn", real_learn)
-    folder = latest_checkpoint(dirs[0])
-    assert folder is not None and not snapshot_path(dirs[0], 800).exists()
-    assert {"buffer.npz", "env.npz", "learner.npz", "state.json"} <= {p.name for p in folder.iterdir()}
-    for name in ("buffer.npz", "env.npz", "learner.npz"):  # plain arrays: loads without pickle
-        with np.load(folder / name, allow_pickle=False) as data:
+def test_checkpoint_is_plain_arrays(jax_cfg, tmp_path):
+    """A checkpoint is .npz arrays (no pickle) and state.json, and loads back to the same state."""
+    learner = JaxSACLearner.build(jax_cfg, "cbf_reward", [2])
+    learner.learn(200)
+    learner.save_checkpoint(0, tmp_path)
+    assert {p.name for p in tmp_path.iterdir()} == {"buffer.npz", "env.npz", "learner.npz", "state.json"}
+    for name in ("buffer.npz", "env.npz", "learner.npz"):
+        with np.load(tmp_path / name, allow_pickle=False) as data:
             assert all(data[k].dtype != object for k in data)
-    shutil.rmtree(latest_checkpoint(dirs[1]))
-    train_seeds(jax_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
-    for a, b in zip(reference, dirs):
-        _same_runs(a, b, jax_cfg)
-
-
-@pytest.mark.slow
-def test_killed_jax_job_resumes_to_the_same_snapshots(reference, tmp_path):
-    """SIGKILL at the first checkpoint of a `guardrl train` process, then the same command again:
-    the snapshots and training logs of the uninterrupted run, bit for bit."""
-    import subprocess
-    import sys
-
-    import yaml
-
-    from conftest import kill_at_first_checkpoint
-
-    config = tmp_path / "tiny.yaml"
-    config.write_text(yaml.safe_dump(TINY))
-    out = tmp_path / "runs" / "seed{seed}"
-    cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "0", "1", "2",
-           "--config", str(config), "--out", str(out), "--quiet"]
-    first = tmp_path / "runs" / "seed0"
-    kill_at_first_checkpoint(cmd, first, 9)
-    assert not snapshot_path(first, 1000).exists()
-    subprocess.run(cmd, check=True, timeout=300)
-    cfg = from_dict(TINY)
-    for s, ref in zip((0, 1, 2), reference):
-        _same_runs(ref, tmp_path / "runs" / f"seed{s}", cfg)
+    again = JaxSACLearner.load(jax_cfg, "cbf_reward", [2], [tmp_path])
+    assert again.num_timesteps == 200
+    for a, b in zip(jax.tree.leaves(learner.carry), jax.tree.leaves(again.carry)):
+        if jnp.issubdtype(a.dtype, jax.dtypes.prng_key):
+            a, b = jax.random.key_data(a), jax.random.key_data(b)
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

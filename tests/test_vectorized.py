@@ -1,29 +1,22 @@
-"""The vectorised backend is stable-baselines3's SAC: update for update, step for step, resume for resume."""
+"""The vectorised backend is stable-baselines3's SAC: update for update, step for step (its runs and
+resume: tests/test_stacked_runs.py)."""
 
 from __future__ import annotations
 
 import copy
 
-import json
-import shutil
-import signal
 import subprocess
 import sys
 
 import numpy as np
-import pandas as pd
 import pytest
 import torch
-import yaml
 
-from conftest import kill_at_first_checkpoint, sb3_model, sb3_moments, sb3_stepper, sb3_update_batches, tiny
-from guardrl.backends.common import TRAIN_LOG_COLUMNS
+from conftest import sb3_model, sb3_moments, sb3_stepper, sb3_update_batches
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
-from guardrl.checkpoints import latest_checkpoint, snapshot_path
 from guardrl.config import from_dict
 from guardrl.env import VecUnicycle, make_env
 from guardrl.methods import METHODS, guard, spec
-from guardrl.train import train_seeds
 from guardrl.wrappers import make_training_env
 
 
@@ -124,102 +117,7 @@ def test_batched_env_and_guard_follow_the_gym_wrapper(method):
     assert zone_steps > 20  # the CBF zone was visited
 
 
-# -- the vectorised backend's runs: independence of seeds, resume, training log ---------------
-
-TINY = tiny("vectorized")
-
-
-def _weights(path):
-    return torch.load(path, weights_only=True)["state_dict"]
-
-
-def _same_runs(a, b, cfg) -> None:
-    for step in cfg.snapshot_steps():
-        wa, wb = _weights(snapshot_path(a, step)), _weights(snapshot_path(b, step))
-        assert wa.keys() == wb.keys()
-        for key in wa:
-            assert torch.equal(wa[key], wb[key]), f"{a} vs {b}, step {step}: {key} differs"
-    pd.testing.assert_frame_equal(pd.read_csv(a / "train_log.csv"), pd.read_csv(b / "train_log.csv"))
-
-
-@pytest.fixture(scope="module")
-def vec_cfg():
-    return from_dict(TINY)
-
-
-@pytest.fixture(scope="module")
-def reference(vec_cfg, tmp_path_factory):
-    """Seeds 0, 1, 2 of cbf_decay, uninterrupted, in one batch."""
-    root = tmp_path_factory.mktemp("vec")
-    return train_seeds(vec_cfg, "cbf_decay", [0, 1, 2], [root / f"seed{s}" for s in (0, 1, 2)], progress=False)
-
-
-def test_a_seed_does_not_depend_on_its_batch(reference, vec_cfg, tmp_path):
-    alone = train_seeds(vec_cfg, "cbf_decay", [1], [tmp_path / "seed1"], progress=False)[0]
-    _same_runs(reference[1], alone, vec_cfg)
-    a, b = _weights(snapshot_path(reference[0], 1000)), _weights(snapshot_path(reference[1], 1000))
-    assert any(not torch.equal(a[k], b[k]) for k in a)  # and seeds differ
-
-
-def test_training_log(reference, vec_cfg):
-    log = pd.read_csv(reference[0] / "train_log.csv")
-    assert tuple(log.columns) == TRAIN_LOG_COLUMNS and len(log) >= 1000 // 150
-    assert log["step"].is_monotonic_increasing and log["step"].max() <= 1000
-    assert (log["length"] <= 150).all() and log["length"].sum() <= 1000
-    np.testing.assert_array_equal(log["return"], 10 * log["goal_reached"] - 10 * log["collision_steps"])
-    assert (log["beta"].diff().dropna() < 0).all() and log["beta"].between(0, 1).all()  # cbf_decay's beta falls
-    assert (log["shaped_return"] == log["return"]).all()  # cbf_decay shapes nothing
-
-
-def test_run_folder_is_what_evaluation_reads(reference, vec_cfg):
-    from guardrl.evaluate import evaluate_run
-
-    rec = yaml.safe_load((reference[2] / "run.yaml").read_text())
-    assert rec["seed"] == 2 and rec["train"]["backend"] == "vectorized" and "seeds_per_job" not in rec["train"]
-    assert json_done(reference[2])["steps"] == 1000 and latest_checkpoint(reference[2]) is None
-    table = evaluate_run(reference[2], vec_cfg, progress=False)
-    assert len(table) == 5 * 2 * 3 and (table.query("mode == 'with_cbf'")["collision_steps"] == 0).all()
-
-
-def json_done(run_dir):
-    return json.loads((run_dir / "done.json").read_text())
-
-
-def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, vec_cfg, tmp_path, monkeypatch):
-    """Stopped after step 600; then seed 1's checkpoint is lost, so seeds 0 and 2 resume at 600
-    and seed 1 restarts from 0 alone until it catches up: all end as the uninterrupted run."""
-    dirs = [tmp_path / f"seed{s}" for s in (0, 1, 2)]
-    real_learn = VecSACLearner.learn
-
-    def learn(self, until, bar=None):
-        if until > 600:
-            raise KeyboardInterrupt
-        return real_learn(self, until, bar)
-
-    monkeypatch.setattr(VecSACLearner, "learn", learn)
-    with pytest.raises(KeyboardInterrupt):
-        train_seeds(vec_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
-    monkeypatch.setattr(VecSACLearner, "learn", real_learn)
-    assert all(latest_checkpoint(d) is not None for d in dirs) and not snapshot_path(dirs[0], 800).exists()
-    shutil.rmtree(latest_checkpoint(dirs[1]))
-    train_seeds(vec_cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
-    for a, b in zip(reference, dirs):
-        _same_runs(a, b, vec_cfg)
-
-
-@pytest.mark.parametrize("sig", [signal.SIGKILL, pytest.param(signal.SIGTERM, marks=pytest.mark.slow)])
-def test_killed_vectorized_job_resumes_to_the_same_snapshots(reference, vec_cfg, tmp_path, sig):
-    config = tmp_path / "tiny.yaml"
-    config.write_text(yaml.safe_dump(TINY))
-    out = tmp_path / "runs" / "seed{seed}"
-    cmd = [sys.executable, "-m", "guardrl.cli", "train", "--method", "cbf_decay", "--seed", "0", "1", "2",
-           "--config", str(config), "--out", str(out), "--quiet"]
-    first = tmp_path / "runs" / "seed0"
-    kill_at_first_checkpoint(cmd, first, sig)
-    assert not snapshot_path(first, 1000).exists()
-    subprocess.run(cmd, check=True, timeout=300)
-    for s, ref in zip((0, 1, 2), reference):
-        _same_runs(ref, tmp_path / "runs" / f"seed{s}", vec_cfg)
+# -- runs: tests/test_stacked_runs.py (both stacked backends) ---------------------------------
 
 
 def test_several_seeds_need_a_seed_pattern(tmp_path):
