@@ -3,6 +3,7 @@ the SB3 policy that the stacked backends (vectorized, jax) start from and write 
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -11,8 +12,13 @@ from numpy.typing import NDArray
 
 from guardrl.config import Config
 
-__all__ = ["Backend", "EpisodeStats", "Learner", "TRAIN_LOG_COLUMNS", "policy_spaces", "sb3_initial_states",
+__all__ = ["Backend", "EpisodeStats", "LOG_SQRT_2PI", "Learner", "TANH_EPS", "TRAIN_LOG_COLUMNS", "policy_spaces", "sb3_initial_states",
            "sb3_policy"]
+
+#: SB3's squashed Gaussian adds this inside the log of the tanh correction (its ``TanhBijector``
+#: epsilon); the stacked backends' log-probabilities use it, and log(sqrt(2 pi)) of the Gaussian.
+TANH_EPS = 1e-6
+LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 #: Columns of a run's ``train_log.csv``, one row per finished training episode.
 TRAIN_LOG_COLUMNS = (

@@ -45,7 +45,16 @@ import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
 from jax import lax  # noqa: E402
 
-from guardrl.backends.common import EpisodeStats, policy_spaces, sb3_initial_states, sb3_policy  # noqa: E402
+from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN  # noqa: E402
+
+from guardrl.backends.common import (  # noqa: E402
+    LOG_SQRT_2PI,
+    TANH_EPS,
+    EpisodeStats,
+    policy_spaces,
+    sb3_initial_states,
+    sb3_policy,
+)
 from guardrl.checkpoints import save_policy  # noqa: E402
 from guardrl.config import Config  # noqa: E402
 from guardrl.env import clipped_obs, goal_fits, make_env, start_fits, transition  # noqa: E402
@@ -56,10 +65,6 @@ jax.config.update("jax_enable_x64", True)
 __all__ = ["JaxSACLearner", "SACConsts", "SACState", "draw_scenario", "exploration", "init_state", "make_chunk",
            "minibatch", "sac_update", "seed_keys", "to_sb3"]
 
-#: SB3's bounds of the actor's log standard deviation, and the epsilon of its tanh correction.
-LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
-_TANH_EPS = 1e-6
-_LOG_SQRT_2PI = float(np.log(np.sqrt(2 * np.pi)))
 #: Stream ids of a seed's keys: exploration, minibatches, env resets.
 _ACT, _BATCH, _ENV = 1, 2, 3
 #: Steps per compiled scan (a learn() call runs whole chunks of at most this many steps).
@@ -128,8 +133,8 @@ def sample(actor: Params, obs: jax.Array, noise: jax.Array) -> tuple[jax.Array, 
     std = jnp.exp(log_std)
     gaussian = mean + noise * std
     action = jnp.tanh(gaussian)
-    log_prob = jnp.sum(-((gaussian - mean) ** 2) / (2 * std**2) - jnp.log(std) - _LOG_SQRT_2PI, axis=-1)
-    return action, log_prob - jnp.sum(jnp.log(1 - action**2 + _TANH_EPS), axis=-1)
+    log_prob = jnp.sum(-((gaussian - mean) ** 2) / (2 * std**2) - jnp.log(std) - LOG_SQRT_2PI, axis=-1)
+    return action, log_prob - jnp.sum(jnp.log(1 - action**2 + TANH_EPS), axis=-1)
 
 
 def q_values(critic: Params, obs: jax.Array, action: jax.Array) -> jax.Array:

@@ -27,7 +27,6 @@ closed-form CBF QP.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any, Callable
 
@@ -35,7 +34,8 @@ import numpy as np
 import torch
 from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, SACPolicy
 
-from guardrl.backends.common import EpisodeStats, policy_spaces, sb3_initial_states, sb3_policy
+from guardrl.backends.common import (LOG_SQRT_2PI, TANH_EPS, EpisodeStats, policy_spaces, sb3_initial_states,
+                                     sb3_policy)
 from guardrl.checkpoints import save_policy
 from guardrl.config import Config
 from guardrl.env import VecUnicycle, make_env
@@ -43,13 +43,10 @@ from guardrl.methods import beta, guard, spec
 
 __all__ = ["StackedSAC", "VecSACLearner", "stacked_from_sb3"]
 
-#: SB3's squashed Gaussian adds this inside the log of the tanh correction.
-_TANH_EPS = 1e-6
 #: Draws per refill of a seed's random blocks.
 _BLOCK = 256
 #: Stream ids of a seed's generators (``SeedSequence(seed, spawn_key=(id,))``).
 _ACT_STREAM, _BATCH_STREAM = 1, 2
-_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
 # -- the stacked networks and the update ----------------------------------------------------
@@ -104,8 +101,8 @@ class StackedSAC:
         std = torch.ones_like(mean) * log_std.exp()
         gaussian = mean + noise * std
         action = torch.tanh(gaussian)
-        log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI).sum(-1)
-        log_prob = log_prob - torch.log(1 - action**2 + _TANH_EPS).sum(-1)
+        log_prob = (-((gaussian - mean) ** 2) / (2 * std**2) - std.log() - LOG_SQRT_2PI).sum(-1)
+        log_prob = log_prob - torch.log(1 - action**2 + TANH_EPS).sum(-1)
         return action, log_prob
 
     def q_values(self, obs: torch.Tensor, action: torch.Tensor, which: list[torch.Tensor],
