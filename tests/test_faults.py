@@ -249,6 +249,7 @@ def test_resume_state_holds_no_pickle(reference, backend, tmp_path):
     ({"values": {"goal": [float("inf"), 0.5]}}, "values.goal"),
     ({"robot": {"track": float("nan")}}, "robot.track"),
     ({"train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 2000}}, "checkpoint_every"),
+    ({"train": {"backend": "jax", "device": "mps"}}, "train.device"),
 ])
 def test_bad_values_are_refused_at_parse_time_naming_the_key(override, named, tmp_path):
     with pytest.raises(ConfigError, match=named.replace(".", r"\.")):

@@ -187,6 +187,8 @@ class Config:
         for f, step in zip(self.values.fractions, self.value_steps()):
             if abs(f * t.total_steps - step) > 1e-6 or step % t.eval_every:
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
+        if t.backend == "jax" and not (t.device == "cpu" or t.device.startswith("cuda")):
+            raise ConfigError(f"train.device {t.device!r} is not one the jax backend runs on: use 'cpu' or 'cuda[:N]'")
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
         for name in self.variants:

@@ -262,7 +262,11 @@ class Carry(NamedTuple):
 
 def draw_scenario(env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
     """One scenario by rejection, uniform on those :func:`guardrl.env.goal_fits` and
-    :func:`guardrl.env.start_fits` accept: the law of :func:`guardrl.env.draw_scenario`, drawn from ``key``."""
+    :func:`guardrl.env.start_fits` accept: the law of :func:`guardrl.env.draw_scenario`, drawn from ``key``.
+
+    A compiled loop cannot raise: after ``env.max_reset_tries`` rejected proposals the last one is
+    kept (where the NumPy reset raises). With the paper's geometry 63% of proposals pass.
+    """
     half = env.arena_half_size
 
     def propose(k):
