@@ -71,6 +71,17 @@ def test_schema_covers_every_dataclass_field():
         assert dataclass_fields == set(props[section]["properties"]), section
 
 
+def test_backend_names_come_from_the_registry(monkeypatch):
+    """The schema's backend enum is guardrl.backends.BACKENDS: a registered backend validates."""
+    from guardrl import backends
+
+    assert schema()["properties"]["train"]["properties"]["backend"]["enum"] == list(backends.BACKENDS)
+    monkeypatch.setitem(backends.BACKENDS, "fake", "guardrl.backends.sb3:SB3Learner")
+    assert from_dict({"train": {"backend": "fake"}}).train.backend == "fake"
+    with pytest.raises(ConfigError, match="not one of"):
+        from_dict({"train": {"backend": "unregistered"}})
+
+
 @pytest.mark.parametrize("scale", ["smoke", "laptop", "workstation", "paper"])
 def test_scale_files_load(scale):
     cfg = load_config(ROOT / "workflow" / "config" / f"{scale}.yaml")

@@ -38,6 +38,7 @@ __all__ = [
 ]
 
 
+from guardrl.backends import BACKENDS
 from guardrl.methods import METHODS, method_names
 
 #: The scale the workflow runs when none is named; its figures go to figures/, others' to
@@ -285,7 +286,7 @@ _NOT_IN_RUN_IDENTITY = ("seeds_per_job",)
 
 
 def schema() -> dict[str, Any]:
-    """The JSON schema of the configuration, with the method names of the registry as an enum.
+    """The JSON schema of the configuration, with the names of the method and backend registries as enums.
 
     The Snakefile validates the file's structure with Snakemake's ``validate`` against the same
     file, then builds the config through :func:`from_dict`, which applies this full schema.
@@ -293,6 +294,8 @@ def schema() -> dict[str, Any]:
     text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
     out = yaml.safe_load(text)
     out["$defs"]["method"] = {**out["$defs"]["method"], "enum": list(method_names())}
+    backend = out["properties"]["train"]["properties"]["backend"]
+    out["properties"]["train"]["properties"]["backend"] = {**backend, "enum": list(BACKENDS)}
     return out
 
 

@@ -69,7 +69,8 @@ properties:
       total_steps: {$ref: "#/$defs/step_count"}
       eval_every: {$ref: "#/$defs/step_count"}
       checkpoint_every: {$ref: "#/$defs/step_count"}
-      backend: {enum: [sb3, vectorized, jax], description: "sb3: one seed per job; vectorized (torch) and jax (one compiled program): seeds_per_job seeds per job"}
+      # The names of guardrl.backends.BACKENDS; guardrl.config.schema() adds them as an enum.
+      backend: {type: string, description: "a backend of guardrl.backends.BACKENDS (sb3: one seed per job; vectorized, jax: seeds_per_job seeds per job)"}
       seeds_per_job: {$ref: "#/$defs/step_count"}
       device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?|mps)$"}
   evaluation:
