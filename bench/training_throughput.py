@@ -1,6 +1,7 @@
 """Training throughput of the three backends on this machine, against the matmul peak, in one run.
 
     python bench/training_throughput.py [--steps 600] [--seeds 10 40]
+    python bench/training_throughput.py --device cuda --seeds 10 40 400     (a GPU node: jax only)
 
 For SB3's SAC (one seed), the torch vectorized backend and the jax backend (each with
 --seeds seeds in one process), at [64, 64] and [256, 256] networks, on one thread (one core,
@@ -51,9 +52,10 @@ def update_flops(net_arch: list[int], batch: int = 256) -> float:
     return 2.0 * batch * (forward + backward)
 
 
-def _cfg(net_arch: list[int], backend: str, steps: int):
+def _cfg(net_arch: list[int], backend: str, steps: int, device: str = "cpu"):
     return from_dict({"sac": {"net_arch": net_arch}, "train": {"backend": backend, "total_steps": steps,
-                                                                 "eval_every": steps, "checkpoint_every": steps},
+                                                                 "eval_every": steps, "checkpoint_every": steps,
+                                                                 "device": device},
                       "values": {"fractions": [1.0]}})
 
 
@@ -73,13 +75,14 @@ def sb3_rate(net_arch: list[int], steps: int) -> float:
 LAPTOP_T = 120_000
 
 
-def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int) -> float:
+def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int, device: str = "cpu") -> float:
     """Seed-steps/s of a stacked backend (vectorized or jax) with learning on, in a run of the
     laptop scale's length (buffer sizes included): the first ``steps`` steps warm up (and compile
     the jax program of that length), the next ``steps`` are timed."""
     from guardrl.backends import backend as learner_class
 
-    learner = learner_class(backend).build(_cfg(net_arch, backend, LAPTOP_T), "cbf_filter", list(range(seeds)))
+    learner = learner_class(backend).build(_cfg(net_arch, backend, LAPTOP_T, device), "cbf_filter",
+                                           list(range(seeds)))
     torch.set_num_threads(1)
     learner.learn(steps)
     t0 = time.perf_counter()
@@ -91,7 +94,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per measurement")
     parser.add_argument("--seeds", type=int, nargs="+", default=[10, 40], help="seeds of the stacked backends")
+    parser.add_argument("--device", default="cpu",
+                        help="'cuda': only the jax backend, on a GPU (e.g. --device cuda --seeds 10 40 400)")
     args = parser.parse_args()
+    if args.device != "cpu":
+        print(f"jax on {args.device}: seed-steps/s, learning on")
+        for arch in ([64, 64], [256, 256]):
+            for n in args.seeds:
+                print(f"{str(arch):<10} {n:>4} seeds {stacked_rate('jax', arch, args.steps, n, args.device):>10.0f}")
+        return
     torch.set_num_threads(1)
     peak = matmul_peak()
     print(f"matmul peak (256^3 float32, 1 thread): {peak / 1e9:.1f} GFLOP/s")
