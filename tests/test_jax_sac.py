@@ -216,3 +216,22 @@ def test_checkpoint_is_plain_arrays(jax_cfg, tmp_path):
         if jnp.issubdtype(a.dtype, jax.dtypes.prng_key):
             a, b = jax.random.key_data(a), jax.random.key_data(b)
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.slow  # two more compiled programs
+def test_vmap_over_seeds_equals_the_loop_up_to_rounding(jax_cfg):
+    """The GPU layout (seeds ``vmap``-ped) runs the same per-seed code as the CPU loop: after 10
+    updates its weights and buffers agree with the loop's to float32 rounding."""
+    runs = {}
+    for axis in ("map", "vmap"):
+        learner = JaxSACLearner.build(jax_cfg, "cbf_filter", [3, 4])
+        learner.seed_axis = axis
+        learner.learn(jax_cfg.sac.learning_starts + 10)
+        runs[axis] = learner
+    np.testing.assert_allclose(np.asarray(runs["map"].carry.buf.obs), np.asarray(runs["vmap"].carry.buf.obs),
+                               rtol=1e-5, atol=1e-6)
+    for k in range(2):
+        a, b = to_sb3(runs["map"]._seed_part(k).sac), to_sb3(runs["vmap"]._seed_part(k).sac)
+        for key in a:
+            np.testing.assert_allclose(a[key], b[key], rtol=1e-4, atol=1e-5, err_msg=key)
+    assert int(runs["vmap"].carry.n_updates) == 10
