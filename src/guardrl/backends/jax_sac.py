@@ -153,9 +153,9 @@ def q_values(critic: Params, obs: jax.Array, action: jax.Array) -> jax.Array:
 
 
 def init_state(c: SACConsts, sb3_state: dict[str, Any], log_alpha: float, dtype=jnp.float32) -> SACState:
-    """One seed's state from an SB3 ``SACPolicy`` state dict (and ``log alpha``), with fresh Adam moments."""
-    nets = {name: {k[len(pre):]: jnp.asarray(np.asarray(v.detach().cpu().numpy() if hasattr(v, "detach") else v),
-                                               dtype=dtype)
+    """One seed's state from an SB3 ``SACPolicy`` state dict of torch tensors (and ``log alpha``), with
+    fresh Adam moments."""
+    nets = {name: {k[len(pre):]: jnp.asarray(v.detach().cpu().numpy(), dtype=dtype)
                    for k, v in sb3_state.items() if k.startswith(pre)} for name, pre in _PREFIX.items()}
     la = jnp.asarray(log_alpha, dtype=dtype)
     adam = _adam(c)
