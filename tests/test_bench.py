@@ -51,6 +51,30 @@ def test_agreement_flags_a_backend_that_learns_differently():
     assert (table["ci_low"] <= table["goal_rate"]).all() and (table["goal_rate"] <= table["ci_high"]).all()
 
 
+def _eval_runs(shift: float, total: int = 100) -> pd.DataFrame:
+    """An ``eval_runs.csv`` of two methods, 10 seeds, evaluations at 20..100; the final window (80, 100]
+    holds step 100 only, where seed s of each method scores 0.05 s + ``shift`` (one method shifted)."""
+    rows = []
+    for method, extra in (("sac", 0.0), ("cbf_filter", shift)):
+        for seed in range(10):
+            for step in range(20, total + 1, 20):
+                rate = 0.05 * seed + (extra if step == total else -1.0)
+                rows.append({"method": method, "seed": seed, "step": step, "mode": "with_cbf",
+                             "goal_reached": rate, "return": 10 * rate})
+    return pd.DataFrame(rows)
+
+
+def test_run_agreement_compares_final_windows_and_flags_a_shift():
+    bench = _load("backend_agreement")
+    table = bench.run_agreement({"vectorized": _eval_runs(0.0), "jax": _eval_runs(0.4)}).set_index(["method", "metric"])
+    assert table.loc[("sac", "goal_rate"), "vectorized"] == pytest.approx(0.225)  # mean of 0.05 s, step 100 only
+    assert table.loc[("sac", "return"), "jax - vectorized"] == pytest.approx(0.0)
+    assert table.loc[("sac", "return"), "holds 0"] and table.loc[("sac", "return"), "each inside the other's"]
+    assert table.loc[("cbf_filter", "goal_rate"), "jax - vectorized"] == pytest.approx(0.4)
+    assert not table.loc[("cbf_filter", "goal_rate"), "holds 0"]
+    assert not table.loc[("cbf_filter", "return"), "each inside the other's"]
+
+
 def test_claims_calibration_summary_reads_the_boundary_and_margins():
     bench = _load("claims_calibration")
     rows = []
