@@ -128,3 +128,10 @@ def test_a_variant_is_its_overrides_merged_over_the_scale():
 def test_bad_variants_are_refused_naming_them(variant, named):
     with pytest.raises(ConfigError, match=re.escape(named)):
         from_dict({"variants": {"v": variant}})
+
+
+@pytest.mark.parametrize("name", ["base", "tables", "superseded"])
+def test_a_reserved_variant_name_is_refused_not_dropped(name):
+    """``base`` is the scale itself: a variant of that name would be silently merged away (issue 20)."""
+    with pytest.raises(ConfigError, match=rf"variants\.{name}: the name '{name}' is reserved"):
+        from_dict({"variants": {name: {"cbf": {"eps": 0.2}}}})

@@ -193,6 +193,8 @@ class Config:
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
         for name in self.variants:
+            if name in RESERVED_VARIANT_NAMES:  # before variant(): variant("base") is the scale itself
+                raise ConfigError(f"variants.{name}: the name {name!r} is reserved ({', '.join(RESERVED_VARIANT_NAMES)})")
             self.variant(name)
         return self
 
@@ -212,8 +214,6 @@ class Config:
             raise ConfigError(f"unknown variant {name!r}; expected one of {self.variant_names()}")
         overrides = self.variants[name]
         where = f"variants.{name}"
-        if name in RESERVED_VARIANT_NAMES:
-            raise ConfigError(f"{where}: the name {name!r} is reserved ({', '.join(RESERVED_VARIANT_NAMES)})")
         for key in _SCALE_KEYS:
             if key in overrides:
                 raise ConfigError(f"{where}: a variant may not set {key!r} (every variant shares the scale's {key})")
