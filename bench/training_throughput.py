@@ -1,6 +1,6 @@
 """Training throughput of the three backends on this machine, against the matmul peak, in one run.
 
-    python bench/training_throughput.py [--steps 600] [--seeds 10 40]
+    python bench/training_throughput.py [--steps 600] [--seeds 10 40] [--vmap]
     python bench/training_throughput.py --device cuda --seeds 10 40 400     (a GPU node: jax only)
 
 For SB3's SAC (one seed), the torch vectorized backend and the jax backend (each with
@@ -75,14 +75,18 @@ def sb3_rate(net_arch: list[int], steps: int) -> float:
 LAPTOP_T = 120_000
 
 
-def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int, device: str = "cpu") -> float:
+def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int, device: str = "cpu",
+                 seed_axis: str | None = None) -> float:
     """Seed-steps/s of a stacked backend (vectorized or jax) with learning on, in a run of the
     laptop scale's length (buffer sizes included): the first ``steps`` steps warm up (and compile
-    the jax program of that length), the next ``steps`` are timed."""
+    the jax program of that length), the next ``steps`` are timed. ``seed_axis`` (jax only):
+    ``"vmap"`` times the GPU layout (seeds as one wide program) on this device."""
     from guardrl.backends import backend as learner_class
 
     learner = learner_class(backend).build(_cfg(net_arch, backend, LAPTOP_T, device), "cbf_filter",
                                            list(range(seeds)))
+    if seed_axis:
+        learner.seed_axis = seed_axis
     torch.set_num_threads(1)
     learner.learn(steps)
     t0 = time.perf_counter()
@@ -96,6 +100,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[10, 40], help="seeds of the stacked backends")
     parser.add_argument("--device", default="cpu",
                         help="'cuda': only the jax backend, on a GPU (e.g. --device cuda --seeds 10 40 400)")
+    parser.add_argument("--vmap", action="store_true",
+                        help="also time the jax loop with the seeds vmap-ped (the GPU layout) on this CPU")
     args = parser.parse_args()
     if args.device != "cpu":
         print(f"jax on {args.device}: seed-steps/s, learning on")
@@ -115,6 +121,8 @@ def main() -> None:
         for n in args.seeds:
             for name in ("vectorized", "jax"):
                 rates[f"{name} ({n})"] = stacked_rate(name, arch, steps, n)
+            if args.vmap:
+                rates[f"jax vmap ({n})"] = stacked_rate("jax", arch, steps, n, seed_axis="vmap")
         sb3 = rates["sb3 (1 seed)"]
         for name, rate in rates.items():
             seeds = name.split("(")[1].rstrip(")").split()[0]
