@@ -13,9 +13,9 @@ import torch
 import yaml
 
 from guardrl.checkpoints import RunConfigMismatch, latest_checkpoint, snapshot_path
-from guardrl.config import from_dict
+from guardrl.config import ConfigError, from_dict
 from guardrl.evaluate import COLUMNS, evaluate_run
-from guardrl.train import make_training_env, train
+from guardrl.train import make_training_env, train, train_seeds
 from guardrl.values import grid_states, run_values
 
 from conftest import kill_at_first_checkpoint, tiny
@@ -201,3 +201,28 @@ def test_replay_buffer_holds_the_policys_action(cfg):
     stored = model.replay_buffer.actions[:3000, 0, 0] * 0.7  # SB3 stores actions scaled to [-1, 1]
     np.testing.assert_allclose(stored, asked, atol=1e-6)
     assert np.max(np.abs(np.array(applied) - np.array(asked))) > 1e-3  # the filter did act
+
+
+@pytest.mark.parametrize("backend", ["sb3", "vectorized", "jax"])
+@pytest.mark.parametrize("seed", [1099511627776, -1])
+def test_a_bad_seed_is_refused_before_any_folder(backend, seed, tmp_path):
+    """Every way in (the CLI's --seed, train_seeds) applies the config's rule for seeds (issue 20)."""
+    with pytest.raises(ConfigError, match=str(seed)):
+        train_seeds(from_dict(tiny(backend)), "sac", [seed], [tmp_path / "run"], progress=False)
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
+@pytest.mark.parametrize("backend", ["sb3", "vectorized", "jax"])
+def test_a_device_this_machine_lacks_is_refused_before_any_folder(backend, tmp_path):
+    cfg = from_dict({**tiny(backend), "train": {**tiny(backend)["train"], "device": "cuda"}})
+    with pytest.raises(ConfigError, match="train.device 'cuda' is not on this machine"):
+        train_seeds(cfg, "sac", [0], [tmp_path / "run"], progress=False)
+    assert not (tmp_path / "run").exists()  # so the corrected config is not refused as "another config"
+
+
+def test_cli_refuses_a_negative_seed_naming_it(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "guardrl.cli", "train", "--method", "sac", "--seed", "-1",
+                          "--out", str(tmp_path / "run")], capture_output=True, text=True)
+    assert res.returncode == 2 and "-1" in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not (tmp_path / "run").exists()

@@ -21,9 +21,9 @@ from pathlib import Path
 import pandas as pd
 
 from guardrl.backends import backend
-from guardrl.backends.common import TRAIN_LOG_COLUMNS
+from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
 from guardrl.checkpoints import latest_checkpoint, open_run, quarantine, replace_dir, run_lock, snapshot_path
-from guardrl.config import Config
+from guardrl.config import Config, validate
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
 
@@ -53,6 +53,8 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
     """Train ``method`` on each of ``seeds`` into the matching folder of ``outs``; see the module doc."""
     if len(seeds) != len(outs) or len(set(seeds)) != len(seeds):
         raise ValueError(f"need one run folder per distinct seed, got seeds {seeds} and {len(outs)} folders")
+    validate({"seeds": list(seeds)}, source="the seeds")  # the config's rule for seeds, before any folder exists
+    require_device(cfg.train.backend, cfg.train.device)
     with contextlib.ExitStack() as locks:
         for out in outs:
             locks.enter_context(run_lock(Path(out), command))

@@ -10,10 +10,10 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from guardrl.config import Config
+from guardrl.config import Config, ConfigError
 
-__all__ = ["Backend", "EpisodeStats", "LOG_SQRT_2PI", "Learner", "TANH_EPS", "TRAIN_LOG_COLUMNS", "policy_spaces", "sb3_initial_states",
-           "sb3_policy"]
+__all__ = ["Backend", "EpisodeStats", "LOG_SQRT_2PI", "Learner", "TANH_EPS", "TRAIN_LOG_COLUMNS", "policy_spaces",
+           "require_device", "sb3_initial_states", "sb3_policy"]
 
 #: SB3's squashed Gaussian adds this inside the log of the tanh correction (its ``TanhBijector``
 #: epsilon); the stacked backends' log-probabilities use it, and log(sqrt(2 pi)) of the Gaussian.
@@ -24,6 +24,32 @@ LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 TRAIN_LOG_COLUMNS = (
     "step", "return", "shaped_return", "length", "goal_reached", "collision_steps", "zone_steps", "beta",
 )
+
+
+def require_device(backend: str, device: str) -> None:
+    """Refuse (:class:`ConfigError`) a ``train.device`` this machine lacks for ``backend``, before
+    any run folder is made: torch's CUDA or MPS for sb3 and vectorized, jax's GPUs for jax."""
+    if device == "cpu":
+        return
+    index = int(device.split(":")[1]) if ":" in device else 0
+    if backend == "jax":
+        import jax
+
+        try:
+            count = len(jax.devices("gpu")) if device.startswith("cuda") else 0
+        except RuntimeError:
+            count = 0
+        what = "jax sees no GPU (a CUDA build of jaxlib is needed: README, 'The jax backend')"
+    else:
+        import torch
+
+        if device == "mps":
+            count = int(torch.backends.mps.is_available())
+        else:
+            count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        what = f"torch sees {count} {'MPS' if device == 'mps' else 'CUDA'} device(s)"
+    if index >= count:
+        raise ConfigError(f"train.device {device!r} is not on this machine: {what}; use train.device: cpu")
 
 
 class Learner(Protocol):
