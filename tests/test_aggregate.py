@@ -76,3 +76,31 @@ def test_value_means_average_over_seeds():
     out = value_means(grid)
     assert out.set_index("x")["value"].to_dict() == {0.0: 2.0, 1.0: -1.0}
     assert (out["n_seeds"] == 2).all()
+
+
+def _eval_table(path, changes=()):
+    from guardrl.evaluate import COLUMNS
+
+    row = {c: 0.0 for c in COLUMNS} | {"method": "sac", "mode": "with_cbf", "goal_reached": True, "return": 10.0}
+    table = pd.DataFrame([row, {**row, "episode": 1.0}])
+    for (index, column), value in dict(changes).items():
+        table.loc[index, column] = value
+    table.to_csv(path, index=False)
+    return path
+
+
+def test_read_episodes_refuses_a_missing_value_naming_file_row_and_column(tmp_path):
+    """A NaN return would vanish from every mean without a word (issue 20): refused instead."""
+    from guardrl.evaluate import read_episodes
+
+    good = _eval_table(tmp_path / "good.csv")
+    assert len(read_episodes([good, good])) == 4
+    bad = _eval_table(tmp_path / "bad.csv", {(1, "return"): float("nan")})
+    with pytest.raises(ValueError, match=r"bad\.csv: 1 row\(s\).*data row 2, column 'return'"):
+        read_episodes([good, bad])
+    inf = _eval_table(tmp_path / "inf.csv", {(0, "zone_share"): float("inf")})
+    with pytest.raises(ValueError, match="column 'zone_share'"):
+        read_episodes([inf])
+    pd.read_csv(good).drop(columns="zone_share").to_csv(tmp_path / "short.csv", index=False)
+    with pytest.raises(ValueError, match=r"short\.csv: not an evaluation table.*zone_share"):
+        read_episodes([tmp_path / "short.csv"])

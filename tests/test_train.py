@@ -226,3 +226,15 @@ def test_cli_refuses_a_negative_seed_naming_it(tmp_path):
                           "--out", str(tmp_path / "run")], capture_output=True, text=True)
     assert res.returncode == 2 and "-1" in res.stderr and "Traceback" not in res.stderr, res.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_run_without_checkpoints_says_so(tmp_path, caplog):
+    """checkpoint_every == total_steps is valid but writes no checkpoint: the log says what that costs."""
+    import logging
+
+    short = from_dict(tiny("vectorized", train={"total_steps": 200, "eval_every": 200, "checkpoint_every": 200},
+                           values={"fractions": [1.0]}))
+    with caplog.at_level(logging.WARNING, logger="guardrl"):
+        train_seeds(short, "sac", [0], [tmp_path / "run"], progress=False)
+    assert "no checkpoint is written before the run ends" in caplog.text
+    assert latest_checkpoint(tmp_path / "run") is None and snapshot_path(tmp_path / "run", 200).exists()

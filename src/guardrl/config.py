@@ -97,7 +97,7 @@ class TrainConfig:
     eval_every: int = 100_000
     """Steps between two policy snapshots (each one is evaluated)."""
     checkpoint_every: int = 100_000
-    """Steps between two full resume checkpoints (only the latest is kept)."""
+    """Steps between two full resume checkpoints (only the latest is kept; none if it is total_steps)."""
     backend: str = "sb3"
     """Training backend: "sb3" (SB3, one seed per job), "vectorized" (torch) or "jax" (compiled): N seeds per job."""
     seeds_per_job: int = 10

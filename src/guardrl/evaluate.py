@@ -28,7 +28,7 @@ from guardrl.config import Config, ConfigError
 from guardrl.env import make_env
 from guardrl.wrappers import CBFFilter
 
-__all__ = ["MODES", "COLUMNS", "evaluate_policy", "evaluate_run", "load_policy", "read_run", "scenarios"]
+__all__ = ["MODES", "COLUMNS", "evaluate_policy", "evaluate_run", "load_policy", "read_episodes", "read_run", "scenarios"]
 
 logger = logging.getLogger(__name__)
 
@@ -39,6 +39,31 @@ COLUMNS = (
     "method", "seed", "step", "mode", "episode", "return", "length", "goal_reached",
     "collision_steps", "zone_share", "out_of_arena", "zone_steps", "zone_v", "steer_fix", "brake_fix",
 )
+
+
+def read_episodes(paths: list[str | Path]) -> pd.DataFrame:
+    """The evaluation tables at ``paths`` (one per run, as :func:`evaluate_run` writes them) as one.
+
+    Every analysis reads evaluations through here, so a damaged table is refused, naming its file,
+    row and column, rather than averaged around: a missing column, or a missing or non-finite
+    value (pandas would skip a NaN return in every mean without a word).
+    """
+    tables = []
+    for path in paths:
+        table = pd.read_csv(path)
+        missing = [c for c in COLUMNS if c not in table.columns]
+        if missing:
+            raise ValueError(f"{path}: not an evaluation table, it lacks the column(s) {missing}; re-make it "
+                             "(snakemake re-runs its evaluate job once the file is removed)")
+        numeric = table[[c for c in COLUMNS if c not in ("method", "mode")]].apply(pd.to_numeric, errors="coerce")
+        bad = ~np.isfinite(numeric.to_numpy(dtype=float))
+        if bad.any():
+            row, col = map(int, np.argwhere(bad)[0])
+            raise ValueError(f"{path}: {int(bad.any(axis=1).sum())} row(s) with a missing or non-finite value, the "
+                             f"first in data row {row + 1}, column {numeric.columns[col]!r} "
+                             f"({table.iloc[row][numeric.columns[col]]!r}); re-make the table (remove it and rerun)")
+        tables.append(table)
+    return pd.concat(tables, ignore_index=True)
 
 
 def scenarios(cfg: Config) -> list[dict[str, tuple[float, ...]]]:

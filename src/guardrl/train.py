@@ -75,6 +75,10 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
             todo.append((seed, run_dir))
     if not todo:
         return dirs
+    if cfg.train.checkpoint_every >= total:
+        logger.warning("train.checkpoint_every (%d) is train.total_steps: no checkpoint is written before the run "
+                       "ends, so a run stopped early restarts from step 0 (set it below total_steps to resume)",
+                       cfg.train.checkpoint_every)
     learner_cls = backend(cfg.train.backend)
 
     from tqdm.auto import tqdm

@@ -1,11 +1,11 @@
 """Rule aggregate_eval: per-run means, per-method means with bootstrap CIs, the final summary."""
-import pandas as pd
 
 from guardrl.analysis.aggregate import final_summary, markdown, method_summary, run_means
+from guardrl.evaluate import read_episodes
 from guardrl.pipeline import setup_logging
 
 setup_logging(snakemake.log[0])
-runs = run_means(pd.concat([pd.read_csv(p) for p in snakemake.input], ignore_index=True))
+runs = run_means(read_episodes(snakemake.input))
 runs.to_csv(snakemake.output.runs, index=False)
 summary = method_summary(runs)
 summary.to_csv(snakemake.output.summary, index=False)

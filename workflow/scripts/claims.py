@@ -4,11 +4,12 @@ from pathlib import Path
 import pandas as pd
 
 from guardrl.analysis.claims import claims, markdown
+from guardrl.evaluate import read_episodes
 from guardrl.pipeline import setup_logging
 
 setup_logging(snakemake.log[0])
 inp = snakemake.input
-table = claims(pd.concat([pd.read_csv(p) for p in inp.episodes], ignore_index=True),
+table = claims(read_episodes(inp.episodes),
                pd.concat([pd.read_csv(p) for p in inp.values], ignore_index=True) if inp.values else None,
                pd.read_csv(inp.traj), snakemake.params.total_steps)
 table.to_csv(snakemake.output.csv, index=False)
