@@ -130,6 +130,14 @@ def test_bad_variants_are_refused_naming_them(variant, named):
         from_dict({"variants": {"v": variant}})
 
 
+@pytest.mark.parametrize("cbf, named", [({"delta": 1e300}, "cbf.delta (1e+300 m)"), ({"eps": 3.0}, "cbf.eps (3 m)")])
+def test_a_cbf_length_beyond_the_arena_is_refused_naming_it(cbf, named):
+    """1e300 m once overflowed inside the QP (issue 20); any length past the arena's diagonal is meaningless."""
+    with pytest.raises(ConfigError, match=re.escape(named)):
+        from_dict({"cbf": cbf})
+    from_dict({"cbf": {"delta": 2.0}})  # inside the 2.12 m diagonal: valid
+
+
 @pytest.mark.parametrize("name", ["base", "tables", "superseded"])
 def test_a_reserved_variant_name_is_refused_not_dropped(name):
     """``base`` is the scale itself: a variant of that name would be silently merged away (issue 20)."""

@@ -8,6 +8,8 @@ with the offending key named; cross-field rules are checked in :meth:`Config.che
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -176,6 +178,12 @@ class Config:
     def check(self) -> "Config":
         """Cross-field rules the schema cannot say; returns self."""
         t = self.train
+        diagonal = 2 * math.sqrt(2) * self.env.arena_half_size
+        for key in ("delta", "eps"):
+            if getattr(self.cbf, key) >= diagonal:
+                raise ConfigError(f"cbf.{key} ({getattr(self.cbf, key):g} m) must be shorter than the arena's diagonal "
+                                  f"({diagonal:g} m, 2 sqrt(2) x env.arena_half_size): the CBF's zone would cover "
+                                  "every state")
         if t.total_steps % t.eval_every:
             raise ConfigError(f"train.total_steps ({t.total_steps}) must be a multiple of train.eval_every ({t.eval_every})")
         if t.checkpoint_every > t.total_steps:
