@@ -364,6 +364,29 @@ def test_sigkill_at_random_moments_ends_with_the_same_snapshots(backend_name, tm
     assert same_snapshots(ref, out, cfg.snapshot_steps())
 
 
+def test_supersede_never_moves_a_folder_being_written(tmp_path):
+    """A run lock held by another process (here a child holding it, as a training job does) stops
+    supersede before anything moves; the error names the holder (issue 20, item 2)."""
+    runs = [tmp_path / "mine" / f"seed{s}" for s in (5, 6)]
+    for run in runs:
+        run.mkdir(parents=True)
+        (run / "done.json").write_text("{}")
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pathlib import Path; "
+                               "from guardrl.checkpoints import run_lock\n"
+                               f"with run_lock(Path({str(runs[1])!r}), ['holder-job']):\n"
+                               "    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(RunFolderBusy, match="holder-job"):
+            supersede(runs)
+        assert all(run.exists() for run in runs) and not (tmp_path / "mine" / "superseded").exists()
+        assert main(["supersede", str(tmp_path / "mine"), "--all"]) == 2 and runs[0].exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    assert [dst.name for _, dst in supersede(runs)] == ["seed5", "seed6"]  # released: both move
+
+
 def test_supersede_all_moves_any_run_folder_aside(reference, backend, tmp_path):
     import shutil
 

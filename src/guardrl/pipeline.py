@@ -82,21 +82,34 @@ def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
 
 def supersede(runs: list[Path]) -> list[tuple[Path, Path]]:
     """Move each run folder aside (never delete): ``results/<scale>/X`` to
-    ``results/<scale>/superseded/X`` (``X.1``, ``X.2``, ... if taken). Returns (from, to) pairs."""
+    ``results/<scale>/superseded/X`` (``X.1``, ``X.2``, ... if taken). Returns (from, to) pairs.
+
+    A folder a process is writing (its run lock held) is never moved: every folder's lock is
+    taken first, and if one is held nothing moves (:class:`~guardrl.checkpoints.RunFolderBusy`
+    names the holder).
+    """
+    import contextlib
+
+    from guardrl.checkpoints import run_lock
+
+    runs = [Path(r) for r in runs]
     moved = []
-    for run in map(Path, runs):
-        parts = run.parts
-        if len(parts) > 2 and parts[0] == "results":
-            target = Path(*parts[:2], "superseded", *parts[2:])
-        else:
-            target = run.parent / "superseded" / run.name
-        k, final = 0, target
-        while final.exists():
-            k += 1
-            final = target.with_name(f"{target.name}.{k}")
-        final.parent.mkdir(parents=True, exist_ok=True)
-        run.rename(final)
-        moved.append((run, final))
+    with contextlib.ExitStack() as locks:
+        for run in runs:
+            locks.enter_context(run_lock(run, ["guardrl", "supersede"]))
+        for run in runs:
+            parts = run.parts
+            if len(parts) > 2 and parts[0] == "results":
+                target = Path(*parts[:2], "superseded", *parts[2:])
+            else:
+                target = run.parent / "superseded" / run.name
+            k, final = 0, target
+            while final.exists():
+                k += 1
+                final = target.with_name(f"{target.name}.{k}")
+            final.parent.mkdir(parents=True, exist_ok=True)
+            run.rename(final)
+            moved.append((run, final))
     return moved
 
 
