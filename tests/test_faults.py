@@ -190,7 +190,7 @@ def test_a_changed_scale_names_the_supersede_command_which_moves_runs_aside(tmp_
     runs = [Path(f"results/mine/base/runs/sac/seed{s}") for s in (0, 1)]
     train_seeds(from_dict(old), "sac", [0, 1], runs, progress=False)
     (tmp_path / "workflow/config/mine.yaml").write_text(yaml.safe_dump(new))
-    with pytest.raises(RunConfigMismatch, match="guardrl supersede results/mine"):
+    with pytest.raises(RunConfigMismatch, match="guardrl supersede --all"):
         train_seeds(from_dict(new), "sac", [0, 1], runs, progress=False)
     assert stale_runs("results/mine", load_config("workflow/config/mine.yaml")) == runs
     assert main(["supersede", "results/mine"]) == 0
@@ -199,6 +199,38 @@ def test_a_changed_scale_names_the_supersede_command_which_moves_runs_aside(tmp_
     assert stale_runs("results/mine", load_config("workflow/config/mine.yaml")) == []
     moved = supersede([runs[0]])  # a second time: kept beside the first, never over it
     assert moved[0][1].name == "seed0.1"
+
+
+def test_the_refusals_hint_works_as_printed_from_anywhere_after_an_override(tmp_path, monkeypatch):
+    """Issue 20, item 1: a training key changed by an override (not in the scale file) is refused
+    with one command for all of the job's folders; run as printed from another directory, it moves
+    exactly them, and the rerun proceeds. ``--set`` judges runs against the scale plus overrides."""
+    import shlex
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "workflow/config").mkdir(parents=True)
+    scale = {**tiny("vectorized"), "scale": "mine", "seeds": [0, 1], "methods": ["sac"]}
+    (tmp_path / "workflow/config/mine.yaml").write_text(yaml.safe_dump(scale))
+    runs = [Path(f"results/mine/base/runs/sac/seed{s}") for s in (0, 1)]
+    train_seeds(from_dict(scale), "sac", [0, 1], runs, progress=False)
+    overridden = {**scale, "sac": {**scale["sac"], "batch_size": 16}}
+    assert main(["supersede", "results/mine"]) == 0 and all(r.exists() for r in runs)  # the scale file alone: not stale
+    assert main(["supersede", "results/mine", "--set", "sac={batch_size: 16}"]) == 0
+    assert not any(r.exists() for r in runs)  # judged against the scale file plus the override: both stale
+    train_seeds(from_dict(overridden), "sac", [0, 1], runs, progress=False)
+    with pytest.raises(RunConfigMismatch) as refused:
+        train_seeds(from_dict(scale), "sac", [0, 1], runs, progress=False)
+    message = str(refused.value)
+    assert message.count("guardrl supersede") == 1 and "2 of this job's run folders" in message
+    assert "sac.batch_size" in message
+    command = shlex.split(message.rsplit(" with: ", 1)[1])
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert command[:2] == ["guardrl", "supersede"] and main(command[1:]) == 0
+    monkeypatch.chdir(tmp_path)
+    assert not any(r.exists() for r in runs)
+    train_seeds(from_dict(scale), "sac", [0, 1], runs, progress=False)  # the rerun proceeds
 
 
 def test_evaluation_refuses_a_run_of_another_length(reference, backend):

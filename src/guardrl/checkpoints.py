@@ -23,6 +23,7 @@ import logging
 import os
 import pickle  # only for its UnpicklingError: nothing here unpickles
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -36,6 +37,7 @@ __all__ = [
     "POLICY_FORMAT",
     "RunConfigMismatch",
     "RunFolderBusy",
+    "check_run",
     "quarantine",
     "run_lock",
     "load_policy",
@@ -67,11 +69,10 @@ class RunFolderBusy(RuntimeError):
 TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "done.json")
 
 
-def supersede_hint(out: Path) -> str:
-    """The command that moves a run folder (all of its scale's stale ones) aside."""
-    parts = Path(out).parts
-    root = Path(*parts[:2]) if len(parts) >= 6 and parts[0] == "results" and parts[-3] == "runs" else Path(out)
-    return f"guardrl supersede {root}"
+def supersede_hint(outs: list[Path]) -> str:
+    """The command that moves exactly these run folders aside (absolute paths: it works as
+    printed from any directory, whatever config or overrides made the refusal)."""
+    return "guardrl supersede --all " + " ".join(shlex.quote(str(Path(o).resolve())) for o in outs)
 
 
 @contextlib.contextmanager
@@ -134,11 +135,11 @@ def _diff(old: Any, new: Any, prefix: str = "") -> list[str]:
     return [] if old == new else [f"{prefix[:-1]}: {old!r} in the folder, {new!r} asked"]
 
 
-def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = None) -> Path:
-    """Create ``out`` for a run, or check that it holds this very run; never overwrite another.
+def check_run(out: Path, run_config: dict[str, Any]) -> bool:
+    """Whether ``out`` already holds this very run (False: it is new or empty); writes nothing.
 
-    Raises :class:`RunConfigMismatch` naming each differing key. The provenance of every
-    start (a resume appends one) goes to ``provenance.json``.
+    Raises :class:`RunConfigMismatch` naming each differing key if it holds another run, or
+    training output without a readable ``run.yaml``.
     """
     out = Path(out)
     recorded = out / "run.yaml"
@@ -154,19 +155,29 @@ def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = 
             raise RunConfigMismatch(
                 f"{out} holds training output ({', '.join(found) or 'run.yaml'}) but no readable run.yaml, so it "
                 f"cannot be checked against this config; refusing to write into it. Move it aside with: "
-                f"{supersede_hint(out)}")
-    if isinstance(old, dict):
-        differences = _diff(old, run_config)
-        if differences:
-            raise RunConfigMismatch(
-                f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "
-                + "\n  ".join(differences)
-                + f"\nUse another --out, or move the superseded runs aside (nothing is deleted) with: "
-                f"{supersede_hint(out)}"
-            )
-    else:
+                f"{supersede_hint([out])}")
+        return False
+    differences = _diff(old, run_config)
+    if differences:
+        raise RunConfigMismatch(
+            f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "
+            + "\n  ".join(differences)
+            + f"\nUse another --out, or move the superseded runs aside (nothing is deleted) with: "
+            f"{supersede_hint([out])}"
+        )
+    return True
+
+
+def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = None) -> Path:
+    """Create ``out`` for a run, or check that it holds this very run; never overwrite another.
+
+    Raises :class:`RunConfigMismatch` naming each differing key (:func:`check_run`). The
+    provenance of every start (a resume appends one) goes to ``provenance.json``.
+    """
+    out = Path(out)
+    if not check_run(out, run_config):
         out.mkdir(parents=True, exist_ok=True)
-        _atomic_write_text(recorded, yaml.safe_dump(run_config, sort_keys=False))
+        _atomic_write_text(out / "run.yaml", yaml.safe_dump(run_config, sort_keys=False))
     prov_file = out / "provenance.json"
     starts = json.loads(prov_file.read_text()) if prov_file.exists() else []
     starts.append(provenance(command))

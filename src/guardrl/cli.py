@@ -57,21 +57,29 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 
 
 def _cmd_supersede(args: argparse.Namespace) -> None:
-    from guardrl.config import ConfigError, load_config
+    from guardrl.config import ConfigError, from_dict, workflow_config
     from guardrl.pipeline import run_folders, stale_runs, supersede
 
-    root = Path(args.path)
-    if not root.exists():
-        raise ConfigError(f"{root} does not exist")
-    if args.all:
-        runs = run_folders(root)
-    else:
+    runs = []
+    for root in map(Path, args.path):
+        if not root.exists():
+            raise ConfigError(f"{root} does not exist")
+        if args.all:
+            runs += run_folders(root)
+            continue
         parts = root.parts
         scale_file = Path(args.config) if args.config else (
             Path("workflow/config") / f"{parts[1]}.yaml" if len(parts) > 1 and parts[0] == "results" else None)
         if scale_file is None:
             raise ConfigError(f"{root} is not under results/<scale>/: name the scale's file with --config, or use --all")
-        runs = stale_runs(root, load_config(scale_file))
+        overrides = {}
+        for item in args.set or []:
+            key, sep, value = item.partition("=")
+            if not sep or not key:
+                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, as Snakemake's --config takes it")
+            overrides[key] = value
+        data, source = workflow_config(scale_file, args.configfile or [], overrides)
+        runs += stale_runs(root, from_dict(data, source=source))
     for src, dst in supersede(runs):
         logger.info("moved %s -> %s", src, dst)
     logger.info("%d run folder(s) moved aside; rerun the workflow to train them again", len(runs))
@@ -132,8 +140,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("supersede", help="move run folders the scale's config no longer matches aside "
                                          "(results/<scale>/superseded/); never deletes")
-    p.add_argument("path", help="results/<scale> (or any folder under it, or one run folder)")
+    p.add_argument("path", nargs="+", help="results/<scale> (or any folder under it, or run folders)")
     p.add_argument("--config", help="the scale's YAML file; default workflow/config/<scale>.yaml")
+    p.add_argument("--configfile", action="append",
+                   help="a file merged over the scale's, as Snakemake's --configfile (repeatable)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="an override, as Snakemake's --config KEY=VALUE (repeatable): runs are judged against "
+                        "the config the workflow ran")
     p.add_argument("--all", action="store_true", help="move every run folder under PATH, whatever its config")
     p.set_defaults(func=_cmd_supersede)
     return parser

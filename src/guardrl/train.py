@@ -22,7 +22,8 @@ import pandas as pd
 
 from guardrl.backends import backend
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
-from guardrl.checkpoints import latest_checkpoint, open_run, quarantine, replace_dir, run_lock, snapshot_path
+from guardrl.checkpoints import (RunConfigMismatch, check_run, latest_checkpoint, open_run, quarantine, replace_dir,
+                                 run_lock, snapshot_path, supersede_hint)
 from guardrl.config import Config, validate
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
@@ -63,6 +64,18 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
 
 def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | Path], progress: bool | None,
                   command: list[str] | None) -> list[Path]:
+    refused = []
+    for seed, out in zip(seeds, outs):  # every folder checked before any is written
+        try:
+            check_run(Path(out), cfg.run_config(method, seed))
+        except RunConfigMismatch as err:
+            refused.append((Path(out), err))
+    if len(refused) > 1:  # one refusal for the job, one command for all of its folders
+        first = str(refused[0][1]).rsplit(" with: ", 1)[0]
+        raise RunConfigMismatch(f"{len(refused)} of this job's run folders hold runs made with another config; the "
+                                f"first: {first} with: {supersede_hint([o for o, _ in refused])}")
+    if refused:
+        raise refused[0][1]
     dirs = [open_run(Path(out), cfg.run_config(method, seed), command) for seed, out in zip(seeds, outs)]
     snapshots = cfg.snapshot_steps()
     total = cfg.train.total_steps
