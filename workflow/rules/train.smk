@@ -1,7 +1,9 @@
-# Training. With train.backend "sb3", one job per (variant, method, seed). With "vectorized", one
+# Training. With train.backend "sb3", one job per (variant, method, seed). With "vectorized" or "jax", one
 # job per variant, method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each
 # job's outputs are its seeds' done.json files); everything downstream depends on the per-seed
 # done.json. Only the variants that change a training section train (owned("train")).
+# Training is the critical path: its jobs go first when cores free up (priority), so that the
+# last method's training does not wait behind the first methods' evaluations.
 if CFG.train.backend == "sb3":
 
     rule train:
@@ -16,6 +18,7 @@ if CFG.train.backend == "sb3":
             run_dirs=lambda wc: [run_dir(wc.variant, wc.method, wc.seed)],
             seeds=lambda wc: [int(wc.seed)],
         threads: CFG.sac.torch_threads
+        priority: 1
         resources:
             mem_mb=lambda wc, attempt: 2000 * attempt,
             runtime=lambda wc, attempt: train_runtime(wc.variant, 1) * attempt,
@@ -41,6 +44,7 @@ else:
                 run_dirs=lambda wc, chunk=chunk: [run_dir(wc.variant, wc.method, s) for s in chunk],
                 seeds=list(chunk),
             threads: CFG.sac.torch_threads
+            priority: 1
             resources:
                 mem_mb=lambda wc, attempt, chunk=chunk: (1000 + 200 * len(chunk)) * attempt,
                 runtime=lambda wc, attempt, chunk=chunk: train_runtime(wc.variant, len(chunk)) * attempt,
