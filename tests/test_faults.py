@@ -26,6 +26,7 @@ from guardrl.checkpoints import (
     load_policy,
     run_lock,
     snapshot_path,
+    verify_outputs,
 )
 from guardrl.cli import main
 from guardrl.config import ConfigError, from_dict, load_config, workflow_config
@@ -427,3 +428,96 @@ def test_supersede_all_moves_any_run_folder_aside(reference, backend, tmp_path):
     shutil.copytree(ref, run)
     assert main(["supersede", str(tmp_path / "mine"), "--all"]) == 0
     assert not run.exists() and (tmp_path / "mine" / "superseded" / "seed5" / "done.json").exists()
+
+
+# -- a finished run's outputs damaged afterwards (issue 20, item 4) --------------------------------
+
+
+#: The manifest checks live in guardrl.train and guardrl.checkpoints, above the backends: tried on one.
+DAMAGE_BACKEND = "vectorized"
+
+
+@pytest.fixture(scope="module")
+def finished_reference(tmp_path_factory):
+    cfg = from_dict(tiny(DAMAGE_BACKEND))
+    out = tmp_path_factory.mktemp("finished") / "seed5"
+    train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    return cfg, out
+
+
+@pytest.fixture
+def finished(finished_reference, tmp_path):
+    """A copy of a finished run (with its done.json manifest) to damage."""
+    import shutil
+
+    cfg, ref = finished_reference
+    run = tmp_path / "seed5"
+    shutil.copytree(ref, run)
+    return cfg, run
+
+
+@pytest.mark.parametrize("damage", ["truncated", "zero-filled", "from another run"])
+def test_a_damaged_snapshot_of_a_finished_run_is_named_by_training_and_evaluation(finished, damage, tmp_path):
+    from guardrl.checkpoints import DamagedRun
+
+    cfg, run = finished
+    snap = snapshot_path(run, cfg.snapshot_steps()[1])
+    data = snap.read_bytes()
+    if damage == "truncated":
+        snap.write_bytes(data[: len(data) // 2])
+    elif damage == "zero-filled":
+        snap.write_bytes(bytes(len(data)))
+    else:  # the same step of another seed: a valid snapshot, but not this run's
+        train_seeds(cfg, "cbf_filter", [6], [tmp_path / "seed6"], progress=False)
+        snap.write_bytes(snapshot_path(tmp_path / "seed6", cfg.snapshot_steps()[1]).read_bytes())
+    with pytest.raises(DamagedRun, match=rf"{snap.name}.*guardrl supersede --all {run.resolve()}"):
+        train_seeds(cfg, "cbf_filter", [5], [run], progress=False)  # not "complete, nothing to do"
+    with pytest.raises(DamagedRun, match=snap.name):
+        evaluate_run(run, cfg, progress=False)
+    assert main(["supersede", "--all", str(run)]) == 0 and not run.exists()
+    train_seeds(cfg, "cbf_filter", [5], [run], progress=False)  # the way out: re-made ...
+    verify_outputs(run)  # ... and intact
+
+
+def test_a_damaged_training_log_or_run_yaml_is_named(finished):
+    from guardrl.checkpoints import DamagedRun
+
+    cfg, run = finished
+    log = run / "train_log.csv"
+    lines = log.read_text().splitlines(keepends=True)
+    log.write_text("".join(lines[:-2]))  # two episodes lost
+    with pytest.raises(DamagedRun, match="train_log.csv"):
+        train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
+    log.write_text("".join(lines))
+    (run / "run.yaml").write_text("")
+    with pytest.raises(ConfigError, match="run.yaml is empty or not a run's config"):
+        evaluate_run(run, cfg, progress=False)
+
+
+@pytest.mark.parametrize("damage", ["zero-filled", "truncated"])
+def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypatch):
+    """Mid-run (a checkpoint, no done.json): a zero-filled log once gave a raw KeyError, a truncated one
+    silently lost rows; the checkpoint now records how many rows the log held."""
+    from guardrl.backends import backend as learner_class
+    from guardrl.checkpoints import DamagedRun
+
+    cfg = from_dict(tiny(DAMAGE_BACKEND))
+    run = tmp_path / "run"
+    learner = learner_class(DAMAGE_BACKEND)
+    real_learn = learner.learn
+
+    def learn(self, until, bar=None):
+        if until > 600:
+            raise KeyboardInterrupt
+        return real_learn(self, until, bar)
+
+    monkeypatch.setattr(learner, "learn", learn)
+    with pytest.raises(KeyboardInterrupt):
+        train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
+    monkeypatch.setattr(learner, "learn", real_learn)
+    log = run / "train_log.csv"
+    lines = log.read_text().splitlines(keepends=True)
+    assert len(lines) > 3
+    log.write_bytes(bytes(log.stat().st_size) if damage == "zero-filled" else "".join(lines[:-2]).encode())
+    with pytest.raises(DamagedRun, match=r"train_log\.csv"):
+        train_seeds(cfg, "cbf_filter", [5], [run], progress=False)

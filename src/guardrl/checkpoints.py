@@ -37,7 +37,13 @@ __all__ = [
     "POLICY_FORMAT",
     "RunConfigMismatch",
     "RunFolderBusy",
+    "DONE_FILES",
+    "DamagedRun",
     "check_run",
+    "load_snapshot",
+    "outputs_manifest",
+    "remake_hint",
+    "verify_outputs",
     "quarantine",
     "run_lock",
     "load_policy",
@@ -232,6 +238,64 @@ def load_policy(path: str | Path):
     policy.load_state_dict(data["state_dict"])
     policy.set_training_mode(False)
     return policy
+
+
+#: A finished run's ``done.json`` lists these files' sizes and SHA-256 (``outputs``) besides its snapshots.
+DONE_FILES = ("train_log.csv", "run.yaml")
+
+
+def outputs_manifest(run_dir: Path, steps: list[int]) -> dict[str, dict[str, Any]]:
+    """Size and SHA-256 of a finished run's snapshots and :data:`DONE_FILES` (paths relative to the run)."""
+    run_dir = Path(run_dir)
+    files = [snapshot_path(run_dir, s) for s in steps] + [run_dir / n for n in DONE_FILES if (run_dir / n).exists()]
+    return {f.relative_to(run_dir).as_posix(): {"size": f.stat().st_size, "sha256": _digest(f)} for f in files}
+
+
+class DamagedRun(ValueError):
+    """A finished run's file does not match what training wrote (its ``done.json`` manifest)."""
+
+
+def verify_outputs(run_dir: Path, only: list[str] | None = None) -> None:
+    """Check a finished run's files (all, or the relative paths ``only``) against ``done.json``.
+
+    Raises :class:`DamagedRun` naming the file and the way out: training is deterministic, so the
+    run re-made from nothing gives the same files. A run finished before manifests existed (no
+    ``outputs`` in its ``done.json``) is not checked.
+    """
+    run_dir = Path(run_dir)
+    try:
+        done = json.loads((run_dir / "done.json").read_text())
+    except FileNotFoundError:
+        raise DamagedRun(f"{run_dir} is not a finished run (no done.json); train it first") from None
+    except (ValueError, UnicodeDecodeError):
+        raise DamagedRun(f"{run_dir / 'done.json'} is unreadable; {remake_hint(run_dir)}") from None
+    manifest = done.get("outputs") if isinstance(done, dict) else None
+    if manifest is None:
+        return
+    for name in (only if only is not None else manifest):
+        path, want = run_dir / name, manifest.get(name)
+        problem = (f"{path} is not in the run's manifest (done.json)" if want is None else
+                   f"{path} is missing" if not path.is_file() else
+                   f"{path} has {path.stat().st_size} bytes, done.json says {want['size']}"
+                   if path.stat().st_size != want["size"] else
+                   f"{path} does not match its SHA-256 in done.json (damaged, or copied in from another run)"
+                   if _digest(path) != want["sha256"] else None)
+        if problem:
+            raise DamagedRun(f"{problem}; {remake_hint(run_dir)}")
+
+
+def remake_hint(run_dir: Path) -> str:
+    """The way out of a damaged finished run: training is deterministic, so a re-made run is the same."""
+    return (f"training is deterministic, so re-making the run gives the same files: move it aside with "
+            f"`{supersede_hint([run_dir])}` and rerun")
+
+
+def load_snapshot(run_dir: Path, step: int):
+    """The policy snapshot of a finished run after ``step`` steps (:func:`load_policy`), checked first
+    against the run's ``done.json`` manifest (:func:`verify_outputs`)."""
+    path = snapshot_path(run_dir, step)
+    verify_outputs(run_dir, [path.relative_to(Path(run_dir)).as_posix()])
+    return load_policy(path)
 
 
 def latest_checkpoint(run_dir: Path) -> Path | None:

@@ -159,12 +159,12 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    from guardrl.checkpoints import RunConfigMismatch, RunFolderBusy
+    from guardrl.checkpoints import DamagedRun, RunConfigMismatch, RunFolderBusy
     from guardrl.config import ConfigError
 
     try:
         args.func(args)
-    except (ConfigError, RunConfigMismatch, RunFolderBusy) as err:
+    except (ConfigError, DamagedRun, RunConfigMismatch, RunFolderBusy) as err:
         logger.error("%s", err)
         return 2
     return 0

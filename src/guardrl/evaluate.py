@@ -23,7 +23,7 @@ import pandas as pd
 import yaml
 
 from guardrl.cbf import barrier_gradient
-from guardrl.checkpoints import load_policy, snapshot_path, snapshot_steps_on_disk
+from guardrl.checkpoints import load_policy, load_snapshot, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
 from guardrl.env import make_env
 from guardrl.wrappers import CBFFilter
@@ -151,6 +151,11 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
         recorded = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as err:
         raise ConfigError(f"{path} is missing or unreadable ({type(err).__name__}); is {run_dir} a run folder?") from None
+    if not isinstance(recorded, dict) or not {"method", "seed", "env", "cbf", "train"} <= set(recorded):
+        raise ConfigError(f"{path} is empty or not a run's config (a mapping with method, seed, env, cbf, train); "
+                          f"is {run_dir} a run folder? A finished run's run.yaml is checked against its done.json")
+    if (Path(run_dir) / "done.json").exists():
+        verify_outputs(run_dir, ["run.yaml"])
     wanted = cfg.run_config(recorded["method"], recorded["seed"])
     for key in ("env", "cbf", "train"):
         if recorded.get(key) != wanted[key]:
@@ -170,7 +175,7 @@ def evaluate_run(run_dir: str | Path, cfg: Config, progress: bool = True) -> pd.
     cases = scenarios(cfg)
     rows = []
     for step in tqdm(cfg.snapshot_steps(), desc=f"evaluate {run_dir}", disable=not progress):
-        policy = load_policy(snapshot_path(run_dir, step))
+        policy = load_snapshot(run_dir, step)
 
         def act(batch: np.ndarray) -> np.ndarray:
             return policy.predict(batch, deterministic=True)[0]

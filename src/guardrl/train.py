@@ -22,8 +22,9 @@ import pandas as pd
 
 from guardrl.backends import backend
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
-from guardrl.checkpoints import (RunConfigMismatch, check_run, latest_checkpoint, open_run, quarantine, replace_dir,
-                                 run_lock, snapshot_path, supersede_hint)
+from guardrl.checkpoints import (DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
+                                 outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path, supersede_hint,
+                                 verify_outputs)
 from guardrl.config import Config, validate
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
@@ -81,7 +82,13 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
     total = cfg.train.total_steps
     todo = []
     for seed, run_dir in zip(seeds, dirs):
-        if all(snapshot_path(run_dir, s).exists() for s in snapshots):
+        if (run_dir / "done.json").exists():
+            verify_outputs(run_dir)  # a finished run's files are checked, not trusted
+            logger.info("%s: complete (%d snapshots, checked against done.json), nothing to do", run_dir,
+                        len(snapshots))
+        elif all(snapshot_path(run_dir, s).exists() for s in snapshots):  # stopped just before done.json
+            for s in snapshots:
+                load_policy(snapshot_path(run_dir, s))  # readable, or a clear error naming it
             logger.info("%s: complete (%d snapshots), nothing to do", run_dir, len(snapshots))
             _finish(run_dir, snapshots)
         else:
@@ -165,16 +172,36 @@ def _save_checkpoint(learner, k: int, run_dir: Path, step: int) -> None:
         shutil.rmtree(staging)
     staging.mkdir()
     learner.save_checkpoint(k, staging)
-    (staging / "step.json").write_text(json.dumps({"step": step}))
+    log_rows = len(_read_log(run_dir / "train_log.csv"))  # checked on resume: a truncated log is refused
+    (staging / "step.json").write_text(json.dumps({"step": step, "log_rows": log_rows}))
     replace_dir(staging, run_dir / "checkpoint")
+
+
+def _read_log(path: Path) -> pd.DataFrame:
+    """A run's ``train_log.csv`` (empty if none yet); refuses one whose header is not the log's."""
+    if not path.exists() or not path.stat().st_size:
+        return pd.DataFrame(columns=TRAIN_LOG_COLUMNS)
+    try:
+        table = pd.read_csv(path)
+    except (ValueError, UnicodeDecodeError) as err:  # pandas' ParserError and EmptyDataError are ValueErrors
+        raise DamagedRun(f"{path} is not a readable training log ({type(err).__name__}); {remake_hint(path.parent)}") from None
+    if tuple(table.columns) != TRAIN_LOG_COLUMNS:
+        raise DamagedRun(f"{path} is damaged: its header is not the training log's {list(TRAIN_LOG_COLUMNS)}; "
+                         f"{remake_hint(path.parent)}")
+    return table
 
 
 def _write_log(run_dir: Path, rows: list[dict], keep_until: int | None = None) -> None:
     """Append ``rows`` to ``train_log.csv`` (first dropping rows after ``keep_until``), atomically."""
     path = run_dir / "train_log.csv"
-    old = pd.read_csv(path) if path.exists() and path.stat().st_size else pd.DataFrame(columns=TRAIN_LOG_COLUMNS)
+    old = _read_log(path)
     if keep_until is not None:
         old = old[old["step"] <= keep_until]
+        folder = latest_checkpoint(run_dir) if keep_until else None
+        want = json.loads((folder / "step.json").read_text()).get("log_rows") if folder is not None else None
+        if want is not None and len(old) != want:
+            raise DamagedRun(f"{path} holds {len(old)} episode rows up to step {keep_until}, but the checkpoint "
+                             f"there recorded {want}: the log was truncated or edited; {remake_hint(run_dir)}")
     table = pd.concat([old, pd.DataFrame(rows, columns=list(TRAIN_LOG_COLUMNS))], ignore_index=True) if rows else old
     tmp = path.with_name(path.name + ".tmp")
     table.to_csv(tmp, index=False)
@@ -186,7 +213,8 @@ def _finish(run_dir: Path, snapshots: list[int]) -> None:
     for name in ("checkpoint", "checkpoint.old"):
         if (run_dir / name).exists():
             shutil.rmtree(run_dir / name)
-    done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1]}
+    done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1],
+            "outputs": outputs_manifest(run_dir, snapshots)}
     tmp = run_dir / "done.json.tmp"
     tmp.write_text(json.dumps(done, indent=2))
     tmp.replace(run_dir / "done.json")

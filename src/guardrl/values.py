@@ -15,10 +15,10 @@ import pandas as pd
 import torch
 from stable_baselines3.sac.policies import SACPolicy
 
-from guardrl.checkpoints import snapshot_path
+from guardrl.checkpoints import load_snapshot
 from guardrl.config import Config
 from guardrl.env import observe
-from guardrl.evaluate import load_policy, read_run
+from guardrl.evaluate import read_run
 
 __all__ = ["FACINGS", "grid_states", "value_grid", "run_values"]
 
@@ -69,7 +69,7 @@ def run_values(run_dir: str | Path, cfg: Config, steps: list[int] | None = None)
     recorded = read_run(run_dir, cfg)
     parts = []
     for step in steps or cfg.snapshot_steps():
-        policy = load_policy(snapshot_path(run_dir, step))
+        policy = load_snapshot(run_dir, step)
         for facing in FACINGS:
             table = value_grid(policy, cfg, facing)
             table.insert(0, "step", step)
