@@ -166,3 +166,30 @@ def test_filtered_action_passes_through_outside_the_zone():
     assert (v[1], w[1]) == (0.2, 0.1)
     v_qp, w_qp = safe_action(pose[0], obstacle[0], 0.1)
     assert (v[0], w[0]) == (float(v_qp), float(w_qp))
+
+
+@pytest.mark.parametrize("offset", [1e-9, 1e-8, 1e-7])
+@pytest.mark.parametrize("omega_rl", [0.3, -0.5])
+def test_ill_conditioned_infeasible_states_the_closed_form_is_the_exact_least_violation(offset, omega_rl):
+    """Issue 20, item 7: deep in the zone, the obstacle ``offset`` m off the heading line, the
+    omega coefficient a_w is ~0.1 x offset (1e-10 to 1e-8). Nothing in the box is safe; the
+    least violation is the vertex v = 0, omega = -omega_max, better than any other omega by only
+    |a_w| x (omega_max - omega), below both solvers' tolerances: the closed form takes the vertex
+    down to its no-effect floor (the whole omega range moving h_dot by 1e-9 m^2/s), below which
+    the objective keeps the policy's omega; the reference may do either. What holds, and what
+    the README states: the two agree on v and on the margin (the constraint's value) to 1e-8;
+    omega may differ by up to 2 omega_max (1e-9: closed form 0.3, reference -0.695)."""
+    pose, obstacle = np.array([[0.0, 0.0, 0.0]]), np.array([[0.3, offset]])
+    h, a_v, a_w = barrier_gradient(pose, obstacle)
+    _, best = box_max(pose, obstacle)
+    assert best[0] < 0 and 0 < -a_w[0] < 1e-7  # infeasible, and ill-conditioned
+    v_c, w_c = safe_action(pose, obstacle, np.array([omega_rl]), solver="closed_form")
+    v_r, w_r = safe_action(pose, obstacle, np.array([omega_rl]), solver="cvxpy")
+    # Below _NO_EFFECT (the whole omega range moves h_dot by < 1e-9 m^2/s) omega counts as having
+    # no effect and the objective keeps the policy's omega (SPEC: ties broken by the objective).
+    no_effect = abs(a_w[0]) * 2 * P.omega_max < 1e-9
+    assert (float(v_c[0]), float(w_c[0])) == (0.0, omega_rl if no_effect else -P.omega_max)
+    margin = lambda v, w: a_v * v + a_w * w + P.gamma * h  # noqa: E731
+    np.testing.assert_allclose(margin(v_c, w_c), best, rtol=0, atol=1e-9)  # the least violation, to _NO_EFFECT
+    np.testing.assert_allclose(margin(v_r, w_r), margin(v_c, w_c), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(v_r, v_c, atol=1e-5)
