@@ -170,7 +170,7 @@ def test_filtered_action_passes_through_outside_the_zone():
 
 @pytest.mark.parametrize("offset", [1e-9, 1e-8, 1e-7])
 @pytest.mark.parametrize("omega_rl", [0.3, -0.5])
-def test_ill_conditioned_infeasible_states_the_closed_form_is_the_exact_least_violation(offset, omega_rl):
+def test_ill_conditioned_infeasible_states_agree_on_v_and_the_margin(offset, omega_rl):
     """Issue 20, item 7: deep in the zone, the obstacle ``offset`` m off the heading line, the
     omega coefficient a_w is ~0.1 x offset (1e-10 to 1e-8). Nothing in the box is safe; the
     least violation is the vertex v = 0, omega = -omega_max, better than any other omega by only
