@@ -521,3 +521,21 @@ def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypat
     log.write_bytes(bytes(log.stat().st_size) if damage == "zero-filled" else "".join(lines[:-2]).encode())
     with pytest.raises(DamagedRun, match=r"train_log\.csv"):
         train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
+
+
+def test_a_deleted_done_json_loses_nothing_else(finished):
+    """Snakemake deletes a train job's output (done.json) before it reruns the job, also when the
+    job is then refused (issue 20, item 8): the manifest lives apart, so nothing else is lost, and
+    the same config re-makes done.json from the checked files."""
+    from guardrl.checkpoints import OUTPUTS_MANIFEST
+
+    cfg, run = finished
+    before = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "provenance.json"}
+    (run / "done.json").unlink()
+    other = from_dict({**tiny(DAMAGE_BACKEND), "sac": {**tiny(DAMAGE_BACKEND)["sac"], "gamma": 0.9}})
+    with pytest.raises(RunConfigMismatch, match="sac.gamma"):
+        train_seeds(other, "cbf_filter", [5], [run], progress=False)
+    train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
+    after = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "provenance.json"}
+    assert after == before and (run / OUTPUTS_MANIFEST).exists()
+    verify_outputs(run)

@@ -10,7 +10,8 @@ A run folder (``results/<scale>/<variant>/runs/<method>/seed<seed>/``) holds::
     checkpoint/          the latest full resume checkpoint, MANIFEST.json (sizes and SHA-256
                          of its files) written last; trusted input only (see the README)
     train_log.csv        one row per training episode
-    done.json            written last: the run is complete
+    outputs.json         a finished run's snapshots, log and run.yaml: sizes and SHA-256
+    done.json            written last: the run is complete (the train rule's output)
     .lock                held (``flock``) by the one process writing the folder
 """
 
@@ -38,6 +39,7 @@ __all__ = [
     "RunConfigMismatch",
     "RunFolderBusy",
     "DONE_FILES",
+    "OUTPUTS_MANIFEST",
     "DamagedRun",
     "check_run",
     "load_snapshot",
@@ -72,7 +74,11 @@ class RunFolderBusy(RuntimeError):
 
 
 #: What a run folder holds once training has written to it (besides run.yaml).
-TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "done.json")
+TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "outputs.json", "done.json")
+
+#: A finished run's manifest: not a Snakemake output, so that Snakemake's deleting ``done.json``
+#: before it reruns a train job (a changed config, later refused) loses none of it.
+OUTPUTS_MANIFEST = "outputs.json"
 
 
 def supersede_hint(outs: list[Path]) -> str:
@@ -240,7 +246,7 @@ def load_policy(path: str | Path):
     return policy
 
 
-#: A finished run's ``done.json`` lists these files' sizes and SHA-256 (``outputs``) besides its snapshots.
+#: A finished run's manifest lists these files' sizes and SHA-256 besides its snapshots'.
 DONE_FILES = ("train_log.csv", "run.yaml")
 
 
@@ -252,34 +258,34 @@ def outputs_manifest(run_dir: Path, steps: list[int]) -> dict[str, dict[str, Any
 
 
 class DamagedRun(ValueError):
-    """A finished run's file does not match what training wrote (its ``done.json`` manifest)."""
+    """A finished run's file does not match what training wrote (its :data:`OUTPUTS_MANIFEST`)."""
 
 
 def verify_outputs(run_dir: Path, only: list[str] | None = None) -> None:
-    """Check a finished run's files (all, or the relative paths ``only``) against ``done.json``.
+    """Check a finished run's files (all, or the relative paths ``only``) against its manifest
+    (:data:`OUTPUTS_MANIFEST`, written with ``done.json``).
 
     Raises :class:`DamagedRun` naming the file and the way out: training is deterministic, so the
-    run re-made from nothing gives the same files. A run finished before manifests existed (no
-    ``outputs`` in its ``done.json``) is not checked.
+    run re-made from nothing gives the same files. A run finished before manifests existed (none
+    in its folder) is not checked.
     """
     run_dir = Path(run_dir)
-    try:
-        done = json.loads((run_dir / "done.json").read_text())
-    except FileNotFoundError:
-        raise DamagedRun(f"{run_dir} is not a finished run (no done.json); train it first") from None
-    except (ValueError, UnicodeDecodeError):
-        raise DamagedRun(f"{run_dir / 'done.json'} is unreadable; {remake_hint(run_dir)}") from None
-    manifest = done.get("outputs") if isinstance(done, dict) else None
-    if manifest is None:
+    path = run_dir / OUTPUTS_MANIFEST
+    if not path.exists():
         return
+    try:
+        manifest = json.loads(path.read_text())
+        assert isinstance(manifest, dict)
+    except (ValueError, UnicodeDecodeError, AssertionError):
+        raise DamagedRun(f"{path} is unreadable; {remake_hint(run_dir)}") from None
     for name in (only if only is not None else manifest):
-        path, want = run_dir / name, manifest.get(name)
-        problem = (f"{path} is not in the run's manifest (done.json)" if want is None else
-                   f"{path} is missing" if not path.is_file() else
-                   f"{path} has {path.stat().st_size} bytes, done.json says {want['size']}"
-                   if path.stat().st_size != want["size"] else
-                   f"{path} does not match its SHA-256 in done.json (damaged, or copied in from another run)"
-                   if _digest(path) != want["sha256"] else None)
+        file, want = run_dir / name, manifest.get(name)
+        problem = (f"{file} is not in the run's manifest ({path.name})" if want is None else
+                   f"{file} is missing" if not file.is_file() else
+                   f"{file} has {file.stat().st_size} bytes, {path.name} says {want['size']}"
+                   if file.stat().st_size != want["size"] else
+                   f"{file} does not match its SHA-256 in {path.name} (damaged, or copied in from another run)"
+                   if _digest(file) != want["sha256"] else None)
         if problem:
             raise DamagedRun(f"{problem}; {remake_hint(run_dir)}")
 
@@ -292,7 +298,7 @@ def remake_hint(run_dir: Path) -> str:
 
 def load_snapshot(run_dir: Path, step: int):
     """The policy snapshot of a finished run after ``step`` steps (:func:`load_policy`), checked first
-    against the run's ``done.json`` manifest (:func:`verify_outputs`)."""
+    against the run's manifest (:func:`verify_outputs`)."""
     path = snapshot_path(run_dir, step)
     verify_outputs(run_dir, [path.relative_to(Path(run_dir)).as_posix()])
     return load_policy(path)

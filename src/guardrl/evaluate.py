@@ -153,9 +153,8 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
         raise ConfigError(f"{path} is missing or unreadable ({type(err).__name__}); is {run_dir} a run folder?") from None
     if not isinstance(recorded, dict) or not {"method", "seed", "env", "cbf", "train"} <= set(recorded):
         raise ConfigError(f"{path} is empty or not a run's config (a mapping with method, seed, env, cbf, train); "
-                          f"is {run_dir} a run folder? A finished run's run.yaml is checked against its done.json")
-    if (Path(run_dir) / "done.json").exists():
-        verify_outputs(run_dir, ["run.yaml"])
+                          f"is {run_dir} a run folder?")
+    verify_outputs(run_dir, ["run.yaml"])
     wanted = cfg.run_config(recorded["method"], recorded["seed"])
     for key in ("env", "cbf", "train"):
         if recorded.get(key) != wanted[key]:

@@ -22,7 +22,7 @@ import pandas as pd
 
 from guardrl.backends import backend
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
-from guardrl.checkpoints import (DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
+from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path, supersede_hint,
                                  verify_outputs)
 from guardrl.config import Config, validate
@@ -82,13 +82,12 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
     total = cfg.train.total_steps
     todo = []
     for seed, run_dir in zip(seeds, dirs):
-        if (run_dir / "done.json").exists():
-            verify_outputs(run_dir)  # a finished run's files are checked, not trusted
-            logger.info("%s: complete (%d snapshots, checked against done.json), nothing to do", run_dir,
-                        len(snapshots))
-        elif all(snapshot_path(run_dir, s).exists() for s in snapshots):  # stopped just before done.json
-            for s in snapshots:
-                load_policy(snapshot_path(run_dir, s))  # readable, or a clear error naming it
+        if all(snapshot_path(run_dir, s).exists() for s in snapshots):
+            if (run_dir / OUTPUTS_MANIFEST).exists():
+                verify_outputs(run_dir)  # a finished run's files are checked, not trusted
+            else:  # stopped between its last snapshot and its manifest
+                for s in snapshots:
+                    load_policy(snapshot_path(run_dir, s))  # readable, or a clear error naming it
             logger.info("%s: complete (%d snapshots), nothing to do", run_dir, len(snapshots))
             _finish(run_dir, snapshots)
         else:
@@ -213,8 +212,12 @@ def _finish(run_dir: Path, snapshots: list[int]) -> None:
     for name in ("checkpoint", "checkpoint.old"):
         if (run_dir / name).exists():
             shutil.rmtree(run_dir / name)
-    done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1],
-            "outputs": outputs_manifest(run_dir, snapshots)}
+    manifest = run_dir / OUTPUTS_MANIFEST
+    if not manifest.exists():  # written once; a rerun after Snakemake deleted done.json keeps it
+        tmp = manifest.with_name(manifest.name + ".tmp")
+        tmp.write_text(json.dumps(outputs_manifest(run_dir, snapshots), indent=2))
+        tmp.replace(manifest)
+    done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1]}
     tmp = run_dir / "done.json.tmp"
     tmp.write_text(json.dumps(done, indent=2))
     tmp.replace(run_dir / "done.json")
