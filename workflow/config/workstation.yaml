@@ -1,17 +1,20 @@
-# For the paper's later phases without a cluster: the laptop scale's shape, about 8 hours on
-# 2 cores from nothing. Deviations from the paper: the vectorized backend, [64, 64] networks,
-# total_steps 5e6 -> 1e6 (20%), eval_every 1e5 -> 5e4 (20 evaluations, not 50).
+# For the paper's later phases without a cluster: the laptop scale's shape, sized to run from
+# nothing in about 2 h 15 min on 2 cores here (issue 17): at the jax backend's pipeline rate
+# (about 920 seed-steps/s per training job, two at a time; README "Scales") 40 runs of 280,000
+# steps train in about 1 h 40 min, and their 20 evaluations each take about 35 min more.
+# Deviations from the paper: the jax backend, [64, 64] networks, total_steps 5e6 -> 2.8e5 (5.6%),
+# eval_every 1e5 -> 1.4e4 (20 evaluations, not 50).
 scale: workstation
 methods: [sac, cbf_filter, cbf_reward, cbf_decay]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 sac:
   net_arch: [64, 64]
 train:
-  backend: vectorized
+  backend: jax
   seeds_per_job: 10
-  total_steps: 1000000
-  eval_every: 50000
-  checkpoint_every: 100000
+  total_steps: 280000
+  eval_every: 14000
+  checkpoint_every: 28000
 evaluation:
   episodes: 15
 values:
