@@ -2,7 +2,8 @@
 # four lengths T, each run's beta schedule ending at its own T (a step of a longer run is not a
 # shorter run: at 60k steps of a 120k run Decay's beta is still 0.5). The laptop scale's settings
 # ([64, 64] networks, the vectorized backend, 10 seeds, 15 evaluation episodes, 10 evaluations
-# per run, heatmaps at 20% and 100%); base is the laptop scale's T = 120,000 (README "Budget sweep").
+# per run, heatmaps at 20% and 100%); base is the laptop scale's T = 120,000 (README "Budget sweep"),
+# on the vectorized backend: the laptop scale's when the sweep was run and published.
 scale: budget
 methods: [cbf_decay, cbf_filter]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
