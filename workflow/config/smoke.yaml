@@ -1,6 +1,7 @@
 # CI's scale: every rule, all four methods, 2 seeds, a thousand steps; minutes on 2 cores.
 # Numbers are meaningless at this length: it checks that the DAG runs end to end, on the
-# default scale's backend (vectorized: one job per method trains both seeds). Episodes are
+# vectorized backend (one job per method trains both seeds; the default scale's jax backend
+# would spend these minutes compiling, and its runs are tested in tests/). Episodes are
 # cut at 200 steps (not 1000) so that a run meets several scenarios and, with them, the CBF
 # zone; with one 1000-step episode of random actions the four methods never differ.
 scale: smoke
