@@ -153,3 +153,23 @@ def sb3_stepper(model, monkeypatch):
         return {key: logged[f"train/{key}"] for key in ("critic_loss", "actor_loss", "ent_coef", "ent_coef_loss")}
 
     return step
+
+
+def train_interrupted(cfg, method: str, seeds: list[int], dirs: list, monkeypatch, after: int = 600) -> None:
+    """Train as ``train_seeds`` does, stopped (KeyboardInterrupt) once a learner is asked past
+    step ``after``: what the snapshots and checkpoints up to there look like after a Ctrl-C."""
+    from guardrl.backends import backend as learner_class
+    from guardrl.train import train_seeds
+
+    learner = learner_class(cfg.train.backend)
+    real_learn = learner.learn
+
+    def learn(self, until, bar=None):
+        if until > after:
+            raise KeyboardInterrupt
+        return real_learn(self, until, bar)
+
+    monkeypatch.setattr(learner, "learn", learn)
+    with pytest.raises(KeyboardInterrupt):
+        train_seeds(cfg, method, seeds, dirs, progress=False)
+    monkeypatch.setattr(learner, "learn", real_learn)

@@ -17,7 +17,7 @@ import pytest
 import torch
 import yaml
 
-from conftest import kill_at_first_checkpoint, random_states, tiny
+from conftest import kill_at_first_checkpoint, random_states, tiny, train_interrupted
 from guardrl.cbf import CBFParams, barrier_gradient, safe_action
 from guardrl.checkpoints import (
     RunConfigMismatch,
@@ -498,23 +498,11 @@ def test_a_damaged_training_log_or_run_yaml_is_named(finished):
 def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypatch):
     """Mid-run (a checkpoint, no done.json): a zero-filled log once gave a raw KeyError, a truncated one
     silently lost rows; the checkpoint now records how many rows the log held."""
-    from guardrl.backends import backend as learner_class
     from guardrl.checkpoints import DamagedRun
 
     cfg = from_dict(tiny(DAMAGE_BACKEND))
     run = tmp_path / "run"
-    learner = learner_class(DAMAGE_BACKEND)
-    real_learn = learner.learn
-
-    def learn(self, until, bar=None):
-        if until > 600:
-            raise KeyboardInterrupt
-        return real_learn(self, until, bar)
-
-    monkeypatch.setattr(learner, "learn", learn)
-    with pytest.raises(KeyboardInterrupt):
-        train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
-    monkeypatch.setattr(learner, "learn", real_learn)
+    train_interrupted(cfg, "cbf_filter", [5], [run], monkeypatch, after=600)
     log = run / "train_log.csv"
     lines = log.read_text().splitlines(keepends=True)
     assert len(lines) > 3

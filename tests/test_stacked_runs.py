@@ -14,8 +14,7 @@ import pytest
 import torch
 import yaml
 
-from conftest import kill_at_first_checkpoint, tiny
-from guardrl.backends import backend as learner_class
+from conftest import kill_at_first_checkpoint, tiny, train_interrupted
 from guardrl.backends.common import TRAIN_LOG_COLUMNS
 from guardrl.checkpoints import latest_checkpoint, snapshot_path
 from guardrl.config import from_dict
@@ -100,18 +99,8 @@ def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, cfg, name
     """Stopped after step 600; then seed 1's checkpoint is lost, so seeds 0 and 2 resume at 600
     and seed 1 restarts from 0 alone until it catches up: all end as the uninterrupted run."""
     dirs = [tmp_path / f"seed{s}" for s in (0, 1, 2)]
-    learner = learner_class(name)
-    real_learn = learner.learn
-
-    def learn(self, until, bar=None):
-        if until > 600:
-            raise KeyboardInterrupt
-        return real_learn(self, until, bar)
-
-    monkeypatch.setattr(learner, "learn", learn)
-    with pytest.raises(KeyboardInterrupt):
-        train_seeds(cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
-    monkeypatch.setattr(learner, "learn", real_learn)
+    assert cfg.train.backend == name
+    train_interrupted(cfg, "cbf_decay", [0, 1, 2], dirs, monkeypatch, after=600)
     assert all(latest_checkpoint(d) is not None for d in dirs) and not snapshot_path(dirs[0], 800).exists()
     shutil.rmtree(latest_checkpoint(dirs[1]))
     train_seeds(cfg, "cbf_decay", [0, 1, 2], dirs, progress=False)
