@@ -527,3 +527,31 @@ def test_a_deleted_done_json_loses_nothing_else(finished):
     after = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "provenance.json"}
     assert after == before and (run / OUTPUTS_MANIFEST).exists()
     verify_outputs(run)
+
+
+def test_a_checkpoint_from_outside_the_run_folder_is_never_loaded(tmp_path, monkeypatch, caplog):
+    """Issue 20: SB3's model.zip unpickles, so a checkpoint is loaded only if its manifest is signed
+    with the run folder's own key: one copied from another run, or a crafted one whose manifest
+    an outsider recomputed, is moved aside unread."""
+    import hashlib
+    import shutil
+
+    from guardrl.checkpoints import KEY_FILE
+
+    cfg = from_dict(tiny("sb3"))
+    a, b = tmp_path / "a", tmp_path / "b"
+    train_interrupted(cfg, "cbf_filter", [5], [a], monkeypatch, after=600)
+    train_interrupted(cfg, "cbf_filter", [5], [b], monkeypatch, after=600)
+    assert (a / KEY_FILE).read_bytes() != (b / KEY_FILE).read_bytes()
+    assert latest_checkpoint(a) is not None
+    shutil.rmtree(a / "checkpoint")
+    shutil.copytree(b / "checkpoint", a / "checkpoint")  # the same run's config and step, another folder
+    with caplog.at_level(logging.WARNING):
+        assert latest_checkpoint(a) is None
+    assert "not signed with this run folder's key" in caplog.text and (a / "damaged").exists()
+    crafted = b / "checkpoint"  # an outsider's model.zip, with a manifest recomputed to match it
+    (crafted / "model.zip").write_bytes(b"PK-not-really-a-model")
+    files = {p.name: {"size": p.stat().st_size, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+             for p in crafted.iterdir() if p.is_file() and p.name != "MANIFEST.json"}
+    (crafted / "MANIFEST.json").write_text(json.dumps({"files": files, "hmac": "0" * 64}))
+    assert latest_checkpoint(b) is None and (b / "damaged").exists()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import hmac
 import json
 import logging
 import os
@@ -349,15 +350,43 @@ def _digest(path: Path) -> str:
     return sha.hexdigest()
 
 
+#: Per run folder, a random key this machine's training made; a checkpoint's manifest carries the
+#: HMAC of its file list under it, so a checkpoint swapped in from outside (another run's, or a
+#: crafted SB3 ``model.zip`` with a consistent manifest) is refused before anything unpickles it.
+KEY_FILE = ".checkpoint_key"
+
+
+def _run_key(run_dir: Path, create: bool = False) -> bytes | None:
+    path = Path(run_dir) / KEY_FILE
+    if not path.exists():
+        if not create:
+            return None
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "wb") as f:
+            f.write(os.urandom(32))
+    return path.read_bytes()
+
+
+def _signature(key: bytes, files: dict[str, Any]) -> str:
+    return hmac.new(key, json.dumps(files, sort_keys=True).encode(), hashlib.sha256).hexdigest()
+
+
 def _check_manifest(folder: Path) -> str | None:
-    """None if ``folder`` matches its manifest; "incomplete" if it has none; else what is wrong."""
+    """None if ``folder`` matches its manifest and the manifest is the run's own (signed with
+    the run folder's :data:`KEY_FILE`); "incomplete" if it has none; else what is wrong."""
     try:
         manifest = json.loads((folder / _MANIFEST).read_text())
     except FileNotFoundError:
         return "incomplete"
     except (ValueError, UnicodeDecodeError):
         return f"unreadable {folder / _MANIFEST}"
-    for name, want in manifest.items():
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("files"), dict):
+        return f"{folder / _MANIFEST} is not a signed manifest (an older format, or not this run's)"
+    key = _run_key(folder.parent)
+    if key is None or not hmac.compare_digest(_signature(key, manifest["files"]), str(manifest.get("hmac", ""))):
+        return (f"{folder / _MANIFEST} is not signed with this run folder's key: the checkpoint was not "
+                "written here (copied in from outside), so it is not loaded")
+    for name, want in manifest["files"].items():
         path = folder / name
         if not path.is_file():
             return f"{path} is missing"
@@ -371,10 +400,12 @@ def _check_manifest(folder: Path) -> str | None:
 def replace_dir(staging: Path, final: Path) -> None:
     """Swap a fully written ``staging`` folder in for ``final``; a kill at any point leaves one
     complete folder (``final`` or ``final.old``) behind. The manifest of its files' sizes and
-    SHA-256 is written last (atomically): a folder without one is incomplete."""
+    SHA-256, signed with the run folder's key, is written last (atomically): a folder without one
+    is incomplete."""
     files = sorted(p for p in staging.rglob("*") if p.is_file())
-    manifest = {str(p.relative_to(staging)): {"size": p.stat().st_size, "sha256": _digest(p)} for p in files}
-    _atomic_write_text(staging / _MANIFEST, json.dumps(manifest, indent=1))
+    listing = {str(p.relative_to(staging)): {"size": p.stat().st_size, "sha256": _digest(p)} for p in files}
+    key = _run_key(final.parent, create=True)
+    _atomic_write_text(staging / _MANIFEST, json.dumps({"files": listing, "hmac": _signature(key, listing)}, indent=1))
     old = final.with_name(final.name + ".old")
     if old.exists():
         shutil.rmtree(old)
