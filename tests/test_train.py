@@ -153,6 +153,8 @@ def test_evaluation_table_schema(reference_run, cfg):
 def test_evaluation_needs_a_finished_run(cfg, tmp_path):
     longer = from_dict({**TINY, "train": {"total_steps": 2000, "eval_every": 200, "checkpoint_every": 200}})
     run = train(cfg, "sac", 0, tmp_path / "short", progress=False)
+    for name in ("outputs.json", "done.json"):  # as a run of the longer config still training
+        (run / name).unlink()
     (run / "run.yaml").write_text(yaml.safe_dump(longer.run_config("sac", 0)))
     with pytest.raises(FileNotFoundError, match="2000"):
         evaluate_run(run, longer, progress=False)
