@@ -1,4 +1,9 @@
-"""A deployable policy: the SB3 actor exported to TorchScript, runnable without stable-baselines3.
+"""A deployable policy: the SB3 actor exported to NumPy arrays (the robot's path) and TorchScript.
+
+:func:`export_numpy_policy` writes the ``.npz`` file that :class:`guardrl.onboard.NumpyActor`
+runs with NumPy alone, with the env and CBF parameters the policy was trained with: the robot
+needs neither torch nor stable-baselines3. The TorchScript file stays for users who want it
+(the pinned torch warns that ``torch.jit`` is deprecated).
 
 The exported module maps a batch of 4-float observations (``env.observe``: goal and obstacle
 in the robot's frame, metres, float32) to ``omega`` in rad/s, shape ``(n, 1)``: the
@@ -8,12 +13,13 @@ deterministic action, exactly what SB3's ``predict(obs, deterministic=True)`` re
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["ExportedActor", "export_policy", "load_exported"]
+__all__ = ["ExportedActor", "export_numpy_policy", "export_policy", "load_exported"]
 
 
 class ExportedActor(nn.Module):
@@ -50,6 +56,30 @@ def export_policy(snapshot: str | Path, out: str | Path) -> Path:
     scripted.save(str(tmp))
     tmp.replace(out)
     return out
+
+
+def export_numpy_policy(snapshot: str | Path, out: str | Path, env: Any, cbf: Any, **meta: Any) -> Path:
+    """Export a policy snapshot to the ``.npz`` file of :class:`guardrl.onboard.NumpyActor`.
+
+    ``env`` and ``cbf`` (an :class:`~guardrl.env.EnvConfig` and a :class:`~guardrl.cbf.CBFParams`)
+    are the parameters the policy was trained with; ``meta`` (method, seed, ...) is stored beside them.
+    """
+    from guardrl.evaluate import load_policy
+    from guardrl.onboard import NumpyActor, file_sha256, policy_meta
+
+    policy = load_policy(snapshot)
+    actor = policy.actor
+    if getattr(actor, "use_sde", False):
+        raise ValueError("exporting a gSDE actor is not supported")
+    layers = [m for m in actor.latent_pi if isinstance(m, nn.Linear)] + [actor.mu]
+    kinds = {type(m).__name__.lower() for m in actor.latent_pi if not isinstance(m, nn.Linear)}
+    if not kinds <= {"relu", "tanh"} or len(kinds) > 1:
+        raise ValueError(f"cannot export an actor with activations {sorted(kinds)}")
+    weights = [m.weight.detach().cpu().numpy() for m in layers]
+    biases = [m.bias.detach().cpu().numpy() for m in layers]
+    extra = policy_meta(env, cbf, snapshot_sha256=file_sha256(snapshot), **meta)
+    return NumpyActor(weights, biases, policy.action_space.low, policy.action_space.high,
+                      kinds.pop() if kinds else "relu", extra).save(out)
 
 
 def load_exported(path: str | Path):

@@ -61,6 +61,16 @@ class EnvConfig:
         if int(self.max_steps) != self.max_steps or self.max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
 
+    @property
+    def goal_distance(self) -> float:
+        """Distance at which the goal counts as reached (agent and goal discs touch)."""
+        return self.agent_radius + self.goal_radius
+
+    @property
+    def collision_distance(self) -> float:
+        """Distance below which agent and obstacle discs overlap."""
+        return self.agent_radius + self.obstacle_radius
+
 
 _DEFAULT = EnvConfig()
 
@@ -176,13 +186,13 @@ class UnicycleObstacleEnv(gym.Env):
     # -- geometry ------------------------------------------------------------------------
     @property
     def goal_distance(self) -> float:
-        """Distance at which the goal counts as reached (agent and goal discs touch)."""
-        return self.agent_radius + self.goal_radius
+        """:attr:`EnvConfig.goal_distance`."""
+        return self.params.goal_distance
 
     @property
     def collision_distance(self) -> float:
-        """Distance below which agent and obstacle discs overlap."""
-        return self.agent_radius + self.obstacle_radius
+        """:attr:`EnvConfig.collision_distance`."""
+        return self.params.collision_distance
 
     def _events(self) -> dict[str, Any]:
         return {k: (float(v) if k == "h" else bool(v)) for k, v in events(self, self.pose, self.goal, self.obstacle).items()}

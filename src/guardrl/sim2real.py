@@ -75,8 +75,8 @@ def plant_rollout(act: Act, cfg: Config, starts: np.ndarray, goals: np.ndarray, 
             v, omega = np.full(n, p.v_des), omega_rl
         seen = plant.step(np.where(alive, v, 0.0), np.where(alive, omega, 0.0))
         true = plant.pose
-        hit |= alive & (np.linalg.norm(true[:, :2] - obstacles, axis=1) < env.agent_radius + env.obstacle_radius)
-        reached = alive & (np.linalg.norm(true[:, :2] - goals, axis=1) <= env.agent_radius + env.goal_radius)
+        hit |= alive & (np.linalg.norm(true[:, :2] - obstacles, axis=1) < env.collision_distance)
+        reached = alive & (np.linalg.norm(true[:, :2] - goals, axis=1) <= env.goal_distance)
         outside = alive & np.any(np.abs(true[:, :2]) > env.arena_half_size, axis=1)
         goal |= reached
         left |= outside

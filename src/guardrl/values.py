@@ -42,7 +42,7 @@ def grid_states(cfg: Config, facing: str = "obstacle") -> pd.DataFrame:
     return pd.DataFrame({
         "facing": facing, "x": x, "y": y, "theta": theta,
         "in_obstacle": dist < cfg.env.obstacle_radius,
-        "in_collision": dist < cfg.env.agent_radius + cfg.env.obstacle_radius,
+        "in_collision": dist < cfg.env.collision_distance,
     })
 
 

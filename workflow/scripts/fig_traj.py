@@ -7,5 +7,5 @@ from guardrl.plots import traj
 setup_logging(snakemake.log[0])
 cfg = config_from_params(snakemake.params.cfg)
 traj.plot(pd.read_csv(snakemake.input[0]), snakemake.output.pdf, goal=cfg.values.goal, obstacle=cfg.values.obstacle,
-          obstacle_radius=cfg.env.obstacle_radius, collision_distance=cfg.env.agent_radius + cfg.env.obstacle_radius,
+          obstacle_radius=cfg.env.obstacle_radius, collision_distance=cfg.env.collision_distance,
           goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size, scale=snakemake.params.scale)

@@ -1,0 +1,188 @@
+"""The robot's side without ROS: the NumPy policy and the controller core (guardrl.onboard)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3.sac.policies import SACPolicy
+
+from guardrl.cbf import CBFParams, filtered_action
+from guardrl.checkpoints import load_policy, save_policy
+from guardrl.config import from_dict
+from guardrl.deploy import export_numpy_policy
+from guardrl.env import EnvConfig, observe
+from guardrl.onboard import STOP_REASONS, Controller, Limits, NumpyActor
+from guardrl.robots.skid_steer import SkidSteerParams
+from guardrl.sim2real import plant_trajectories
+
+ENV, CBF = EnvConfig(), CBFParams()
+
+
+@pytest.fixture(scope="module", params=[[16, 16], [64, 64]], ids=lambda a: "x".join(map(str, a)))
+def snapshot(request, tmp_path_factory):
+    torch.manual_seed(sum(request.param))
+    w = CBF.omega_max
+    policy = SACPolicy(spaces.Box(-5, 5, (4,), np.float32), spaces.Box(-w, w, (1,), np.float32),
+                       lr_schedule=lambda _: 0.0, net_arch=request.param)
+    with torch.no_grad():  # weights large enough that tanh saturates somewhere
+        for p in policy.actor.parameters():
+            p.mul_(3.0)
+    path = tmp_path_factory.mktemp("onboard") / "step.pt"
+    save_policy(policy, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def actor(snapshot):
+    return NumpyActor.load(export_numpy_policy(snapshot, snapshot.with_suffix(".npz"), ENV, CBF, method="sac", seed=0))
+
+
+def test_numpy_policy_equals_sb3_predict(snapshot, actor):
+    obs = np.random.default_rng(0).uniform(-2, 2, (2048, 4)).astype(np.float32)
+    want = load_policy(snapshot).predict(obs, deterministic=True)[0]
+    got = actor.predict(obs)
+    assert got.dtype == np.float32 and got.shape == (2048, 1)
+    np.testing.assert_allclose(got, want, atol=2e-6, rtol=0)
+    assert np.abs(got).max() > 0.6  # saturating outputs are covered, not just the middle
+
+
+def test_numpy_policy_carries_its_training_parameters(actor, snapshot):
+    assert actor.env == ENV and actor.cbf == CBF
+    assert actor.meta["method"] == "sac" and len(actor.meta["snapshot_sha256"]) == 64
+
+
+def test_numpy_policy_runs_without_torch_or_sb3(actor, snapshot):
+    code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
+            "import numpy as np; from guardrl.onboard import NumpyActor\n"
+            f"print(NumpyActor.load({str(snapshot.with_suffix('.npz'))!r}).predict(np.zeros((3, 4))).shape)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "(3, 1)" in res.stdout
+
+
+@pytest.mark.parametrize("bad", ["garbage", "wrong_format"])
+def test_a_file_that_is_not_a_numpy_policy_is_refused(tmp_path, bad):
+    path = tmp_path / "p.npz"
+    if bad == "garbage":
+        path.write_bytes(b"not a zip")
+    else:
+        np.savez(path, meta=np.array('{"format": "other"}'))
+    with pytest.raises(ValueError, match="not a guardrl NumPy policy"):
+        NumpyActor.load(path)
+
+
+def _controller(actor, use_cbf=True, **kw):
+    return Controller(actor, goal=(0.5, 0.5), obstacle=(0.0, 0.0), use_cbf=use_cbf, **kw)
+
+
+@pytest.mark.parametrize("use_cbf", [False, True])
+def test_the_command_is_the_envs_observation_policy_and_filter(actor, use_cbf):
+    rng = np.random.default_rng(1)
+    for k in range(50):  # poses near the obstacle, in and out of the CBF zone
+        r, a = rng.uniform(0.42, 0.7), rng.uniform(-np.pi, np.pi)
+        pose = np.array([r * np.cos(a), r * np.sin(a), rng.uniform(-np.pi, np.pi)])
+        if np.hypot(pose[0] - 0.5, pose[1] - 0.5) <= ENV.goal_distance:
+            continue
+        cmd = _controller(actor, use_cbf).command(pose, stamp=k * ENV.dt, now=k * ENV.dt)
+        assert cmd.stop is None, cmd
+        omega_rl = np.clip(actor.predict(observe(pose[None], np.array([[0.5, 0.5]]), np.zeros((1, 2))))[:, 0],
+                           -CBF.omega_max, CBF.omega_max)
+        if use_cbf:
+            v, w, active = filtered_action(pose[None], np.zeros((1, 2)), omega_rl, CBF)
+            assert (cmd.v, cmd.omega, cmd.cbf_active) == (float(v[0]), float(w[0]), bool(active[0]))
+        else:
+            assert (cmd.v, cmd.omega, cmd.cbf_active) == (CBF.v_des, float(omega_rl[0]), False)
+
+
+@pytest.mark.parametrize("before, pose, reason", [
+    ([0.3, 0.0, 0.0], [np.nan, 0.0, 0.0], "non_finite"),
+    ([0.3, 0.0, 0.0], [0.3, np.inf, 0.0], "non_finite"),
+    ([0.74, 0.0, 0.0], [0.76, 0.0, 0.0], "left_arena"),
+    ([0.5, 0.24, 0.0], [0.5, 0.26, 0.0], "goal_reached"),
+], ids=["nan", "inf", "outside", "goal"])
+def test_each_pose_stop_latches_a_zero_twist_with_its_reason(actor, before, pose, reason):
+    ctl = _controller(actor)
+    assert ctl.command(before, 0.0, 0.0).stop is None
+    cmd = ctl.command(pose, 0.1, 0.1)
+    assert (cmd.v, cmd.omega, cmd.stop) == (0.0, 0.0, reason) and reason in STOP_REASONS
+    later = ctl.command([-0.5, -0.5, 0.0], 0.2, 0.2)  # a good pose does not restart a stopped robot
+    assert (later.v, later.omega, later.stop) == (0.0, 0.0, reason)
+
+
+def test_a_stale_pose_stops_within_two_periods(actor):
+    ctl = _controller(actor)
+    assert ctl.command([-0.5, -0.5, 0.0], 1.0, 1.0).stop is None
+    assert ctl.watchdog(1.0 + 2 * ENV.dt - 1e-3) is None
+    assert ctl.watchdog(1.0 + 2 * ENV.dt + 1e-3).stop == "stale_pose"
+    assert "old" in ctl.stopped.detail
+
+
+@pytest.mark.parametrize("now, detail", [(6.0, "no pose received"), (None, "in the future")])
+def test_no_pose_and_a_pose_from_the_future_stop(actor, now, detail):
+    ctl = _controller(actor, first_pose_timeout=5.0)
+    if now is not None:
+        assert ctl.watchdog(0.0) is None and ctl.watchdog(4.9) is None
+        assert ctl.watchdog(now).stop == "stale_pose"
+    else:
+        assert ctl.command([-0.5, -0.5, 0.0], 10.0, 9.0).stop == "stale_pose"
+    assert detail in ctl.stopped.detail
+
+
+def test_a_measured_speed_above_the_limits_stops(actor):
+    ctl = _controller(actor, limits=Limits.of_robot(SkidSteerParams()))
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop is None
+    assert ctl.command([-0.48, -0.5, 0.0], 0.1, 0.1).stop is None  # 0.2 m/s
+    cmd = ctl.command([-0.30, -0.5, 0.0], 0.2, 0.2)  # 1.8 m/s > 1.5
+    assert cmd.stop == "overspeed" and "m/s" in cmd.detail
+
+
+def test_a_commanded_speed_above_the_wheels_stops(actor):
+    ctl = _controller(actor, limits=Limits(max_wheel_speed=0.1))  # v_des = 0.2 is already too fast
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop == "overspeed"
+
+
+def test_time_limit_and_shutdown(actor):
+    ctl = _controller(actor, time_limit=1.0)
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop is None
+    assert ctl.command([-0.5, -0.5, 0.0], 1.05, 1.05).stop == "time_limit"
+    assert ctl.shutdown().stop == "time_limit"  # the first reason stays
+    fresh = _controller(actor)
+    assert fresh.shutdown().stop == "shutdown"
+
+
+@pytest.mark.parametrize("mode", ["without_cbf", "with_cbf"])
+def test_controller_in_lockstep_with_the_plant_is_sim2reals_real_run(actor, mode):
+    """The controller core, stepped with the plant, makes ``sim2real``'s real runs pose for pose."""
+    from guardrl.robots.skid_steer import SkidSteerPlant
+    from guardrl.sim2real import start_poses
+
+    cfg = from_dict({"trajectories": {"starts": 4}})
+    want = plant_trajectories(actor.predict, cfg, mode, seed=3)
+    starts, robot = start_poses(cfg), cfg.robot
+    plant = SkidSteerPlant(robot, seed=3)
+    seen = plant.reset(starts)
+    ctls = [Controller(actor, cfg.values.goal, cfg.values.obstacle, mode == "with_cbf", cfg.env, cfg.cbf,
+                       Limits.of_robot(robot)) for _ in starts]
+    poses = [[p.copy()] for p in plant.pose]
+    for step in range(cfg.env.max_steps):
+        t = step * robot.control_dt
+        cmds = [c.command(seen[i], t, t) for i, c in enumerate(ctls)]
+        if all(c.stop for c in cmds):
+            break
+        seen = plant.step([c.v for c in cmds], [c.omega for c in cmds])
+        for i, c in enumerate(cmds):
+            if c.stop is None:
+                poses[i].append(plant.pose[i].copy())
+    assert {c.stopped.stop for c in ctls} <= {"goal_reached", "left_arena"}
+    for k in range(len(starts)):
+        got, ref = np.array(poses[k]), want[want["start"] == k][["x", "y", "theta"]].to_numpy()
+        # the controller stops on the pose it sees (motion capture's, 0.5 mm of noise), sim2real
+        # on the true one: a run may end one period apart
+        assert abs(len(got) - len(ref)) <= 1, (k, len(got), len(ref))
+        m = min(len(got), len(ref))
+        np.testing.assert_allclose(got[:m], ref[:m], atol=1e-6)  # float32 matmuls of 1 and 4 rows round apart
