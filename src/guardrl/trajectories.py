@@ -23,12 +23,16 @@ from guardrl.wrappers import CBFFilter
 
 __all__ = ["OUTCOMES", "start_poses", "sim_trajectories", "run_trajectories"]
 
-def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode: str = "without_cbf") -> pd.DataFrame:
-    """Roll ``act`` on the unicycle from every start; one row per pose."""
+def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode: str = "without_cbf",
+                     starts: np.ndarray | None = None, goal=None, obstacle=None) -> pd.DataFrame:
+    """Roll ``act`` on the unicycle from every start (default :func:`start_poses`, the figure's
+    goal and obstacle); one row per pose."""
+    goal = cfg.values.goal if goal is None else goal
+    obstacle = cfg.values.obstacle if obstacle is None else obstacle
     rows = []
-    for k, pose in enumerate(start_poses(cfg)):
+    for k, pose in enumerate(start_poses(cfg) if starts is None else starts):
         env = CBFFilter(make_env(cfg, control="twist")) if mode == "with_cbf" else make_env(cfg)
-        obs, info = env.reset(options={"agent": pose, "goal": cfg.values.goal, "obstacle": cfg.values.obstacle})
+        obs, info = env.reset(options={"agent": pose, "goal": goal, "obstacle": obstacle})
         poses, hit, goal = [env.unwrapped.pose.copy()], False, False
         done = False
         while not done:

@@ -1,0 +1,163 @@
+"""Recordings of robot runs: what the policy node writes, read back for the trajectory figure.
+
+The policy node (:mod:`guardrl.ros1.policy_node`) records each run to a bag under the topic
+names of :data:`TOPICS`: the run's metadata (JSON: method, seed, mode, goal, obstacle, the
+policy's SHA-256, the env and CBF), every pose the controller saw (arena frame), every twist
+it sent, and its stop reason. :func:`read_recording` reads one with ``rosbags`` (pure Python:
+a ROS 1 ``.bag`` file or a ROS 2 bag folder, from this node or from an ``rclpy`` port of it
+that writes the same topics), so the figure needs no ROS. :func:`recordings_table` makes the
+trajectory table's rows (plant "robot") and :func:`paired_sim_runs` the simulated runs from
+the same starts, which ``sim2real.gap_table`` compares.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable
+
+import numpy as np
+
+if TYPE_CHECKING:  # pandas is not on the robot, which imports TOPICS from here
+    import pandas as pd
+
+__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recordings_table"]
+
+log = logging.getLogger(__name__)
+
+#: The topics a recording holds, and their message types.
+TOPICS = {"meta": "/guardrl/meta", "pose": "/guardrl/pose", "mocap": "/guardrl/mocap", "cmd_vel": "/guardrl/cmd_vel",
+          "stop": "/guardrl/stop"}
+#: Their message types: "pose" is the pose each control tick used, "mocap" every pose received
+#: (both in the arena frame), "cmd_vel" each twist sent, "stop" ``"<reason>: <detail>"`` once.
+MSGTYPES = {"meta": "std_msgs/msg/String", "pose": "geometry_msgs/msg/PoseStamped",
+            "mocap": "geometry_msgs/msg/PoseStamped", "cmd_vel": "geometry_msgs/msg/Twist",
+            "stop": "std_msgs/msg/String"}
+
+
+@dataclass
+class Recording:
+    """One run as recorded: ``poses`` ``(n, 4)`` rows ``t, x, y, theta`` (stamp seconds, arena frame),
+    one per control tick, ``commands`` ``(m, 3)`` rows ``t, v, omega`` (record time), the stop
+    ``reason: detail``; ``mocap`` every pose received, as ``poses``."""
+
+    path: Path
+    meta: dict[str, Any]
+    poses: np.ndarray
+    commands: np.ndarray
+    stop: str | None
+    mocap: np.ndarray | None = None
+    stop_time: float | None = None
+    """When the stop was recorded (the bag's time, seconds)."""
+
+    @property
+    def stop_reason(self) -> str | None:
+        """The stop's reason alone (a key of ``onboard.STOP_REASONS``)."""
+        return None if self.stop is None else self.stop.split(":", 1)[0]
+
+
+def find_recordings(folder: str | Path) -> list[Path]:
+    """ROS 1 bags (``*.bag``) and ROS 2 bag folders (with ``metadata.yaml``) under ``folder``, sorted."""
+    folder = Path(folder)
+    if not folder.exists():
+        return []
+    return sorted(set(folder.rglob("*.bag")) | {p.parent for p in folder.rglob("metadata.yaml")})
+
+
+def read_recording(path: str | Path) -> Recording:
+    """Read a recording (ROS 1 or ROS 2); a bag without the run's metadata is refused."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from guardrl.frames import quaternion_yaw
+
+    path = Path(path)
+    meta, poses, mocap, commands, stop, stop_time = None, [], [], [], None, None
+    try:
+        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+            wanted = {v: k for k, v in TOPICS.items()}
+            conns = [c for c in reader.connections if c.topic in wanted]
+            for conn, t_ns, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                kind = wanted[conn.topic]
+                if kind == "meta":
+                    meta = json.loads(msg.data)
+                elif kind == "stop" and stop is None:
+                    stop, stop_time = msg.data, 1e-9 * t_ns
+                elif kind in ("pose", "mocap"):
+                    s, p, q = msg.header.stamp, msg.pose.position, msg.pose.orientation
+                    (poses if kind == "pose" else mocap).append((s.sec + 1e-9 * s.nanosec, p.x, p.y, quaternion_yaw(q.x, q.y, q.z, q.w)))
+                elif kind == "cmd_vel":
+                    commands.append((1e-9 * t_ns, msg.linear.x, msg.angular.z))
+    except Exception as err:  # rosbags raises its own reader errors for damaged or foreign files
+        raise ValueError(f"{path} is not a readable bag ({type(err).__name__}: {err})") from None
+    if meta is None:
+        raise ValueError(f"{path} has no {TOPICS['meta']} message: not a guardrl policy node's recording")
+    return Recording(path, meta, np.array(poses, dtype=np.float64).reshape(-1, 4),
+                     np.array(commands, dtype=np.float64).reshape(-1, 3), stop,
+                     np.array(mocap, dtype=np.float64).reshape(-1, 4), stop_time)
+
+
+def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_distance: float) -> pd.DataFrame:
+    """The trajectory table's rows of recorded runs: plant "robot", one row per finite pose.
+
+    ``start`` numbers the runs of each method and mode in the order given; the ``outcome`` is
+    judged from the recorded poses as ``sim2real`` judges the plant's ("hit" wins over "goal").
+    """
+    import pandas as pd
+
+    from guardrl.sim2real import outcome
+
+    parts, count = [], {}
+    for rec in recs:
+        key = (rec.meta["method"], rec.meta["mode"])
+        k = count[key] = count.get(key, -1) + 1
+        pose = rec.poses[np.all(np.isfinite(rec.poses), axis=1)]
+        if len(pose) == 0:
+            raise ValueError(f"{rec.path} holds no finite pose")
+        xy = pose[:, 1:3]
+        hit = bool(np.any(np.linalg.norm(xy - np.asarray(rec.meta["obstacle"]), axis=1) < collision_distance))
+        goal = rec.stop_reason == "goal_reached" or bool(
+            np.any(np.linalg.norm(xy - np.asarray(rec.meta["goal"]), axis=1) <= goal_distance))
+        parts.append(pd.DataFrame({"method": key[0], "seed": rec.meta.get("seed"), "plant": "robot", "mode": key[1],
+                                   "start": k, "t": pose[:, 0] - pose[0, 0], "x": xy[:, 0], "y": xy[:, 1],
+                                   "theta": pose[:, 3], "outcome": outcome(hit, goal), "stop": rec.stop_reason,
+                                   "recording": rec.path.name}))
+    if not parts:
+        raise ValueError("no recordings to tabulate")
+    return pd.concat(parts, ignore_index=True)
+
+
+def paired_sim_runs(recs: list[Recording], cfg: Any, policies: dict[str, str | Path]) -> pd.DataFrame:
+    """The simulated (unicycle) runs from each recording's first pose, goal and obstacle: plant "sim".
+
+    ``policies`` maps a method to its exported NumPy policy; a recording made with another
+    policy file (its ``policy_sha256``) is refused, naming the recording.
+    """
+    import pandas as pd
+
+    from guardrl.onboard import NumpyActor, file_sha256
+    from guardrl.trajectories import sim_trajectories
+
+    actors = {m: NumpyActor.load(p) for m, p in policies.items()}
+    shas = {m: file_sha256(p) for m, p in policies.items()}
+    parts, count = [], {}
+    for rec in recs:
+        method, mode = rec.meta["method"], rec.meta["mode"]
+        if method not in actors:
+            raise ValueError(f"{rec.path} was recorded with method {method!r}, which has no policy here")
+        sha = shas[method]
+        if sha != rec.meta.get("policy_sha256"):
+            raise ValueError(f"{rec.path} was recorded with another {method} policy (sha256 {rec.meta.get('policy_sha256')}"
+                             f", this scale's is {sha}): copy in the recordings of this scale's policies")
+        k = count[(method, mode)] = count.get((method, mode), -1) + 1
+        finite = rec.poses[np.all(np.isfinite(rec.poses), axis=1)]
+        run = sim_trajectories(actors[method], cfg, mode, starts=finite[:1, 1:4],
+                               goal=rec.meta["goal"], obstacle=rec.meta["obstacle"])
+        run["start"] = k
+        run.insert(0, "seed", rec.meta.get("seed"))
+        run.insert(0, "method", method)
+        parts.append(run)
+    return pd.concat(parts, ignore_index=True)

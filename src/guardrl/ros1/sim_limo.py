@@ -1,0 +1,91 @@
+"""A simulated Limo: the project's skid-steer plant behind the robot's topics.
+
+Subscribes ``cmd_vel`` (``geometry_msgs/Twist``) as the Limo's driver does, and publishes the
+pose as motion capture would (``geometry_msgs/PoseStamped`` on ``~pose_topic``, frame
+``~frame_id``), at ``~rate`` Hz (default 100), with the plant's wheel saturation, motor lag,
+slip, latency and pose noise (:class:`guardrl.robots.skid_steer.SkidSteerPlant`, its defaults:
+the same robot as ``sim2real``'s real runs). The plant is stepped once per published pose, so
+its control period is ``1 / rate`` and its latency ``~latency`` seconds (default the plant's
+one control period of 0.1 s) rounds to whole publish periods.
+
+Private parameters: ``~start`` ([x, y, theta], required), ``~rate``, ``~latency``, ``~seed``
+(noise), ``~noise_xy``, ``~noise_theta`` (default the plant's), ``~pose_topic`` (default
+``/vrpn_client_node/limo/pose``), ``~frame_id`` (``world``), ``~nan_after`` (s: from then on
+publish NaN poses, a motion-capture fault for the tests; default never).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+from dataclasses import replace
+
+import rospy
+from geometry_msgs.msg import PoseStamped, Twist
+
+from guardrl.frames import yaw_quaternion
+from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
+
+__all__ = ["SimLimo", "main"]
+
+
+class SimLimo:
+    """The plant stepped by a ROS timer; commands from ``cmd_vel``."""
+
+    def __init__(self) -> None:
+        nominal = SkidSteerParams()
+        rate = float(rospy.get_param("~rate", 100.0))
+        latency = float(rospy.get_param("~latency", nominal.latency_steps * nominal.control_dt))
+        params = replace(nominal, control_dt=1.0 / rate, latency_steps=int(round(latency * rate)),
+                         pose_noise_xy=float(rospy.get_param("~noise_xy", nominal.pose_noise_xy)),
+                         pose_noise_theta=float(rospy.get_param("~noise_theta", nominal.pose_noise_theta)))
+        self.plant = SkidSteerPlant(params, seed=int(rospy.get_param("~seed", 0)))
+        start = [float(v) for v in rospy.get_param("~start")]
+        if len(start) != 3:
+            raise ValueError(f"~start must be [x, y, theta], got {start!r}")
+        self.seen = self.plant.reset([start])[0]
+        self.frame_id = rospy.get_param("~frame_id", "world")
+        self.nan_after = float(rospy.get_param("~nan_after", -1.0))
+        self.lock = threading.Lock()
+        self.command = (0.0, 0.0)
+        self.pub = rospy.Publisher(rospy.get_param("~pose_topic", "/vrpn_client_node/limo/pose"), PoseStamped,
+                                   queue_size=1)
+        rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=1)
+        self.t0 = rospy.Time.now().to_sec()
+        rospy.Timer(rospy.Duration(1.0 / rate), self.on_tick)
+        rospy.loginfo("simulated Limo at %s, %g Hz, latency %d periods", start, rate, params.latency_steps)
+
+    def on_cmd(self, msg: Twist) -> None:
+        with self.lock:
+            self.command = (msg.linear.x, msg.angular.z)
+
+    def on_tick(self, _event) -> None:
+        with self.lock:
+            v, omega = self.command
+        self.seen = self.plant.step([v], [omega])[0]
+        now = rospy.Time.now()
+        msg = PoseStamped()
+        msg.header.stamp = now
+        msg.header.frame_id = self.frame_id
+        x, y, theta = (float(c) for c in self.seen)
+        if 0 <= self.nan_after <= now.to_sec() - self.t0:
+            x = float("nan")
+        msg.pose.position.x, msg.pose.position.y = x, y
+        q = msg.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(theta)
+        self.pub.publish(msg)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rospy.init_node("sim_limo", argv=argv if argv is not None else sys.argv)
+    try:
+        SimLimo()
+    except (KeyError, ValueError) as err:
+        rospy.logfatal("simulated Limo: %s", err)
+        return 2
+    rospy.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
