@@ -23,7 +23,8 @@ import numpy as np
 if TYPE_CHECKING:  # pandas is not on the robot, which imports TOPICS from here
     import pandas as pd
 
-__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recordings_table"]
+__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recordings_table",
+           "write_recording"]
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +80,7 @@ def read_recording(path: str | Path) -> Recording:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
             wanted = {v: k for k, v in TOPICS.items()}
             conns = [c for c in reader.connections if c.topic in wanted]
-            for conn, t_ns, raw in reader.messages(connections=conns):
+            for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
                 msg = reader.deserialize(raw, conn.msgtype)
                 kind = wanted[conn.topic]
                 if kind == "meta":
@@ -98,6 +99,65 @@ def read_recording(path: str | Path) -> Recording:
     return Recording(path, meta, np.array(poses, dtype=np.float64).reshape(-1, 4),
                      np.array(commands, dtype=np.float64).reshape(-1, 3), stop,
                      np.array(mocap, dtype=np.float64).reshape(-1, 4), stop_time)
+
+
+def write_recording(path: str | Path, rec: Recording, fmt: str = "ros1") -> Path:
+    """Write ``rec`` as the policy node records a run: a ROS 1 ``.bag`` file or a ROS 2 bag folder.
+
+    For data from elsewhere (another logger, an ``rclpy`` node) and for the tests; the ROS 1
+    node itself writes with ``rosbag``. Poses are stamped with their ``t``; the other messages
+    get their row's time (the stop: ``rec.stop_time``, else the last pose's).
+    """
+    from rosbags.typesys import Stores, get_typestore
+
+    from guardrl.frames import yaw_quaternion
+
+    if fmt not in ("ros1", "ros2"):
+        raise ValueError(f"fmt must be 'ros1' or 'ros2', got {fmt!r}")
+    ts = get_typestore(Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE)
+    T = ts.types
+    serialize = ts.serialize_ros1 if fmt == "ros1" else ts.serialize_cdr
+
+    def stamp(t: float):
+        sec = int(np.floor(t))
+        return T["builtin_interfaces/msg/Time"](sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+    def pose_msg(t: float, x: float, y: float, yaw: float):
+        head = dict(stamp=stamp(t), frame_id="arena") | ({"seq": 0} if fmt == "ros1" else {})
+        q = yaw_quaternion(yaw) if np.isfinite(yaw) else (float("nan"),) * 4
+        return T["geometry_msgs/msg/PoseStamped"](
+            header=T["std_msgs/msg/Header"](**head),
+            pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                                             orientation=T["geometry_msgs/msg/Quaternion"](*q)))
+
+    def vec(x: float = 0.0, z: float = 0.0):
+        return T["geometry_msgs/msg/Vector3"](x=x, y=0.0, z=z)
+
+    string = T["std_msgs/msg/String"]
+    t_start = float(rec.poses[0, 0]) if len(rec.poses) else 0.0
+    rows = [(t_start, "meta", string(data=json.dumps(rec.meta, sort_keys=True)))]
+    rows += [(float(t), "pose", pose_msg(t, x, y, th)) for t, x, y, th in rec.poses]
+    rows += [(float(t), "mocap", pose_msg(t, x, y, th)) for t, x, y, th in (rec.mocap if rec.mocap is not None else [])]
+    rows += [(float(t), "cmd_vel", T["geometry_msgs/msg/Twist"](linear=vec(x=v), angular=vec(z=w)))
+             for t, v, w in rec.commands]
+    if rec.stop is not None:
+        t_stop = rec.stop_time if rec.stop_time is not None else float(rec.poses[-1, 0])
+        rows.append((t_stop, "stop", string(data=rec.stop)))
+    rows.sort(key=lambda r: r[0])
+    path = Path(path)
+    if fmt == "ros1":
+        from rosbags.rosbag1 import Writer
+
+        writer = Writer(path)
+    else:
+        from rosbags.rosbag2 import Writer
+
+        writer = Writer(path, version=8)
+    with writer:
+        conns = {k: writer.add_connection(TOPICS[k], MSGTYPES[k], typestore=ts) for k in TOPICS}
+        for t, kind, msg in rows:
+            writer.write(conns[kind], int(round(t * 1e9)), serialize(msg, MSGTYPES[kind]))
+    return path
 
 
 def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_distance: float) -> pd.DataFrame:

@@ -1,0 +1,101 @@
+"""Recordings without ROS: ROS 1 and ROS 2 bags written and read with rosbags, and their tables."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from guardrl.config import from_dict
+from guardrl.onboard import file_sha256
+from guardrl.recordings import Recording, find_recordings, paired_sim_runs, read_recording, recordings_table, write_recording
+
+POLICY = Path(__file__).resolve().parents[1] / "docs" / "policies" / "laptop_sac_seed0.npz"
+CFG = from_dict({})
+
+
+def recording(path: str = "run", through_obstacle: bool = False, goal: bool = False, mode: str = "with_cbf") -> Recording:
+    """A straight run at 0.2 m/s from (-0.6, -0.5), 10 Hz, ending at the goal or in the arena's wall."""
+    n = 30
+    t = 1_797_000_000.0 + 0.1 * np.arange(n)
+    y0 = 0.0 if through_obstacle else -0.5
+    x = -0.6 + 0.02 * np.arange(n) if not goal else np.full(n, 0.6)
+    y = np.full(n, y0) if not goal else np.linspace(-0.5, 0.46, n)
+    poses = np.c_[t, x, y, np.full(n, 0.1)]
+    mocap = np.c_[t[:-1] + 0.05, x[:-1] + 0.01, y[:-1], np.full(n - 1, 0.1)]
+    commands = np.c_[t + 0.01, np.full(n, 0.2), np.linspace(-0.7, 0.7, n)]
+    meta = {"method": "sac", "seed": 0, "mode": mode, "goal": [0.5, 0.5], "obstacle": [0.0, 0.0],
+            "policy_sha256": file_sha256(POLICY)}
+    stop = "goal_reached: at (0.6, 0.46)" if goal else "left_arena: at (0.76, -0.5)"
+    return Recording(Path(path), meta, poses, commands, stop, mocap, float(t[-1] + 0.02))
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "ros2"])
+def test_a_recording_reads_back_exactly(tmp_path, fmt):
+    rec = recording()
+    path = write_recording(tmp_path / ("run.bag" if fmt == "ros1" else "run"), rec, fmt)
+    got = read_recording(path)
+    assert got.meta == rec.meta and got.stop == rec.stop and got.stop_reason == "left_arena"
+    for name in ("poses", "mocap", "commands"):
+        np.testing.assert_allclose(getattr(got, name), getattr(rec, name), atol=1e-6, err_msg=name)
+    assert got.stop_time == pytest.approx(rec.stop_time, abs=1e-6)
+
+
+def test_both_formats_are_found_in_a_folder(tmp_path):
+    write_recording(tmp_path / "a.bag", recording(), "ros1")
+    write_recording(tmp_path / "sub" / "b", recording(), "ros2")
+    found = find_recordings(tmp_path)
+    assert [p.name for p in found] == ["a.bag", "b"]
+    assert find_recordings(tmp_path / "missing") == []
+
+
+def test_a_bag_without_the_runs_metadata_or_no_bag_is_refused(tmp_path):
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    with Writer(tmp_path / "other.bag") as w:
+        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=ts)
+        w.write(c, 1, ts.serialize_ros1(ts.types["std_msgs/msg/String"](data="hi"), "std_msgs/msg/String"))
+    with pytest.raises(ValueError, match="no /guardrl/meta message"):
+        read_recording(tmp_path / "other.bag")
+    (tmp_path / "junk.bag").write_bytes(b"#ROSBAG V2.0\nnot really")
+    with pytest.raises(ValueError, match="junk.bag is not a readable bag"):
+        read_recording(tmp_path / "junk.bag")
+
+
+@pytest.mark.parametrize("kind, want", [("miss", "out"), ("through", "hit"), ("goal", "goal")])
+def test_the_outcome_is_judged_from_the_recorded_poses(kind, want):
+    rec = recording(through_obstacle=kind == "through", goal=kind == "goal")
+    table = recordings_table([rec], CFG.env.collision_distance, CFG.env.goal_distance)
+    assert set(table["outcome"]) == {want} and set(table["plant"]) == {"robot"}
+    assert len(table) == len(rec.poses) and table["t"].iloc[0] == 0.0
+
+
+def test_runs_are_numbered_per_method_and_mode():
+    recs = [recording("a"), recording("b", mode="without_cbf"), recording("c")]
+    table = recordings_table(recs, CFG.env.collision_distance, CFG.env.goal_distance)
+    firsts = table.groupby("recording")[["mode", "start"]].first()
+    assert firsts.loc["a"].tolist() == ["with_cbf", 0] and firsts.loc["c"].tolist() == ["with_cbf", 1]
+    assert firsts.loc["b"].tolist() == ["without_cbf", 0]
+
+
+def test_paired_sim_runs_start_where_the_robot_did():
+    rec = recording()
+    sim = paired_sim_runs([rec], CFG, {"sac": POLICY})
+    assert set(sim["plant"]) == {"sim"} and set(sim["method"]) == {"sac"}
+    np.testing.assert_allclose(sim[["x", "y", "theta"]].iloc[0], rec.poses[0, 1:], atol=1e-12)
+
+
+def test_a_recording_of_another_policy_is_refused(tmp_path):
+    other = tmp_path / "other.npz"
+    other.write_bytes(POLICY.read_bytes())
+    data = dict(np.load(other))
+    data["meta"] = np.array(json.dumps(json.loads(str(data["meta"])) | {"seed": 9}))
+    np.savez(other, **data)
+    with pytest.raises(ValueError, match="recorded with another sac policy"):
+        paired_sim_runs([recording()], CFG, {"sac": other})
+    with pytest.raises(ValueError, match="method 'sac', which has no policy here"):
+        paired_sim_runs([recording()], CFG, {"cbf_filter": POLICY})
