@@ -14,6 +14,8 @@ Private parameters (``_name:=value`` on the command line, or ``<param>`` in a la
 - ``~dry_run`` (bool, default false): log the twists, publish none on ``cmd_vel``.
 - ``~bag`` (str, default none): record the run to this ROS 1 bag (``guardrl.recordings`` reads it).
 - ``~method``, ``~seed``: labels for the recording (default: the policy file's metadata).
+- ``~start_at`` (s, ROS time; default now): arm the controller then, not before (nothing is
+  sent until then and the pose checks wait): several robots started at once begin together.
 
 Publishes ``cmd_vel`` (``geometry_msgs/Twist``, in the node's namespace) and ``guardrl/stop``
 (``std_msgs/String``, latched: ``"<reason>: <detail>"``). On a stop it sends zero twists for
@@ -65,6 +67,7 @@ class PolicyNode:
                               first_pose_timeout=float(rospy.get_param("~first_pose_timeout", 5.0)))
         self.dry_run = bool(rospy.get_param("~dry_run", False))
         self.zero_ticks = int(rospy.get_param("~zero_ticks", 5))
+        self.start_at = float(rospy.get_param("~start_at", 0.0))
         self.lock = threading.Lock()  # the controller's state
         self.bag_lock = threading.Lock()  # the recording (callbacks run on several threads)
         self.latest: tuple[np.ndarray, float] | None = None
@@ -112,6 +115,8 @@ class PolicyNode:
         self._record(TOPICS["mocap"], _pose_msg(pose, msg.header.stamp))
 
     def on_tick(self, _event) -> None:
+        if rospy.Time.now().to_sec() < self.start_at:
+            return
         with self.lock:
             pose, stamp = self.latest if self.latest is not None else (None, None)
             cmd = self.ctl.command(pose, stamp, rospy.Time.now().to_sec())
@@ -120,6 +125,8 @@ class PolicyNode:
         self.send(cmd)
 
     def on_watchdog(self, _event) -> None:
+        if rospy.Time.now().to_sec() < self.start_at:
+            return
         with self.lock:
             cmd = self.ctl.watchdog(rospy.Time.now().to_sec())
         if cmd is not None and not self.reported:
