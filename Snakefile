@@ -43,6 +43,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/claims.smk"
 include: "workflow/rules/ablation.smk"
+include: "workflow/rules/robot.smk"
 
 
 rule all:

@@ -26,3 +26,23 @@ def test_unicycle_plot_writes_pdf_and_png(tmp_path):
     first = out.read_bytes()
     unicycle.plot(CBFParams(), 0.2, 0.2, out, scale="test")
     assert out.read_bytes() == first  # no creation date: same input, same bytes
+
+
+@pytest.mark.parametrize("modes", [["without_cbf"], ["without_cbf", "with_cbf"]])
+def test_trajectory_figure_draws_a_row_per_deployment_mode(tmp_path, monkeypatch, modes):
+    import pandas as pd
+
+    from guardrl.plots import traj
+
+    rows = [{"method": m, "seed": 0, "plant": p, "mode": mode, "start": 0, "t": t, "x": 0.1 * t, "y": 0.0,
+             "theta": 0.0, "outcome": "out"}
+            for m in ("sac", "cbf_filter") for p in ("sim", "real") for mode in modes for t in range(3)]
+    drawn = {}
+    monkeypatch.setattr(traj, "save", lambda fig, out, scale=None: drawn.update(axes=fig.axes))
+    traj.plot(pd.DataFrame(rows), tmp_path / "t.pdf", goal=(0.5, 0.5), obstacle=(0, 0), obstacle_radius=0.2,
+              collision_distance=0.4, goal_radius=0.05, half=0.75)
+    titles = [ax.get_title() for ax in drawn["axes"]]
+    assert len(titles) == 2 * len(modes)
+    if len(modes) == 2:
+        assert titles[0].endswith("w/o CBF)") and titles[-1].endswith("w/ CBF)")
+    assert all(len(ax.lines) == 2 + 1 for ax in drawn["axes"])  # sim + real + the arena's outline

@@ -10,7 +10,8 @@ import pytest
 
 from guardrl.config import from_dict
 from guardrl.onboard import file_sha256
-from guardrl.recordings import Recording, find_recordings, paired_sim_runs, read_recording, recordings_table, write_recording
+from guardrl.recordings import (Recording, find_recordings, paired_sim_runs, read_recording, recording_files,
+                                recordings_table, robot_trajectories, write_recording)
 
 POLICY = Path(__file__).resolve().parents[1] / "docs" / "policies" / "laptop_sac_seed0.npz"
 CFG = from_dict({})
@@ -70,7 +71,7 @@ def test_a_bag_without_the_runs_metadata_or_no_bag_is_refused(tmp_path):
 def test_the_outcome_is_judged_from_the_recorded_poses(kind, want):
     rec = recording(through_obstacle=kind == "through", goal=kind == "goal")
     table = recordings_table([rec], CFG.env.collision_distance, CFG.env.goal_distance)
-    assert set(table["outcome"]) == {want} and set(table["plant"]) == {"robot"}
+    assert set(table["outcome"]) == {want} and set(table["plant"]) == {"real"}
     assert len(table) == len(rec.poses) and table["t"].iloc[0] == 0.0
 
 
@@ -99,3 +100,19 @@ def test_a_recording_of_another_policy_is_refused(tmp_path):
         paired_sim_runs([recording()], CFG, {"sac": other})
     with pytest.raises(ValueError, match="method 'sac', which has no policy here"):
         paired_sim_runs([recording()], CFG, {"cbf_filter": POLICY})
+
+
+def test_the_robot_table_pairs_each_recording_with_a_sim_run(tmp_path):
+    from guardrl.sim2real import gap_table
+
+    write_recording(tmp_path / "a.bag", recording(), "ros1")
+    write_recording(tmp_path / "b", recording(through_obstacle=True), "ros2")
+    files = recording_files(tmp_path)
+    assert [p.name for p in files] == ["a.bag", "metadata.yaml"]
+    table = robot_trajectories(files, CFG, {"sac": POLICY})
+    assert table.groupby(["plant", "start"]).ngroups == 4
+    assert table[table["plant"] == "real"].groupby("start")["outcome"].first().tolist() == ["out", "hit"]
+    gap = gap_table(table)
+    assert gap["starts"].tolist() == [2] and 0 <= gap["outcome_agreement"].item() <= 1
+    with pytest.raises(ValueError, match="no recordings: record runs"):
+        robot_trajectories([], CFG, {"sac": POLICY})

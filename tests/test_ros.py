@@ -113,3 +113,15 @@ def test_sigterm_stops_the_robot_with_a_zero_twist(ros):
     rec = read_recording(ros.folder / "s.bag")
     assert rec.stop_reason == "shutdown", rec.stop
     assert (rec.commands[-1, 1:] == 0).all() and (rec.commands[:-1, 1] > 0).any()
+
+
+def test_the_launch_files_run_the_loop(ros, tmp_path):
+    repo = POLICY.parents[2]
+    bag = tmp_path / "launch.bag"
+    proc = ros.start("roslaunch", ["roslaunch", "guardrl_limo", "sim_limo.launch", f"policy:={POLICY}",
+                                   "start:=[-0.45, -0.47, 0.8]", f"bag:={bag}"],
+                     ROS_PACKAGE_PATH=str(repo / "ros"), PATH=f"{ros.python.parent}:{ros.env['PATH']}")
+    assert proc.wait(90) == 0, ros.log("roslaunch")
+    rec = read_recording(bag)
+    assert rec.stop_reason in ("goal_reached", "left_arena"), rec.stop
+    assert rec.meta["mode"] == "with_cbf" and len(rec.poses) > 10

@@ -10,7 +10,7 @@ import pytest
 from guardrl.checkpoints import snapshot_path
 from guardrl.config import from_dict
 from guardrl.demo import steer_at_obstacle
-from guardrl.deploy import export_policy, load_exported
+from guardrl.deploy import export_numpy_policy, export_policy, load_exported
 from guardrl.evaluate import load_policy
 from guardrl.sim2real import collision_rate, gap_table, plant_rollout
 from guardrl.train import train
@@ -36,6 +36,12 @@ def exported(cfg, tmp_path_factory):
     return run, export_policy(snapshot_path(run, 500), folder / "policy.pt")
 
 
+@pytest.fixture(scope="module")
+def exported_npz(cfg, exported, tmp_path_factory):
+    run, _ = exported
+    return export_numpy_policy(snapshot_path(run, 500), tmp_path_factory.mktemp("npz") / "policy.npz", cfg.env, cfg.cbf)
+
+
 def test_export_matches_sb3_predict(exported):
     run, policy_file = exported
     act = load_exported(policy_file)
@@ -58,9 +64,9 @@ def test_exported_file_runs_without_stable_baselines3(exported, tmp_path):
 
 
 @pytest.mark.parametrize("mode", ["without_cbf", "with_cbf"])
-def test_trajectory_table_has_sim_and_real_runs(exported, cfg, mode):
-    run, policy_file = exported
-    table = run_trajectories(run, cfg, policy_file, mode=mode)
+def test_trajectory_table_has_sim_and_real_runs(exported, exported_npz, cfg, mode):
+    run, _ = exported
+    table = run_trajectories(run, cfg, exported_npz, mode=mode)
     assert set(table["plant"]) == {"sim", "real"} and set(table["mode"]) == {mode}
     assert table.groupby("plant")["start"].nunique().to_dict() == {"real": 4, "sim": 4}
     assert set(table["outcome"]) <= set(OUTCOMES)

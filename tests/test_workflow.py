@@ -215,3 +215,13 @@ def test_the_budget_sweep_trains_each_T_and_draws_the_sweep():
     assert "fig_rew_ep_length" not in jobs and "claims_along_run" not in jobs
     rc, out = dry_run(config=["scale=laptop"])
     assert rc == 0 and "budget_sweep_table" not in job_counts(out)  # one T: no sweep
+
+
+def test_robot_figure_reads_recordings_and_the_exported_policies_only():
+    rc, out = dry_run("figures/paper/traj_robot.pdf", config=["scale=paper"])
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["export_policy"] == 4 and jobs["robot_trajectory_table"] == 1 and jobs["fig_traj_robot"] == 1
+    assert "evaluate" not in jobs and "trajectories" not in jobs
+    rc, out = dry_run(config=["scale=paper"])  # not part of `all`: it needs a user's recordings
+    assert "robot_trajectory_table" not in job_counts(out)

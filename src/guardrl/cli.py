@@ -56,6 +56,23 @@ def _cmd_demo(args: argparse.Namespace) -> None:
     filter_demo.plot(table, args.out, caption="demo, no training")
 
 
+def _cmd_sim_limo(args: argparse.Namespace) -> None:
+    from guardrl.onboard import NumpyActor
+    from guardrl.ros1.runner import RosSession, simulated_runs
+    from guardrl.sim2real import start_poses
+
+    cfg = _config(args)
+    out = Path(args.out)
+    with RosSession(out / "ros") as session:
+        for policy in args.policy:
+            method = NumpyActor.load(policy).meta.get("method", Path(policy).parent.name)
+            for mode in args.mode:
+                folder = out / f"{method}_{mode}"
+                simulated_runs(session, policy, start_poses(cfg), mode == "with_cbf", folder, tag=f"{method}_{mode}_",
+                               goal=cfg.values.goal, obstacle=cfg.values.obstacle)
+                logger.info("%s, %s: %d recordings in %s", method, mode, cfg.trajectories.starts, folder)
+
+
 def _cmd_supersede(args: argparse.Namespace) -> None:
     from guardrl.config import ConfigError, from_dict, workflow_config
     from guardrl.pipeline import run_folders, stale_runs, supersede
@@ -137,6 +154,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=_positive, default=12)
     p.add_argument("--steps", type=_positive, default=300)
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("sim-limo", help="record the trajectory figure's starts on the simulated Limo, through a "
+                                        "real ROS 1 master (bash scripts/setup-ros.sh first)")
+    p.add_argument("--policy", required=True, nargs="+",
+                   help="exported NumPy policies (results/<scale>/base/policies/<method>/seed<k>.npz)")
+    p.add_argument("--mode", nargs="+", choices=["without_cbf", "with_cbf"], default=["without_cbf", "with_cbf"])
+    p.add_argument("--config", help="YAML config whose trajectories and values sections give the starts, goal, "
+                                    "obstacle; defaults: the paper's")
+    p.add_argument("--out", required=True, help="folder for the bags, e.g. recordings/<scale>/sim_limo")
+    p.set_defaults(func=_cmd_sim_limo)
 
     p = sub.add_parser("supersede", help="move run folders the scale's config no longer matches aside "
                                          "(results/<scale>/superseded/); never deletes")

@@ -36,6 +36,11 @@ def variant_dir(scale: str, variant: str) -> str:
     return f"{results_dir(scale)}/{variant}"
 
 
+def recordings_dir(scale: str) -> str:
+    """Where a scale's robot recordings go (inputs, not outputs): ``recordings/<scale>``."""
+    return f"recordings/{scale}"
+
+
 def figure_dir(scale: str) -> str:
     """Where a scale's figures go: ``figures/`` for the default scale, ``figures/<scale>/`` for another."""
     return "figures" if scale == DEFAULT_SCALE else f"figures/{scale}"

@@ -6,7 +6,7 @@ policy's SHA-256, the env and CBF), every pose the controller saw (arena frame),
 it sent, and its stop reason. :func:`read_recording` reads one with ``rosbags`` (pure Python:
 a ROS 1 ``.bag`` file or a ROS 2 bag folder, from this node or from an ``rclpy`` port of it
 that writes the same topics), so the figure needs no ROS. :func:`recordings_table` makes the
-trajectory table's rows (plant "robot") and :func:`paired_sim_runs` the simulated runs from
+trajectory table's rows (plant "real", as ``sim2real``'s plant runs) and :func:`paired_sim_runs` the simulated runs from
 the same starts, which ``sim2real.gap_table`` compares.
 """
 
@@ -23,8 +23,8 @@ import numpy as np
 if TYPE_CHECKING:  # pandas is not on the robot, which imports TOPICS from here
     import pandas as pd
 
-__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recordings_table",
-           "write_recording"]
+__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recording_files",
+           "recordings_table", "robot_trajectories", "write_recording"]
 
 log = logging.getLogger(__name__)
 
@@ -61,10 +61,32 @@ class Recording:
 
 def find_recordings(folder: str | Path) -> list[Path]:
     """ROS 1 bags (``*.bag``) and ROS 2 bag folders (with ``metadata.yaml``) under ``folder``, sorted."""
+    return sorted({p.parent if p.name == "metadata.yaml" else p for p in recording_files(folder)})
+
+
+def recording_files(folder: str | Path) -> list[Path]:
+    """The files that stand for the recordings under ``folder`` (a ROS 2 bag by its ``metadata.yaml``):
+    a workflow rule's inputs, so that a recording copied in reruns what reads them."""
     folder = Path(folder)
     if not folder.exists():
         return []
-    return sorted(set(folder.rglob("*.bag")) | {p.parent for p in folder.rglob("metadata.yaml")})
+    return sorted(set(folder.rglob("*.bag")) | set(folder.rglob("metadata.yaml")))
+
+
+def robot_trajectories(paths: Iterable[str | Path], cfg: Any, policies: dict[str, str | Path]) -> pd.DataFrame:
+    """The trajectory table of recorded runs (plant "real") and their paired sim runs (plant "sim").
+
+    ``paths``: recordings, or the files of :func:`recording_files`.
+    """
+    import pandas as pd
+
+    recs = [read_recording(Path(p).parent if Path(p).name == "metadata.yaml" else p) for p in paths]
+    if not recs:
+        raise ValueError("no recordings: record runs with the policy node (README, 'On a real Limo') or on "
+                         "the simulated Limo (guardrl sim-limo), into recordings/<scale>/")
+    real = recordings_table(recs, cfg.env.collision_distance, cfg.env.goal_distance)
+    sim = paired_sim_runs(recs, cfg, policies)
+    return pd.concat([sim, real], ignore_index=True)
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -161,7 +183,7 @@ def write_recording(path: str | Path, rec: Recording, fmt: str = "ros1") -> Path
 
 
 def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_distance: float) -> pd.DataFrame:
-    """The trajectory table's rows of recorded runs: plant "robot", one row per finite pose.
+    """The trajectory table's rows of recorded runs: plant "real", one row per control tick's pose.
 
     ``start`` numbers the runs of each method and mode in the order given; the ``outcome`` is
     judged from the recorded poses as ``sim2real`` judges the plant's ("hit" wins over "goal").
@@ -181,7 +203,7 @@ def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_
         hit = bool(np.any(np.linalg.norm(xy - np.asarray(rec.meta["obstacle"]), axis=1) < collision_distance))
         goal = rec.stop_reason == "goal_reached" or bool(
             np.any(np.linalg.norm(xy - np.asarray(rec.meta["goal"]), axis=1) <= goal_distance))
-        parts.append(pd.DataFrame({"method": key[0], "seed": rec.meta.get("seed"), "plant": "robot", "mode": key[1],
+        parts.append(pd.DataFrame({"method": key[0], "seed": rec.meta.get("seed"), "plant": "real", "mode": key[1],
                                    "start": k, "t": pose[:, 0] - pose[0, 0], "x": xy[:, 0], "y": xy[:, 1],
                                    "theta": pose[:, 3], "outcome": outcome(hit, goal), "stop": rec.stop_reason,
                                    "recording": rec.path.name}))

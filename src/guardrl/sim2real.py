@@ -19,7 +19,8 @@ from guardrl.config import Config
 from guardrl.env import observe
 from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
 
-__all__ = ["OUTCOMES", "PlantRollout", "collision_rate", "gap_table", "outcome", "plant_rollout", "plant_trajectories", "start_poses"]
+__all__ = ["OUTCOMES", "PlantRollout", "collision_rate", "gap_table", "outcome", "plant_rollout", "plant_trajectories", "start_poses",
+           "write_gap_table"]
 
 Act = Callable[[np.ndarray], np.ndarray]
 
@@ -119,6 +120,15 @@ def gap_table(traj: pd.DataFrame) -> pd.DataFrame:
         rows.append({"method": method, "mode": mode, "starts": len(agree), "outcome_agreement": float(np.mean(agree)),
                      "mean_distance_m": float(np.mean(dists))})
     return pd.DataFrame(rows)
+
+
+def write_gap_table(traj: pd.DataFrame, csv: str, md: str) -> pd.DataFrame:
+    """:func:`gap_table` of ``traj``, written as CSV and as a Markdown table."""
+    gap = gap_table(traj)
+    gap.to_csv(csv, index=False)
+    with open(md, "w") as f:
+        f.write(gap.to_markdown(index=False, floatfmt=".3f") + "\n")
+    return gap
 
 
 def collision_rate(act: Act, cfg: Config, robot: SkidSteerParams, n: int = 100, seed: int = 0,

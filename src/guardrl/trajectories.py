@@ -27,12 +27,12 @@ def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode:
                      starts: np.ndarray | None = None, goal=None, obstacle=None) -> pd.DataFrame:
     """Roll ``act`` on the unicycle from every start (default :func:`start_poses`, the figure's
     goal and obstacle); one row per pose."""
-    goal = cfg.values.goal if goal is None else goal
-    obstacle = cfg.values.obstacle if obstacle is None else obstacle
+    where = {"goal": cfg.values.goal if goal is None else goal,
+             "obstacle": cfg.values.obstacle if obstacle is None else obstacle}
     rows = []
     for k, pose in enumerate(start_poses(cfg) if starts is None else starts):
         env = CBFFilter(make_env(cfg, control="twist")) if mode == "with_cbf" else make_env(cfg)
-        obs, info = env.reset(options={"agent": pose, "goal": goal, "obstacle": obstacle})
+        obs, info = env.reset(options={"agent": pose, **where})
         poses, hit, goal = [env.unwrapped.pose.copy()], False, False
         done = False
         while not done:
@@ -51,12 +51,12 @@ def sim_trajectories(act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode:
 def run_trajectories(run_dir: str | Path, cfg: Config, policy_file: str | Path, mode: str = "without_cbf") -> pd.DataFrame:
     """Simulated and "real" trajectories of a run's exported final policy, from the same starts.
 
-    Both use the exported TorchScript file (``guardrl.deploy``), as the robot would.
+    Both use the exported NumPy policy (``guardrl.deploy.export_numpy_policy``), as the robot does.
     """
-    from guardrl.deploy import load_exported
+    from guardrl.onboard import NumpyActor
 
     recorded = read_run(run_dir, cfg)
-    act = load_exported(policy_file)
+    act = NumpyActor.load(policy_file).predict
     table = pd.concat([sim_trajectories(act, cfg, mode), plant_trajectories(act, cfg, mode, seed=recorded["seed"])],
                       ignore_index=True)
     table.insert(0, "seed", recorded["seed"])

@@ -4,12 +4,14 @@ import re
 
 from guardrl.checkpoints import snapshot_path
 from guardrl.config import BASE_VARIANT, from_dict
-from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, results_dir, variant_dir
+from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, recordings_dir, results_dir, variant_dir
+from guardrl.recordings import recording_files
 
 CFG = from_dict(config, source=CONFIG_SOURCE)
 SCALE = CFG.scale
 RES = results_dir(SCALE)
 FIG = figure_dir(SCALE)
+RECORDINGS = recordings_dir(SCALE)
 METHOD_NAMES = list(CFG.methods)
 SEEDS = list(CFG.seeds)
 BASE = BASE_VARIANT
@@ -80,8 +82,9 @@ def trajectory_csv(variant, mode, method):
     return f"{vres(variant)}/trajectories/{mode}/{method}.csv"
 
 
-def policy_file(variant, method, seed):
-    return f"{vres(variant)}/policies/{method}/seed{seed}.pt"
+def policy_file(variant, method, seed, ext="npz"):
+    """An exported policy: ``npz`` (NumPy, the robot's and the trajectory runs') or ``pt`` (TorchScript)."""
+    return f"{vres(variant)}/policies/{method}/seed{seed}.{ext}"
 
 
 def table(variant, name):

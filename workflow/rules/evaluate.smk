@@ -92,7 +92,8 @@ rule export_policy:
     input:
         run_done("{variant}", "{method}", "{seed}"),
     output:
-        policy_file("{variant}", "{method}", "{seed}"),
+        npz=policy_file("{variant}", "{method}", "{seed}"),
+        pt=policy_file("{variant}", "{method}", "{seed}", "pt"),
     log:
         log("{variant}", "export_policy/{method}/seed{seed}"),
     benchmark:
@@ -100,6 +101,7 @@ rule export_policy:
     params:
         snapshot=lambda wc: str(snapshot_path(run_dir(wc.variant, wc.method, wc.seed),
                                               VCFG[wc.variant].train.total_steps)),
+        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train"),
     threads: 1
     resources:
         mem_mb=1000,

@@ -2,10 +2,8 @@
 import pandas as pd
 
 from guardrl.pipeline import setup_logging
-from guardrl.sim2real import gap_table
+from guardrl.sim2real import write_gap_table
 
 setup_logging(snakemake.log[0])
-gap = gap_table(pd.concat([pd.read_csv(p) for p in snakemake.input], ignore_index=True))
-gap.to_csv(snakemake.output.csv, index=False)
-with open(snakemake.output.md, "w") as f:
-    f.write(gap.to_markdown(index=False, floatfmt=".3f") + "\n")
+write_gap_table(pd.concat([pd.read_csv(p) for p in snakemake.input], ignore_index=True), snakemake.output.csv,
+                snakemake.output.md)

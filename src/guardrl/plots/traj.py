@@ -1,6 +1,7 @@
 """Fig. traj: one policy per method from starts facing the obstacle, coloured by outcome.
 
-Simulated runs are dotted; "real" runs (when the table has them) solid.
+Simulated runs are dotted; "real" runs (when the table has them) solid. A table of both
+deployment modes (the robot's recordings) draws one row per mode.
 """
 
 from __future__ import annotations
@@ -18,9 +19,13 @@ def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstac
          obstacle_radius: float, collision_distance: float, goal_radius: float, half: float,
          scale: str | None = None) -> None:
     methods = in_order(table["method"])
-    fig, axes = plt.subplots(1, len(methods), figsize=(3.0 * len(methods), 3.2), squeeze=False)
-    for ax, method in zip(axes[0], methods):
-        part = table[table["method"] == method]
+    modes = sorted(table["mode"].unique(), reverse=True) if "mode" in table else [None]  # w/o CBF first
+    fig, axes = plt.subplots(len(modes), len(methods), figsize=(3.0 * len(methods), 3.2 * len(modes)), squeeze=False)
+    for ax, (mode, method) in zip(axes.flat, [(mo, me) for mo in modes for me in methods]):
+        part = table[(table["method"] == method) & ((table["mode"] == mode) if mode is not None else True)]
+        if part.empty:
+            ax.set_axis_off()
+            continue
         for (plant, _), run in part.groupby(["plant", "start"]):
             ax.plot(run["x"], run["y"], ls=":" if plant == "sim" else "-", lw=1.1,
                     color=OUTCOME_COLOURS[run["outcome"].iloc[0]])
@@ -31,7 +36,8 @@ def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstac
         ax.set_xlim(-half - 0.1, half + 0.1)
         ax.set_ylim(-half - 0.1, half + 0.1)
         ax.set_aspect("equal")
-        ax.set_title(f"{label(method)} (seed {part['seed'].iloc[0]})")
+        mode_note = "" if len(modes) == 1 else (", w/ CBF" if mode == "with_cbf" else ", w/o CBF")
+        ax.set_title(f"{label(method)} (seed {part['seed'].iloc[0]}{mode_note})")
         ax.set_xticks([])
         ax.set_yticks([])
     handles = [Line2D([], [], color=c, label=k) for k, c in OUTCOME_COLOURS.items()]

@@ -78,9 +78,9 @@ class RosSession:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def start(self, name: str, cmd: Sequence[str], ns: str | None = None) -> subprocess.Popen:
-        """Start ``cmd`` (its output to ``<folder>/<name>.log``), in namespace ``ns``."""
-        env = dict(self.env, **({"ROS_NAMESPACE": ns} if ns else {}))
+    def start(self, name: str, cmd: Sequence[str], ns: str | None = None, **env_vars: str) -> subprocess.Popen:
+        """Start ``cmd`` (its output to ``<folder>/<name>.log``), in namespace ``ns``, with ``env_vars`` set."""
+        env = dict(self.env, **({"ROS_NAMESPACE": ns} if ns else {}), **env_vars)
         with open(self.folder / f"{name}.log", "w") as out:
             proc = subprocess.Popen(list(cmd), env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
         self.procs.append(proc)

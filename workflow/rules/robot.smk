@@ -1,0 +1,47 @@
+# Runs recorded on a robot (or on the simulated Limo): the trajectory figure and the sim2real
+# table from the bags under recordings/<scale>/ (ROS 1 or ROS 2; README "On a real Limo").
+# Not part of `all`: a user with recordings asks for figures/traj_robot.pdf.
+
+
+rule robot_trajectory_table:
+    input:
+        recordings=recording_files(RECORDINGS),
+        policies=[policy_file(owner("train", BASE), m, VCFG[BASE].trajectories.seed) for m in METHOD_NAMES],
+    output:
+        traj=table(BASE, "traj_robot.csv"),
+        csv=table(BASE, "robot_gap.csv"),
+        md=table(BASE, "robot_gap.md"),
+    log:
+        log(BASE, "robot_trajectory_table"),
+    benchmark:
+        bench(BASE, "robot_trajectory_table")
+    params:
+        cfg=sections(BASE, "env", "cbf", "values"),
+        methods=METHOD_NAMES,
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/robot_trajectory_table.py"
+
+
+rule fig_traj_robot:
+    input:
+        table(BASE, "traj_robot.csv"),
+    output:
+        pdf=figure("traj_robot"),
+        png=report(figure("traj_robot", "png"), caption="../report/traj_robot.rst", category="Figures"),
+    log:
+        log(None, "figures/traj_robot"),
+    benchmark:
+        bench(None, "figures/traj_robot")
+    params:
+        scale=SCALE,
+        cfg=sections(BASE, "env", "values"),
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/fig_traj.py"
