@@ -34,9 +34,10 @@ from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
-from guardrl.frames import quaternion_yaw, to_arena, yaw_quaternion
+from guardrl.frames import quaternion_yaw, to_arena
 from guardrl.onboard import Command, Controller, Limits, NumpyActor, file_sha256
 from guardrl.recordings import TOPICS
+from guardrl.ros1.common import pose_msg, run_node
 
 __all__ = ["PolicyNode", "main"]
 
@@ -112,7 +113,7 @@ class PolicyNode:
             self.latest = (pose, stamp)
             if np.all(np.isfinite(pose)):
                 self.ctl.pose_received(stamp)
-        self._record(TOPICS["mocap"], _pose_msg(pose, msg.header.stamp))
+        self._record(TOPICS["mocap"], pose_msg(*pose, msg.header.stamp, "arena"))
 
     def on_tick(self, _event) -> None:
         if rospy.Time.now().to_sec() < self.start_at:
@@ -121,7 +122,7 @@ class PolicyNode:
             pose, stamp = self.latest if self.latest is not None else (None, None)
             cmd = self.ctl.command(pose, stamp, rospy.Time.now().to_sec())
         if pose is not None:
-            self._record(TOPICS["pose"], _pose_msg(pose, rospy.Time.from_sec(stamp)))
+            self._record(TOPICS["pose"], pose_msg(*pose, rospy.Time.from_sec(stamp), "arena"))
         self.send(cmd)
 
     def on_watchdog(self, _event) -> None:
@@ -167,26 +168,8 @@ class PolicyNode:
                 self.bag.write(topic, msg, rospy.Time.now())
 
 
-def _pose_msg(pose: np.ndarray, stamp) -> PoseStamped:
-    """An arena-frame pose as a ``PoseStamped`` (NaN stays NaN)."""
-    msg = PoseStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = "arena"
-    msg.pose.position.x, msg.pose.position.y = float(pose[0]), float(pose[1])
-    q = msg.pose.orientation
-    q.x, q.y, q.z, q.w = yaw_quaternion(float(pose[2])) if np.isfinite(pose[2]) else (float("nan"),) * 4
-    return msg
-
-
 def main(argv: list[str] | None = None) -> int:
-    rospy.init_node("guardrl_policy", argv=argv if argv is not None else sys.argv)
-    try:
-        PolicyNode()
-    except (KeyError, ValueError) as err:
-        rospy.logfatal("guardrl policy node: %s", err)
-        return 2
-    rospy.spin()
-    return 0
+    return run_node("guardrl_policy", PolicyNode, argv)
 
 
 if __name__ == "__main__":

@@ -23,8 +23,8 @@ from dataclasses import replace
 import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 
-from guardrl.frames import yaw_quaternion
 from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
+from guardrl.ros1.common import pose_msg, run_node
 
 __all__ = ["SimLimo", "main"]
 
@@ -64,27 +64,14 @@ class SimLimo:
             v, omega = self.command
         self.seen = self.plant.step([v], [omega])[0]
         now = rospy.Time.now()
-        msg = PoseStamped()
-        msg.header.stamp = now
-        msg.header.frame_id = self.frame_id
         x, y, theta = (float(c) for c in self.seen)
         if 0 <= self.nan_after <= now.to_sec() - self.t0:
             x = float("nan")
-        msg.pose.position.x, msg.pose.position.y = x, y
-        q = msg.pose.orientation
-        q.x, q.y, q.z, q.w = yaw_quaternion(theta)
-        self.pub.publish(msg)
+        self.pub.publish(pose_msg(x, y, theta, now, self.frame_id))
 
 
 def main(argv: list[str] | None = None) -> int:
-    rospy.init_node("sim_limo", argv=argv if argv is not None else sys.argv)
-    try:
-        SimLimo()
-    except (KeyError, ValueError) as err:
-        rospy.logfatal("simulated Limo: %s", err)
-        return 2
-    rospy.spin()
-    return 0
+    return run_node("sim_limo", SimLimo, argv)
 
 
 if __name__ == "__main__":
