@@ -186,3 +186,15 @@ def test_controller_in_lockstep_with_the_plant_is_sim2reals_real_run(actor, mode
         assert abs(len(got) - len(ref)) <= 1, (k, len(got), len(ref))
         m = min(len(got), len(ref))
         np.testing.assert_allclose(got[:m], ref[:m], atol=1e-6)  # float32 matmuls of 1 and 4 rows round apart
+
+
+@pytest.mark.parametrize("yaw", [-3.0, -0.4, 0.0, 1.2, 3.1])
+def test_frames_round_trip(yaw):
+    from guardrl.frames import quaternion_yaw, to_arena, yaw_quaternion
+
+    assert quaternion_yaw(*yaw_quaternion(yaw)) == pytest.approx(yaw, abs=1e-12)
+    origin = (1.0, -2.0, 0.5)
+    c, s = np.cos(origin[2]), np.sin(origin[2])
+    x, y = 0.3, -0.2  # a point of the arena, written in the outer frame, comes back
+    outer = (origin[0] + c * x - s * y, origin[1] + s * x + c * y, yaw + origin[2])
+    assert to_arena(*outer, origin) == pytest.approx((x, y, (yaw + np.pi) % (2 * np.pi) - np.pi), abs=1e-12)

@@ -125,3 +125,19 @@ def test_the_launch_files_run_the_loop(ros, tmp_path):
     rec = read_recording(bag)
     assert rec.stop_reason in ("goal_reached", "left_arena"), rec.stop
     assert rec.meta["mode"] == "with_cbf" and len(rec.poses) > 10
+
+
+def test_odometry_poses_in_another_frame_drive_it_alike(ros):
+    """The Limo's /odom (nav_msgs/Odometry) in a frame whose origin is not the arena's."""
+    origin = [1.0, -2.0, 0.5]  # the arena's origin and heading in the odometry frame
+    c, s = np.cos(origin[2]), np.sin(origin[2])
+    start = np.array([-0.45, -0.47, 0.8])
+    in_odom = [origin[0] + c * start[0] - s * start[1], origin[1] + s * start[0] + c * start[1], start[2] + origin[2]]
+    ros.node("sim", "guardrl.ros1.sim_limo", "/o", start=in_odom, pose_topic="odom", pose_type="Odometry")
+    time.sleep(1.0)
+    node = ros.node("policy", "guardrl.ros1.policy_node", "/o", policy=str(POLICY), pose_topic="odom",
+                    pose_type="Odometry", origin=origin, bag=str(ros.folder / "o.bag"))
+    node.wait(60)
+    rec = read_recording(ros.folder / "o.bag")
+    assert rec.stop_reason in ("goal_reached", "left_arena"), rec.stop
+    np.testing.assert_allclose(rec.poses[0, 1:3], start[:2], atol=0.05)  # seen in the arena frame

@@ -10,7 +10,8 @@ one control period of 0.1 s) rounds to whole publish periods.
 
 Private parameters: ``~start`` ([x, y, theta], required), ``~rate``, ``~latency``, ``~seed``
 (noise), ``~noise_xy``, ``~noise_theta`` (default the plant's), ``~pose_topic`` (default
-``/vrpn_client_node/limo/pose``), ``~frame_id`` (``world``), ``~nan_after`` (s: from then on
+``/vrpn_client_node/limo/pose``), ``~pose_type`` (``PoseStamped``, or ``Odometry`` as the
+Limo's ``/odom``), ``~frame_id`` (``world``), ``~nan_after`` (s: from then on
 publish NaN poses, a motion-capture fault for the tests; default never).
 """
 
@@ -22,6 +23,7 @@ from dataclasses import replace
 
 import rospy
 from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry
 
 from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
 from guardrl.ros1.common import pose_msg, run_node
@@ -48,8 +50,9 @@ class SimLimo:
         self.nan_after = float(rospy.get_param("~nan_after", -1.0))
         self.lock = threading.Lock()
         self.command = (0.0, 0.0)
-        self.pub = rospy.Publisher(rospy.get_param("~pose_topic", "/vrpn_client_node/limo/pose"), PoseStamped,
-                                   queue_size=1)
+        self.odometry = rospy.get_param("~pose_type", "PoseStamped") == "Odometry"
+        self.pub = rospy.Publisher(rospy.get_param("~pose_topic", "/vrpn_client_node/limo/pose"),
+                                   Odometry if self.odometry else PoseStamped, queue_size=1)
         rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=1)
         self.t0 = rospy.Time.now().to_sec()
         rospy.Timer(rospy.Duration(1.0 / rate), self.on_tick)
@@ -67,7 +70,12 @@ class SimLimo:
         x, y, theta = (float(c) for c in self.seen)
         if 0 <= self.nan_after <= now.to_sec() - self.t0:
             x = float("nan")
-        self.pub.publish(pose_msg(x, y, theta, now, self.frame_id))
+        msg = pose_msg(x, y, theta, now, self.frame_id)
+        if self.odometry:
+            odom = Odometry(header=msg.header, child_frame_id="base_link")
+            odom.pose.pose = msg.pose
+            msg = odom
+        self.pub.publish(msg)
 
 
 def main(argv: list[str] | None = None) -> int:
