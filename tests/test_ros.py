@@ -141,3 +141,15 @@ def test_odometry_poses_in_another_frame_drive_it_alike(ros):
     rec = read_recording(ros.folder / "o.bag")
     assert rec.stop_reason in ("goal_reached", "left_arena"), rec.stop
     np.testing.assert_allclose(rec.poses[0, 1:3], start[:2], atol=0.05)  # seen in the arena frame
+
+
+def test_a_dry_run_logs_twists_and_sends_none(ros):
+    ros.node("sim", "guardrl.ros1.sim_limo", "/d", start=[-0.45, -0.47, 0.8], pose_topic="mocap/pose")
+    time.sleep(1.0)
+    node = ros.node("policy", "guardrl.ros1.policy_node", "/d", policy=str(POLICY), pose_topic="mocap/pose",
+                    dry_run=True, time_limit=3.0, bag=str(ros.folder / "d.bag"))
+    assert node.wait(30) == 0, ros.log("policy")
+    rec = read_recording(ros.folder / "d.bag")
+    assert rec.meta["dry_run"] is True and rec.stop_reason == "time_limit", rec.stop
+    assert (rec.commands[:, 1] == 0.2).sum() >= 25  # about 30 ticks at v_des, logged
+    np.testing.assert_allclose(rec.mocap[-1, 1:3], rec.mocap[0, 1:3], atol=0.005)  # the robot never moved
