@@ -72,7 +72,8 @@ def test_the_outcome_is_judged_from_the_recorded_poses(kind, want):
     rec = recording(through_obstacle=kind == "through", goal=kind == "goal")
     table = recordings_table([rec], CFG.env.collision_distance, CFG.env.goal_distance)
     assert set(table["outcome"]) == {want} and set(table["plant"]) == {"real"}
-    assert len(table) == len(rec.poses) and table["t"].iloc[0] == 0.0
+    assert len(table) == len(rec.poses) and table["t"].tolist() == list(range(len(rec.poses)))
+    np.testing.assert_allclose(table["time_s"], rec.poses[:, 0] - rec.poses[0, 0])
 
 
 def test_runs_are_numbered_per_method_and_mode():

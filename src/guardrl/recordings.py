@@ -185,7 +185,8 @@ def write_recording(path: str | Path, rec: Recording, fmt: str = "ros1") -> Path
 def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_distance: float) -> pd.DataFrame:
     """The trajectory table's rows of recorded runs: plant "real", one row per control tick's pose.
 
-    ``start`` numbers the runs of each method and mode in the order given; the ``outcome`` is
+    ``start`` numbers the runs of each method and mode in the order given; ``t`` is the control
+    tick (as the simulated runs' step), ``time_s`` the seconds since the first; the ``outcome`` is
     judged from the recorded poses as ``sim2real`` judges the plant's ("hit" wins over "goal").
     """
     import pandas as pd
@@ -204,8 +205,9 @@ def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_
         goal = rec.stop_reason == "goal_reached" or bool(
             np.any(np.linalg.norm(xy - np.asarray(rec.meta["goal"]), axis=1) <= goal_distance))
         parts.append(pd.DataFrame({"method": key[0], "seed": rec.meta.get("seed"), "plant": "real", "mode": key[1],
-                                   "start": k, "t": pose[:, 0] - pose[0, 0], "x": xy[:, 0], "y": xy[:, 1],
-                                   "theta": pose[:, 3], "outcome": outcome(hit, goal), "stop": rec.stop_reason,
+                                   "start": k, "t": np.arange(len(pose)), "x": xy[:, 0], "y": xy[:, 1],
+                                   "theta": pose[:, 3], "time_s": pose[:, 0] - pose[0, 0],
+                                   "outcome": outcome(hit, goal), "stop": rec.stop_reason,
                                    "recording": rec.path.name}))
     if not parts:
         raise ValueError("no recordings to tabulate")
