@@ -511,6 +511,22 @@ def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypat
         train_seeds(cfg, "cbf_filter", [5], [run], progress=False)
 
 
+def test_a_resume_checks_each_checkpoint_once(tmp_path, monkeypatch):
+    """Checking a checkpoint hashes its files (the replay buffer among them): a resume does it once
+    per run and pass, not again for the bar, the load and the log."""
+    import guardrl.checkpoints as ck
+
+    cfg = from_dict(tiny(DAMAGE_BACKEND))
+    runs = [tmp_path / "a", tmp_path / "b"]
+    train_interrupted(cfg, "cbf_filter", [5, 6], runs, monkeypatch, after=600)
+    checked = []
+    real = ck._check_manifest
+    monkeypatch.setattr(ck, "_check_manifest", lambda folder: checked.append(folder.parent.name) or real(folder))
+    train_seeds(cfg, "cbf_filter", [5, 6], runs, progress=False)
+    assert sorted(checked) == ["a", "b"]
+    verify_outputs(runs[0])
+
+
 def test_a_deleted_done_json_loses_nothing_else(finished):
     """Snakemake deletes a train job's output (done.json) before it reruns the job, also when the
     job is then refused (issue 20, item 8): the manifest lives apart, so nothing else is lost, and

@@ -46,7 +46,11 @@ def train(cfg: Config, method: str, seed: int, out: str | Path, progress: bool |
 
 def checkpoint_step(run_dir: Path) -> int:
     """The step of a run folder's resume checkpoint (0 if it has none)."""
-    folder = latest_checkpoint(run_dir)
+    return _step(latest_checkpoint(run_dir))
+
+
+def _step(folder: Path | None) -> int:
+    """The step of a checked checkpoint folder (0 for none)."""
     return 0 if folder is None else int(json.loads((folder / "step.json").read_text())["step"])
 
 
@@ -103,25 +107,29 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
     from tqdm.auto import tqdm
 
     disable = (not sys.stderr.isatty()) if progress is None else (not progress)
-    at = {seed: checkpoint_step(run_dir) for seed, run_dir in todo}
-    with tqdm(total=total * len(todo), initial=sum(at.values()), desc=f"{method} seeds {[s for s, _ in todo]}",
-              unit="step", disable=disable, dynamic_ncols=True) as bar:
+    # Each pass checks every checkpoint's manifest once (hashing its files) and hands the folder on.
+    folders = {seed: latest_checkpoint(run_dir) for seed, run_dir in todo}
+    with tqdm(total=total * len(todo), initial=sum(_step(f) for f in folders.values()),
+              desc=f"{method} seeds {[s for s, _ in todo]}", unit="step", disable=disable, dynamic_ncols=True) as bar:
         while todo:
-            at = {seed: checkpoint_step(run_dir) for seed, run_dir in todo}
+            folders = folders or {seed: latest_checkpoint(run_dir) for seed, run_dir in todo}
+            at = {seed: _step(folders[seed]) for seed, _ in todo}
             start = min(at.values())
             group = [(s, d) for s, d in todo if at[s] == start][: learner_cls.max_seeds]
             stop = min([step for step in at.values() if step > start] + [total])
             g_seeds, g_dirs = [s for s, _ in group], [d for _, d in group]
+            g_folders = [folders[s] for s in g_seeds]
+            folders = {}  # the next pass looks again: this one's checkpoints are superseded
             if start:
-                learner = _load(learner_cls, cfg, method, g_seeds, g_dirs)
+                learner = _load(learner_cls, cfg, method, g_seeds, g_folders)
                 if learner is None:  # a damaged checkpoint was moved aside: look again
                     continue
                 logger.info("%s seeds %s: resuming from step %d", method, g_seeds, start)
             else:
                 learner = learner_cls.build(cfg, method, g_seeds)
                 logger.info("%s seeds %s: starting, %d steps", method, g_seeds, total)
-            for run_dir in g_dirs:
-                _write_log(run_dir, [], keep_until=start)
+            for run_dir, folder in zip(g_dirs, g_folders):
+                _write_log(run_dir, [], keep_until=start, checkpoint=folder)
             for step in snapshots:
                 if not start < step <= stop:
                     continue
@@ -144,17 +152,17 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
     return dirs
 
 
-def _load(learner_cls, cfg: Config, method: str, seeds: list[int], dirs: list[Path]):
-    """The learner resumed from the seeds' checkpoints, or None if one would not load (which is
-    then found by loading each alone and moved aside, so the next try resumes from an earlier one)."""
+def _load(learner_cls, cfg: Config, method: str, seeds: list[int], folders: list[Path]):
+    """The learner resumed from the seeds' checkpoint folders (their manifests checked), or None if
+    one would not load (which is then found by loading each alone and moved aside, so the next try
+    resumes from an earlier one)."""
     try:
-        return learner_cls.load(cfg, method, seeds, [latest_checkpoint(d) for d in dirs])
+        return learner_cls.load(cfg, method, seeds, folders)
     except Exception as err:  # noqa: BLE001 - any failure to read a checkpoint means it is damaged
         logger.warning("%s seeds %s: a checkpoint does not load (%s: %s)", method, seeds, type(err).__name__, err)
         failure = err
     moved = False
-    for seed, run_dir in zip(seeds, dirs):
-        folder = latest_checkpoint(run_dir)
+    for seed, folder in zip(seeds, folders):
         try:
             learner_cls.load(cfg, method, [seed], [folder])
         except Exception as err:  # noqa: BLE001
@@ -190,13 +198,14 @@ def _read_log(path: Path) -> pd.DataFrame:
     return table
 
 
-def _write_log(run_dir: Path, rows: list[dict], keep_until: int | None = None) -> None:
-    """Append ``rows`` to ``train_log.csv`` (first dropping rows after ``keep_until``), atomically."""
+def _write_log(run_dir: Path, rows: list[dict], keep_until: int | None = None, checkpoint: Path | None = None) -> None:
+    """Append ``rows`` to ``train_log.csv`` (first dropping rows after ``keep_until``, the step of
+    the resume ``checkpoint`` folder, whose recorded row count the kept rows must match), atomically."""
     path = run_dir / "train_log.csv"
     old = _read_log(path)
     if keep_until is not None:
         old = old[old["step"] <= keep_until]
-        folder = latest_checkpoint(run_dir) if keep_until else None
+        folder = checkpoint if keep_until else None
         want = json.loads((folder / "step.json").read_text()).get("log_rows") if folder is not None else None
         if want is not None and len(old) != want:
             raise DamagedRun(f"{path} holds {len(old)} episode rows up to step {keep_until}, but the checkpoint "
