@@ -223,7 +223,11 @@ def test_the_refusals_hint_works_as_printed_from_anywhere_after_an_override(tmp_
         train_seeds(from_dict(scale), "sac", [0, 1], runs, progress=False)
     message = str(refused.value)
     assert message.count("guardrl supersede") == 1 and "2 of this job's run folders" in message
-    assert "sac.batch_size" in message
+    assert "sac.batch_size" in message and "sac.batch_size" in refused.value.problem
+    assert [p.resolve() for p in refused.value.folders] == [r.resolve() for r in runs]
+    import pickle
+
+    assert str(pickle.loads(pickle.dumps(refused.value))) == message  # crosses process boundaries whole
     command = shlex.split(message.rsplit(" with: ", 1)[1])
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()

@@ -67,7 +67,19 @@ _PACKAGES = ("guardrl", "numpy", "torch", "gymnasium", "stable_baselines3", "cvx
 
 
 class RunConfigMismatch(RuntimeError):
-    """A run folder holds a run made with another configuration (or one it cannot check)."""
+    """A run folder holds a run made with another configuration (or one it cannot check).
+
+    ``problem`` says what is wrong, ``advice`` what to do; the message ends with the command
+    that moves ``folders`` aside (:func:`supersede_hint`).
+    """
+
+    def __init__(self, problem: str, folders: list[Path], advice: str = "Move it aside") -> None:
+        self.problem, self.advice, self.folders = problem, advice, [Path(f) for f in folders]
+        sep = "" if problem.endswith("\n") else " "
+        super().__init__(f"{problem}{sep}{advice} with: {supersede_hint(self.folders)}")
+
+    def __reduce__(self):  # picklable (multiprocessing, Snakemake) with its three arguments
+        return type(self), (self.problem, self.folders, self.advice)
 
 
 class RunFolderBusy(RuntimeError):
@@ -167,17 +179,14 @@ def check_run(out: Path, run_config: dict[str, Any]) -> bool:
         if found or old == "unreadable":
             raise RunConfigMismatch(
                 f"{out} holds training output ({', '.join(found) or 'run.yaml'}) but no readable run.yaml, so it "
-                f"cannot be checked against this config; refusing to write into it. Move it aside with: "
-                f"{supersede_hint([out])}")
+                f"cannot be checked against this config; refusing to write into it.", [out])
         return False
     differences = _diff(old, run_config)
     if differences:
         raise RunConfigMismatch(
             f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "
-            + "\n  ".join(differences)
-            + f"\nUse another --out, or move the superseded runs aside (nothing is deleted) with: "
-            f"{supersede_hint([out])}"
-        )
+            + "\n  ".join(differences) + "\n", [out],
+            "Use another --out, or move the superseded runs aside (nothing is deleted)")
     return True
 
 

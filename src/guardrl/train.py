@@ -23,7 +23,7 @@ import pandas as pd
 from guardrl.backends import backend
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
 from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
-                                 outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path, supersede_hint,
+                                 outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
                                  verify_outputs)
 from guardrl.config import Config, validate
 from guardrl.env import make_env
@@ -76,9 +76,9 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
         except RunConfigMismatch as err:
             refused.append((Path(out), err))
     if len(refused) > 1:  # one refusal for the job, one command for all of its folders
-        first = str(refused[0][1]).rsplit(" with: ", 1)[0]
+        first = refused[0][1]
         raise RunConfigMismatch(f"{len(refused)} of this job's run folders hold runs made with another config; the "
-                                f"first: {first} with: {supersede_hint([o for o, _ in refused])}")
+                                f"first: {first.problem}", [o for o, _ in refused], first.advice)
     if refused:
         raise refused[0][1]
     dirs = [open_run(Path(out), cfg.run_config(method, seed), command) for seed, out in zip(seeds, outs)]
