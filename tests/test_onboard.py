@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -142,7 +143,7 @@ def test_a_measured_speed_above_the_limits_stops(actor):
 
 
 def test_a_commanded_speed_above_the_wheels_stops(actor):
-    ctl = _controller(actor, limits=Limits(max_wheel_speed=0.1))  # v_des = 0.2 is already too fast
+    ctl = _controller(actor, limits=replace(Limits.limo(), max_wheel_speed=0.1))  # v_des = 0.2 is already too fast
     assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop == "overspeed"
 
 

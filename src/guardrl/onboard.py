@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from guardrl.cbf import CBFParams, filtered_action
 from guardrl.dynamics import wrap_angle
 from guardrl.env import EnvConfig, observe
+from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = ["NUMPY_POLICY_FORMAT", "STOP_REASONS", "Command", "Controller", "Limits", "NumpyActor", "policy_meta"]
 
@@ -128,21 +129,29 @@ def file_sha256(path: str | Path) -> str:
 
 @dataclass(frozen=True)
 class Limits:
-    """The robot's speed limits, above which the controller stops (measured or commanded)."""
+    """The robot's speed limits, above which the controller stops (measured or commanded).
 
-    max_speed: float = 1.5
-    """Largest linear speed (m/s): the Limo's ``max_linear_speed`` (``SkidSteerParams.max_wheel_speed``)."""
-    max_turn_rate: float = 2 * 1.5 / 0.176
+    Made from a robot's parameters by :meth:`of_robot`; the default, :meth:`limo`, is the Limo's.
+    """
+
+    max_speed: float
+    """Largest linear speed (m/s): the wheels' surface speed limit (the Limo's ``max_linear_speed``)."""
+    max_turn_rate: float
     """Largest yaw rate (rad/s): both wheel pairs at full opposite speed over the nominal track."""
-    max_wheel_speed: float = 1.5
+    max_wheel_speed: float
     """Largest commanded wheel surface speed (m/s) for the nominal track below."""
-    track: float = 0.176
+    track: float
     """Nominal track (m) that maps a twist to wheel speeds, as the Limo's driver does."""
 
     @classmethod
-    def of_robot(cls, robot: Any) -> "Limits":
-        """The limits of a :class:`guardrl.robots.skid_steer.SkidSteerParams`."""
+    def of_robot(cls, robot: SkidSteerParams) -> "Limits":
+        """The limits of a robot's :class:`~guardrl.robots.skid_steer.SkidSteerParams`."""
         return cls(robot.max_wheel_speed, 2 * robot.max_wheel_speed / robot.track, robot.max_wheel_speed, robot.track)
+
+    @classmethod
+    def limo(cls) -> "Limits":
+        """The Limo's (``SkidSteerParams()``: its published track and speed)."""
+        return cls.of_robot(SkidSteerParams())
 
 
 @dataclass(frozen=True)
@@ -169,7 +178,7 @@ class Controller:
     """
 
     def __init__(self, actor: NumpyActor, goal: ArrayLike, obstacle: ArrayLike, use_cbf: bool,
-                 env: EnvConfig | None = None, cbf: CBFParams | None = None, limits: Limits = Limits(),
+                 env: EnvConfig | None = None, cbf: CBFParams | None = None, limits: Limits | None = None,
                  time_limit: float | None = None, first_pose_timeout: float = 5.0) -> None:
         self.actor = actor
         self.env = env if env is not None else actor.env
@@ -179,7 +188,7 @@ class Controller:
         if not (np.all(np.isfinite(self.goal)) and np.all(np.isfinite(self.obstacle))):
             raise ValueError(f"goal and obstacle must be finite, got goal={self.goal}, obstacle={self.obstacle}")
         self.use_cbf = bool(use_cbf)
-        self.limits = limits
+        self.limits = limits if limits is not None else Limits.limo()
         self.period = self.env.dt
         self.time_limit = self.env.max_steps * self.env.dt if time_limit is None else float(time_limit)
         self.first_pose_timeout = float(first_pose_timeout)

@@ -129,7 +129,7 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
                 learner = learner_cls.build(cfg, method, g_seeds)
                 logger.info("%s seeds %s: starting, %d steps", method, g_seeds, total)
             for run_dir, folder in zip(g_dirs, g_folders):
-                _write_log(run_dir, [], keep_until=start, checkpoint=folder)
+                _truncate_log(run_dir, folder)
             for step in snapshots:
                 if not start < step <= stop:
                     continue
@@ -198,19 +198,29 @@ def _read_log(path: Path) -> pd.DataFrame:
     return table
 
 
-def _write_log(run_dir: Path, rows: list[dict], keep_until: int | None = None, checkpoint: Path | None = None) -> None:
-    """Append ``rows`` to ``train_log.csv`` (first dropping rows after ``keep_until``, the step of
-    the resume ``checkpoint`` folder, whose recorded row count the kept rows must match), atomically."""
+def _write_log(run_dir: Path, rows: list[dict]) -> None:
+    """Append ``rows`` to ``train_log.csv``, atomically."""
+    old = _read_log(run_dir / "train_log.csv")
+    _store_log(run_dir, pd.concat([old, pd.DataFrame(rows, columns=list(TRAIN_LOG_COLUMNS))], ignore_index=True)
+               if rows else old)
+
+
+def _truncate_log(run_dir: Path, checkpoint: Path | None) -> None:
+    """Keep the log's rows up to the resume ``checkpoint``'s step (none without one); they must be
+    as many as the checkpoint recorded, else the log was truncated or edited."""
     path = run_dir / "train_log.csv"
+    step = _step(checkpoint)
     old = _read_log(path)
-    if keep_until is not None:
-        old = old[old["step"] <= keep_until]
-        folder = checkpoint if keep_until else None
-        want = json.loads((folder / "step.json").read_text()).get("log_rows") if folder is not None else None
-        if want is not None and len(old) != want:
-            raise DamagedRun(f"{path} holds {len(old)} episode rows up to step {keep_until}, but the checkpoint "
-                             f"there recorded {want}: the log was truncated or edited; {remake_hint(run_dir)}")
-    table = pd.concat([old, pd.DataFrame(rows, columns=list(TRAIN_LOG_COLUMNS))], ignore_index=True) if rows else old
+    old = old[old["step"] <= step]
+    want = json.loads((checkpoint / "step.json").read_text()).get("log_rows") if checkpoint is not None else None
+    if want is not None and len(old) != want:
+        raise DamagedRun(f"{path} holds {len(old)} episode rows up to step {step}, but the checkpoint "
+                         f"there recorded {want}: the log was truncated or edited; {remake_hint(run_dir)}")
+    _store_log(run_dir, old)
+
+
+def _store_log(run_dir: Path, table: pd.DataFrame) -> None:
+    path = run_dir / "train_log.csv"
     tmp = path.with_name(path.name + ".tmp")
     table.to_csv(tmp, index=False)
     tmp.replace(path)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
+from dataclasses import replace
 
 import numpy as np
 import rospy
@@ -52,10 +53,9 @@ class PolicyNode:
         rate = float(rospy.get_param("~rate", 1.0 / env.dt))
         if abs(rate * env.dt - 1.0) > 1e-6:
             raise ValueError(f"~rate {rate} Hz is not the policy's training rate {1.0 / env.dt:g} Hz (env.dt = {env.dt})")
-        robot_limits = Limits()
-        self.limits = Limits(float(rospy.get_param("~max_speed", robot_limits.max_speed)),
-                             float(rospy.get_param("~max_turn_rate", robot_limits.max_turn_rate)),
-                             robot_limits.max_wheel_speed, robot_limits.track)
+        limo = Limits.limo()
+        self.limits = replace(limo, max_speed=float(rospy.get_param("~max_speed", limo.max_speed)),
+                              max_turn_rate=float(rospy.get_param("~max_turn_rate", limo.max_turn_rate)))
         self.goal = [float(v) for v in rospy.get_param("~goal", [0.5, 0.5])]
         self.obstacle = [float(v) for v in rospy.get_param("~obstacle", [0.0, 0.0])]
         self.use_cbf = bool(rospy.get_param("~cbf", True))
