@@ -31,13 +31,15 @@ import pandas as pd
 from tqdm import tqdm
 
 from guardrl.analysis.calibration import SCALED, calibrate
-from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, rule_samples
+from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, SHARE_MIN_SAMPLES, rule_samples
 
 ROOT = Path(__file__).resolve().parent
 SHAPES = ROOT / "claims_calibration_shapes.npz"
 F6A_METHODS = ("percentile", "basic", "BCa", "fisher-z", "fisher-t")
 OTHER_METHODS = ("BCa", "percentile", "basic", "t-se")
 SWEEP_N = (2, 3, 4, 5, 6, 8, 10)
+SHARE_N = (10, 15, 20, 25)
+SHARE_METHODS = ("log-t", "log-boot-t")
 log = logging.getLogger("claims_calibration")
 
 
@@ -82,6 +84,8 @@ def main() -> None:
     parser.add_argument("--reps", type=int, default=500, help="synthetic runs per rule and state")
     parser.add_argument("--sweep-reps", type=int, default=200,
                         help="synthetic runs per rule, state and method (or n) in the method comparison and seed sweep")
+    parser.add_argument("--share-reps", type=int, default=2000,
+                        help="synthetic runs per n and method at F5's boundary in the share sweep")
     parser.add_argument("--out", type=Path, default=Path("results/calibration"))
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -105,7 +109,7 @@ def main() -> None:
                                             shape="empirical")])
     pd.concat([long, skew]).to_csv(args.out / "calibration_long.csv", index=False)
     wide = summary(long)
-    wide["fpr_boundary_run_skew"] = skew.set_index("id").loc[wide["id"], "reproduced"].to_numpy()
+    wide["fpr_boundary_run_skew"] = skew.set_index("id").loc[wide["id"], "judged_reproduced"].to_numpy()
     wide.to_csv(args.out / "calibration.csv", index=False)
     print(f"\n## Per rule ({2 * args.reps} synthetic runs at the boundary, {args.reps} at each margin; "
           "the run's own sample sizes)\n")
@@ -121,7 +125,7 @@ def main() -> None:
 
     others = []
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="methods compared"):
-        for m in OTHER_METHODS + (("log-t",) if claim.id in SCALED else ()):
+        for m in OTHER_METHODS + (SHARE_METHODS if claim.id in SCALED else ()):
             others += calibrate(claim, samples[claim.id], reps=args.sweep_reps, method=m)
     others = pd.DataFrame(others)
     others.to_csv(args.out / "calibration_methods.csv", index=False)
@@ -140,17 +144,35 @@ def main() -> None:
     grid.columns = [f"n={n}" for n in grid.columns]
     print(f"\n## False-positive rate at the boundary by seeds per method ({args.sweep_reps} runs each)\n")
     print(to_markdown(grid.reset_index(), args.out / "calibration_seeds.md"))
-    worst = sweep.groupby("n")["reproduced"].max()
-    ok = [n for n in SWEEP_N if all(worst[m] <= 0.05 for m in SWEEP_N if m >= n)]
-    print(f"\nworst false-positive rate by n: {dict(worst.round(3))}")
-    print(f"smallest n from which every rule stays at or under 5%: {ok[0] if ok else 'none'} "
-          f"(claims.MIN_SAMPLES = {MIN_SAMPLES})")
+    own = [c.id for c in CLAIMS if c.min_samples > MIN_SAMPLES]  # judged from their own minimum, below
+    worst = sweep[~sweep["id"].isin(own)].groupby("n")["reproduced"].max()
+    print(f"\nworst false-positive rate by n (every rule but {', '.join(own) or 'none'}): {dict(worst.round(3))}")
+    print(f"smallest n from which those rules stay at or under 5%: {_from(worst)} (claims.MIN_SAMPLES = {MIN_SAMPLES})")
 
-    fpr = wide["fpr_boundary"].max()
+    f5 = next(c for c in CLAIMS if c.id == "F5")
+    shares = pd.DataFrame([r for m in SHARE_METHODS for n in tqdm(SHARE_N, desc=f"F5 share sweep, {m}")
+                           for r in calibrate(f5, samples["F5"], reps=args.share_reps, n=n, method=m,
+                                              state_names=("boundary",))])
+    shares.to_csv(args.out / "calibration_shares.csv", index=False)
+    grid = shares.pivot(index="method", columns="n", values="reproduced")
+    grid.columns = [f"n={n}" for n in grid.columns]
+    print(f"\n## F5: false-positive rate at the boundary by seeds ({args.share_reps} runs each, smooth shape)\n")
+    print(to_markdown(grid.reset_index(), args.out / "calibration_shares.md"))
+    rate = shares[shares["method"] == f5.interval].set_index("n")["reproduced"]
+    print(f"smallest n from which F5's {f5.interval} stays at or under 5%: {_from(rate)} "
+          f"(claims.SHARE_MIN_SAMPLES = {SHARE_MIN_SAMPLES})")
+
+    fpr = wide["fpr_boundary"].max()  # as judged: a rule below its minimum of seeds says no "reproduced"
     cov = wide[["coverage_true", "coverage_false"]].min().min()
     print(f"\ntargets: worst false-positive rate at the boundary {fpr:.3f} (target <= 0.05: "
           f"{'met' if fpr <= 0.05 else 'MISSED'}); worst coverage at the margins {cov:.3f} "
           f"(target >= 0.90: {'met' if cov >= 0.90 else 'MISSED'}); {time.time() - t0:.0f} s")
+
+
+def _from(rate: pd.Series) -> int | str:
+    """The smallest n (index) from which ``rate`` stays at or under 5% at every larger n."""
+    ok = [n for n in rate.index if all(rate[m] <= 0.05 for m in rate.index if m >= n)]
+    return ok[0] if ok else "none"
 
 
 def compare(long: pd.DataFrame) -> pd.DataFrame:
@@ -169,9 +191,10 @@ def summary(long: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for claim in CLAIMS:
         b, t, f = (by.loc[(claim.id, s)] for s in ("boundary", "true", "false"))
-        rows.append({"id": claim.id, "interval": claim.interval, "n": int(b["n"]),
-                     "fpr_boundary": b["reproduced"], "coverage_boundary": b["coverage"],
-                     "truth_true": t["truth"], "power_true": t.get("reproduced", np.nan),
+        rows.append({"id": claim.id, "interval": claim.interval, "n": int(b["n"]), "min_seeds": claim.min_samples,
+                     "fpr_boundary": b["judged_reproduced"], "fpr_interval": b["reproduced"],
+                     "coverage_boundary": b["coverage"],
+                     "truth_true": t["truth"], "power_true": t.get("judged_reproduced", np.nan),
                      "coverage_true": t.get("coverage", np.nan),
                      "truth_false": f["truth"], "not_reproduced_false": f.get("not_reproduced", np.nan),
                      "coverage_false": f.get("coverage", np.nan),

@@ -11,7 +11,8 @@ import pytest
 from scipy import stats
 
 from guardrl.analysis.calibration import calibrate
-from guardrl.analysis.claims import (CLAIMS, MIN_SAMPLES, N_RESAMPLES, RANDOM_STATE, SIZES, along_run_claims,
+from guardrl.analysis.claims import (CLAIMS, MIN_SAMPLES, N_RESAMPLES, RANDOM_STATE, SHARE_MIN_SAMPLES, SIZES,
+                                     along_run_claims,
                                      budget_sweep, claims, interval, judge, markdown, samples_needed, verdict)
 from guardrl.plots import budget_sweep as budget_plot
 
@@ -156,6 +157,11 @@ def test_every_rule_flips(cid):
             # a share's log-t interval never reaches 0: one seed that recovered is evidence that
             # Decay recovers (the claim is that the share is above 0, which any recovery shows)
             want = "reproduced"
+        if cid == "F5":  # 10 seeds: the interval is shown, the verdict waits for F5's minimum
+            assert SEEDS < SHARE_MIN_SAMPLES and f"fewer than the {SHARE_MIN_SAMPLES}" in row["note"]
+            side = verdict("<", 0.01, row["ci_low"], row["ci_high"])
+            assert side == want, f"{cid} {state}: the interval alone says {side}"
+            want = "inconclusive"
         assert row["verdict"] == want, f"{cid} {state}: {row.to_dict()}"
         assert row["ci_low"] <= row["value"] <= row["ci_high"], f"{cid} {state}: estimate outside its interval"
 
@@ -280,7 +286,8 @@ def test_fewer_seeds_than_the_minimum_is_inconclusive(n_seeds):
     table = claims(episodes[keep], values[values["seed"] < n_seeds], traj, T).set_index("id")
     for cid in ("F1a", "F1b", "F2a", "F2b", "F2c", "F3a", "F4a", "F4d", "F5", "F6b", "F7"):
         assert table.loc[cid, "verdict"] == "inconclusive", cid
-        assert f"fewer than the {MIN_SAMPLES}" in table.loc[cid, "note"] and table.loc[cid, "interval"] == "none (too few)"
+        need = next(c.min_samples for c in CLAIMS if c.id == cid)
+        assert f"fewer than the {need}" in table.loc[cid, "note"] and table.loc[cid, "interval"] == "none (too few)"
         assert np.isnan(table.loc[cid, "ci_low"])
     assert table.loc["F8", "verdict"] == "reproduced"  # its sample is the 40 starts, not seeds
     one_vs_ten = judge("F2b", (np.array([9.0]), np.linspace(0, 1, 10)))
@@ -354,3 +361,46 @@ def test_log_t_interval_stays_positive_and_follows_the_log_scale():
     assert high / x.mean() > x.mean() / low - 1e-12  # symmetric in log(mean): the long side is the upper one
     with pytest.raises(ValueError, match="non-negative"):
         interval("mean", (x - 0.01,), "log-t")
+
+
+def test_log_boot_t_matches_a_studentized_bootstrap_written_out():
+    """The bootstrap-t of log(mean), recomputed here with numpy's resampling: the two agree to the
+    Monte Carlo error, and it is not log-t (on a skewed sample its upper end is further out)."""
+    x = np.array([0.0017, 0.0023, 0.0027, 0.0037, 0.0087, 0.0105, 0.012, 0.0179, 0.0184, 0.0507])
+    n, m = len(x), x.mean()
+    low, high, used = interval("mean", (x,), "log-boot-t", n_resamples=20000)
+    se = lambda v: v.std(axis=-1, ddof=1) / np.sqrt(n) / v.mean(axis=-1)
+    boot = x[np.random.default_rng(7).integers(n, size=(20000, n))]
+    t = (np.log(boot.mean(axis=1)) - np.log(m)) / se(boot)
+    q_low, q_high = np.quantile(t, [0.025, 0.975])
+    assert used == "log-boot-t" and 0 < low < m < high
+    assert low == pytest.approx(m * np.exp(-q_high * se(x)), rel=0.03)
+    assert high == pytest.approx(m * np.exp(-q_low * se(x)), rel=0.06)
+    log_t = interval("mean", (x,), "log-t")
+    assert high > 1.1 * log_t[1]  # the long upper tail of a skewed share's t statistic
+    low2, high2, _ = interval("mean", (1000 * x,), "log-boot-t", n_resamples=20000)
+    assert (low2, high2) == pytest.approx((1000 * low, 1000 * high))  # scale-equivariant, as a share's unit is
+    with pytest.raises(ValueError, match="non-negative"):
+        interval("mean", (x - 0.01,), "log-boot-t")
+
+
+@pytest.mark.parametrize("state, want", [("true", "reproduced"), ("false", "not reproduced"),
+                                         ("border", "inconclusive")])
+def test_f5_judges_from_its_minimum_of_seeds(state, want):
+    rng = np.random.default_rng(11)
+    mean = {"true": 0.002, "false": 0.05, "border": 0.01}[state]
+    shares = mean * rng.gamma(1.0, 1.0, size=SHARE_MIN_SAMPLES)
+    shares *= mean / shares.mean()
+    j = judge("F5", (shares,))
+    assert j.verdict == want and j.interval == "log-boot-t" and j.n == str(SHARE_MIN_SAMPLES)
+    fewer = judge("F5", (shares[:SHARE_MIN_SAMPLES - 1],))
+    assert fewer.verdict == "inconclusive" and np.isfinite(fewer.high) and "fewer than the 20" in fewer.note
+
+
+def test_calibration_reports_the_rate_as_judged_below_a_rules_minimum():
+    f5 = next(c for c in CLAIMS if c.id == "F5")
+    shares = (np.array([0.0017, 0.0023, 0.0027, 0.0037, 0.0087, 0.0105, 0.012, 0.0179, 0.0184, 0.0507]),)
+    (below,) = calibrate(f5, shares, reps=200, n=10, state_names=("boundary",))
+    (at,) = calibrate(f5, shares, reps=200, n=f5.min_samples, state_names=("boundary",))
+    assert below["reproduced"] > 0 and below["judged_reproduced"] == 0.0  # the interval alone errs; judge does not
+    assert at["judged_reproduced"] == at["reproduced"] and at["min_samples"] == f5.min_samples

@@ -8,8 +8,9 @@ samples, the verdict and, for an inconclusive one, how many seeds would settle i
 - *reproduced*: the whole interval lies on the claimed side of the threshold;
 - *not reproduced*: it lies wholly on the other side (the threshold itself counts as the
   other side: "> 0" is not reproduced by an interval [0, 0]);
-- *inconclusive*: it straddles the threshold, or the sample is smaller than
-  :data:`MIN_SAMPLES` (no verdict from one seed);
+- *inconclusive*: it straddles the threshold, or the sample is smaller than the rule's
+  ``min_samples`` (:data:`MIN_SAMPLES`, or F5's :data:`SHARE_MIN_SAMPLES`; no verdict from one
+  seed; from :data:`MIN_SAMPLES` on, the interval is shown even where the verdict waits);
 - *not computed*: the tables lack what the statistic needs (a method the scale leaves out, a
   value map of a step the run did not snapshot); the row says which.
 
@@ -21,9 +22,10 @@ interval; a difference of the two modes of one method is the mean of per-seed di
 Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) are the choice of
 ``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``: SPEC's BCa missed the
 calibration's targets at 10 seeds on the laptop run's spreads, so means and differences use
-``t-se`` (the estimate +- Student's t x the bootstrap standard error), the two shares F5 and F7
-``log-t`` (the same on log(mean)), F6a's correlation ``fisher-t`` (the same on Fisher's z);
-F8 (40 starts) keeps BCa, which holds there. A sample without variation gives a zero-width
+``t-se`` (the estimate +- Student's t x the bootstrap standard error), the share F7 ``log-t``
+(the same on log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a
+minimum of :data:`SHARE_MIN_SAMPLES` seeds, F6a's correlation ``fisher-t`` (t-se on Fisher's
+z); F8 (40 starts) keeps BCa, which holds there. A sample without variation gives a zero-width
 interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
 """
 
@@ -37,7 +39,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SIZES", "Claim", "Judgement",
+__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "SIZES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
            "markdown", "one_sample", "rule_samples", "samples_needed", "verdict"]
 
@@ -58,6 +60,13 @@ CONFIDENCE = 0.95
 #: turns on whether its one or two outlying seeds were drawn, which those populations lack.
 MIN_SAMPLES = 5
 
+#: F5's minimum: a mean of shares as skewed as the laptop run's (coefficient of variation about
+#: 1.1) judged against an upper threshold needs more seeds than a mean. The calibration's share
+#: sweep (README, "Calibration of the verdicts") found no interval that says "reproduced" at
+#: most 5% of the time at F5's boundary with 10 seeds (log-t about 5.5%, log-boot-t about
+#: 5.1-5.3%); ``log-boot-t`` holds it from this many seeds on.
+SHARE_MIN_SAMPLES = 20
+
 #: Sample sizes tried by :func:`samples_needed` (per method), in order.
 SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
 
@@ -68,7 +77,11 @@ SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
 #: quantile (n - 1 degrees of freedom) in place of the normal one.
 #: ``log-t``: for a mean of shares (>= 0), exp(log(m) +- Student's t x the bootstrap standard
 #: error of log(m)): the interval of a skewed positive mean, which cannot reach below 0.
-INTERVALS = ("BCa", "percentile", "basic", "t-se", "log-t", "fisher-z", "fisher-t")
+#: ``log-boot-t``: the studentized (bootstrap-t) interval of log(m): the quantiles of
+#: (log(m*) - log(m)) / se(log(m*)) over scipy's resamples, se the delta-method standard error
+#: s / (sqrt(n) m) (ddof 1), in place of Student's t; it follows the skew of a share's mean and
+#: the spread of its estimated standard error, which log-t's t quantile misses.
+INTERVALS = ("BCa", "percentile", "basic", "t-se", "log-t", "log-boot-t", "fisher-z", "fisher-t")
 
 
 @dataclass(frozen=True)
@@ -91,6 +104,9 @@ class Claim:
     depends on T (CBF Decay's beta falls to 0 at T) or where only the final policy is measured."""
     unit: str = "seeds"
     """What the sample's elements are."""
+    min_samples: int = MIN_SAMPLES
+    """The fewest samples per method the rule judges (below it: "inconclusive"): :data:`MIN_SAMPLES`,
+    or more where the calibration's seed sweep shows the interval unreliable below it."""
 
 
 CLAIMS = (
@@ -112,7 +128,7 @@ CLAIMS = (
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
           "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01, interval="log-t", along_run=False),
+          "<", 0.01, interval="log-boot-t", along_run=False, min_samples=SHARE_MIN_SAMPLES),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
           "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
           kind="correlation", interval="fisher-t", along_run=False),
@@ -216,6 +232,8 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     value = estimate(kind, samples)
     if all(np.all(s == s[0]) for s in samples):
         return value, value, "none (no variation)"
+    if method == "log-boot-t":
+        return (*_log_boot_t(samples, value, n_resamples, seed), method)
     if method in _SE_METHODS:  # the estimate +- a quantile x the bootstrap SE, on a transformed scale
         scale, quantile = _SE_METHODS[method]
         if (scale == "atanh") != (kind == "correlation"):
@@ -236,6 +254,29 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
         if np.isfinite(low) and np.isfinite(high):
             return low, high, used if used == method else f"{used} (BCa undefined)"
     return float("nan"), float("nan"), method
+
+
+def _log_boot_t(samples: tuple[np.ndarray, ...], value: float, n_resamples: int, seed: int) -> tuple[float, float]:
+    """The bootstrap-t interval of log(mean) of one sample of non-negative values (see :data:`INTERVALS`)."""
+    if len(samples) != 1 or np.any(samples[0] < 0):
+        raise ValueError("the log-boot-t interval is for a mean of non-negative values")
+    x = samples[0]
+    forward, back = _scale("log", x)
+    n = len(x)
+
+    def se(v, axis=-1):  # delta method: sd(v) / (sqrt(n) mean(v)), the mean floored as on the log scale
+        return np.std(v, axis=axis, ddof=1) / np.sqrt(n) / np.exp(forward(np.mean(v, axis=axis)))
+
+    centre, se0 = forward(value), float(se(x))
+
+    def studentized(v, axis=-1):  # a resample without spread (se 0) lies beyond every other one
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = (forward(np.mean(v, axis=axis)) - centre) / se(v, axis=axis)
+        return np.where(np.isnan(z), 0.0, z)
+
+    res = _bootstrap((x,), studentized, "percentile", n_resamples, seed, n)
+    q_low, q_high = np.quantile(res.bootstrap_distribution, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2])
+    return float(back(centre - q_high * se0)), float(back(centre - q_low * se0))
 
 
 #: The standard-error intervals: method -> (scale the interval is symmetric on, quantile).
@@ -283,16 +324,19 @@ def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
 
 
 def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> Judgement:
-    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`)."""
+    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below its ``min_samples``)."""
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     n = min(len(s) for s in samples)
     value = estimate(claim.kind, samples) if n else float("nan")
+    few = (f"{n} {claim.unit if n != 1 else claim.unit[:-1]} per sample: fewer than the {claim.min_samples} "
+           "the calibration supports, no verdict")
     if n < MIN_SAMPLES:
         return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
-                         "inconclusive", f"{n} {claim.unit if n != 1 else claim.unit[:-1]} per sample: fewer "
-                                         f"than the {MIN_SAMPLES} the calibration supports, no verdict")
+                         "inconclusive", few)
     low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
+    if n < claim.min_samples:  # the interval is shown, but the calibration does not trust a verdict on it
+        return Judgement(value, low, high, used, _n_label(claim, samples), "inconclusive", few)
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict(claim.side, claim.threshold, low, high))
 
 
@@ -309,7 +353,7 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: t
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     rng = np.random.default_rng([RANDOM_STATE, CLAIMS.index(claim) if claim in CLAIMS else 0])
     for size in sizes:
-        if size < min(len(s) for s in samples):
+        if size < min(len(s) for s in samples) or size < claim.min_samples:
             continue
         decisive = 0
         for draw in range(draws):
@@ -473,7 +517,7 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
             j = judge(c, got)
             row.update(value=j.value, ci_low=j.low, ci_high=j.high, interval=j.interval, n=j.n, verdict=j.verdict,
                        note=j.note)
-            if needed and j.verdict == "inconclusive" and not j.note:
+            if needed and j.verdict == "inconclusive" and np.isfinite(j.low) and np.isfinite(j.high):
                 size = samples_needed(c, got)
                 row["n_needed"] = f"{size}" if size is not None else f"> {SIZES[-1]}"
         rows.append(row)
