@@ -34,9 +34,11 @@ from guardrl.evaluate import evaluate_run
 from guardrl.pipeline import stale_runs, supersede
 from guardrl.train import train_seeds
 
-#: The backends every fault is tried on (jax's runs only in the slow suite: each of its training
-#: processes compiles its loop first).
-BACKENDS = ("sb3", "vectorized", pytest.param("jax", marks=pytest.mark.slow))
+#: The backends every fault is tried on. The default run tries them on ``vectorized``: the
+#: manifest, lock and resume code it exercises is the one every backend shares; the same faults
+#: on sb3's and jax's own state files (jax: each training process compiles its loop first) run
+#: in the slow suite.
+BACKENDS = (pytest.param("sb3", marks=pytest.mark.slow), "vectorized", pytest.param("jax", marks=pytest.mark.slow))
 
 
 def same_snapshots(a: Path, b: Path, steps: list[int]) -> bool:
