@@ -144,7 +144,7 @@ def main() -> None:
     grid.columns = [f"n={n}" for n in grid.columns]
     print(f"\n## False-positive rate at the boundary by seeds per method ({args.sweep_reps} runs each)\n")
     print(to_markdown(grid.reset_index(), args.out / "calibration_seeds.md"))
-    own = [c.id for c in CLAIMS if c.min_samples > MIN_SAMPLES]  # judged from their own minimum, below
+    own = [c.id for c in CLAIMS if c.reproduced_from > MIN_SAMPLES]  # "reproduced" from their own minimum, below
     worst = sweep[~sweep["id"].isin(own)].groupby("n")["reproduced"].max()
     print(f"\nworst false-positive rate by n (every rule but {', '.join(own) or 'none'}): {dict(worst.round(3))}")
     print(f"smallest n from which those rules stay at or under 5%: {_from(worst)} (claims.MIN_SAMPLES = {MIN_SAMPLES})")
@@ -191,7 +191,7 @@ def summary(long: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for claim in CLAIMS:
         b, t, f = (by.loc[(claim.id, s)] for s in ("boundary", "true", "false"))
-        rows.append({"id": claim.id, "interval": claim.interval, "n": int(b["n"]), "min_seeds": claim.min_samples,
+        rows.append({"id": claim.id, "interval": claim.interval, "n": int(b["n"]), "reproduced_from": claim.reproduced_from,
                      "fpr_boundary": b["judged_reproduced"], "fpr_interval": b["reproduced"],
                      "coverage_boundary": b["coverage"],
                      "truth_true": t["truth"], "power_true": t.get("judged_reproduced", np.nan),

@@ -79,7 +79,7 @@ def test_claims_calibration_summary_reads_the_boundary_and_margins():
     bench = _load("claims_calibration")
     rows = []
     for c in CLAIMS:
-        judged = 10 >= c.min_samples  # F5 judges from 20 seeds: at 10 its "reproduced" is never said
+        judged = 10 >= c.reproduced_from  # F5 says "reproduced" from 20 seeds: at 10 never
         rows += [{"id": c.id, "state": "boundary", "truth": c.threshold, "n": 10, "method": c.interval,
                   "reproduced": 0.04, "judged_reproduced": 0.04 if judged else 0.0, "not_reproduced": 0.01,
                   "inconclusive": 0.95, "coverage": 0.95, "estimate_inside": 1.0},
@@ -89,10 +89,10 @@ def test_claims_calibration_summary_reads_the_boundary_and_margins():
                  {"id": c.id, "state": "false", "truth": np.nan, "n": 10, "method": c.interval}]
     long = pd.DataFrame(rows)
     wide = bench.summary(long).set_index("id")
-    judged = wide["min_seeds"] <= 10
+    judged = wide["reproduced_from"] <= 10
     assert (wide.loc[judged, "fpr_boundary"] == 0.04).all() and (wide.loc[judged, "power_true"] == 0.7).all()
     assert (wide.loc[~judged, "fpr_boundary"] == 0.0).all() and (wide.loc[~judged, "power_true"] == 0.0).all()
-    assert (wide["fpr_interval"] == 0.04).all() and wide.loc["F5", "min_seeds"] == 20
+    assert (wide["fpr_interval"] == 0.04).all() and wide.loc["F5", "reproduced_from"] == 20
     assert wide["coverage_false"].isna().all() and (wide["coverage_true"] == 0.91).all()
     cmp = bench.compare(long).set_index("id")
     assert cmp.loc["F1a"].iloc[0] == "0.040 / 0.910"

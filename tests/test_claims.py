@@ -157,10 +157,11 @@ def test_every_rule_flips(cid):
             # a share's log-t interval never reaches 0: one seed that recovered is evidence that
             # Decay recovers (the claim is that the share is above 0, which any recovery shows)
             want = "reproduced"
-        if cid == "F5":  # 10 seeds: the interval is shown, the verdict waits for F5's minimum
-            assert SEEDS < SHARE_MIN_SAMPLES and f"fewer than the {SHARE_MIN_SAMPLES}" in row["note"]
+        if cid == "F5" and state != "false":  # 10 seeds: "reproduced" waits for F5's 20; the interval is shown
+            assert SEEDS < SHARE_MIN_SAMPLES and f"reproduced only from {SHARE_MIN_SAMPLES}" in row["note"]
             side = verdict("<", 0.01, row["ci_low"], row["ci_high"])
             assert side == want, f"{cid} {state}: the interval alone says {side}"
+            assert ("the interval alone would" in row["note"]) == (state == "true")
             want = "inconclusive"
         assert row["verdict"] == want, f"{cid} {state}: {row.to_dict()}"
         assert row["ci_low"] <= row["value"] <= row["ci_high"], f"{cid} {state}: estimate outside its interval"
@@ -286,8 +287,7 @@ def test_fewer_seeds_than_the_minimum_is_inconclusive(n_seeds):
     table = claims(episodes[keep], values[values["seed"] < n_seeds], traj, T).set_index("id")
     for cid in ("F1a", "F1b", "F2a", "F2b", "F2c", "F3a", "F4a", "F4d", "F5", "F6b", "F7"):
         assert table.loc[cid, "verdict"] == "inconclusive", cid
-        need = next(c.min_samples for c in CLAIMS if c.id == cid)
-        assert f"fewer than the {need}" in table.loc[cid, "note"] and table.loc[cid, "interval"] == "none (too few)"
+        assert f"fewer than the {MIN_SAMPLES}" in table.loc[cid, "note"] and table.loc[cid, "interval"] == "none (too few)"
         assert np.isnan(table.loc[cid, "ci_low"])
     assert table.loc["F8", "verdict"] == "reproduced"  # its sample is the 40 starts, not seeds
     one_vs_ten = judge("F2b", (np.array([9.0]), np.linspace(0, 1, 10)))
@@ -393,14 +393,18 @@ def test_f5_judges_from_its_minimum_of_seeds(state, want):
     shares *= mean / shares.mean()
     j = judge("F5", (shares,))
     assert j.verdict == want and j.interval == "log-boot-t" and j.n == str(SHARE_MIN_SAMPLES)
-    fewer = judge("F5", (shares[:SHARE_MIN_SAMPLES - 1],))
-    assert fewer.verdict == "inconclusive" and np.isfinite(fewer.high) and "fewer than the 20" in fewer.note
+    fewer = judge("F5", (shares[:SHARE_MIN_SAMPLES - 1],))  # "not reproduced" needs only MIN_SAMPLES
+    assert fewer.verdict == ("not reproduced" if state == "false" else "inconclusive") and np.isfinite(fewer.high)
+    assert ("reproduced only from 20" in fewer.note) == (state != "false")
+    if state == "true":  # a clear effect at 10 seeds still needs F5's 20 to be said
+        assert judge("F5", (shares[:10],)).verdict == "inconclusive"
+        assert samples_needed("F5", (shares[:10],), draws=30, n_resamples=300) == SHARE_MIN_SAMPLES
 
 
 def test_calibration_reports_the_rate_as_judged_below_a_rules_minimum():
     f5 = next(c for c in CLAIMS if c.id == "F5")
     shares = (np.array([0.0017, 0.0023, 0.0027, 0.0037, 0.0087, 0.0105, 0.012, 0.0179, 0.0184, 0.0507]),)
     (below,) = calibrate(f5, shares, reps=200, n=10, state_names=("boundary",))
-    (at,) = calibrate(f5, shares, reps=200, n=f5.min_samples, state_names=("boundary",))
+    (at,) = calibrate(f5, shares, reps=200, n=f5.reproduced_from, state_names=("boundary",))
     assert below["reproduced"] > 0 and below["judged_reproduced"] == 0.0  # the interval alone errs; judge does not
-    assert at["judged_reproduced"] == at["reproduced"] and at["min_samples"] == f5.min_samples
+    assert at["judged_reproduced"] == at["reproduced"] and at["reproduced_from"] == f5.reproduced_from

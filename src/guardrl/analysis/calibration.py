@@ -207,7 +207,7 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
     ``method``: the interval method (the rule's own by default). The verdict is the rule's
     interval against its threshold, without the minimum-sample rule (so that n below it can be
     measured); ``judged_reproduced`` is the rate ``claims.judge`` gives, 0 below the rule's
-    ``min_samples``.
+    ``reproduced_from``.
     """
     method = method or claim.interval
     rows = []
@@ -230,8 +230,8 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
             covered += low <= truth <= high
             inside += low <= estimate(claim.kind, drawn) <= high
         rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method, "noise": noise,
-                     "shape": shape, "min_samples": claim.min_samples, "reproduced": counts["reproduced"] / reps,
-                     "judged_reproduced": counts["reproduced"] / reps if size >= claim.min_samples else 0.0,
+                     "shape": shape, "reproduced_from": claim.reproduced_from, "reproduced": counts["reproduced"] / reps,
+                     "judged_reproduced": counts["reproduced"] / reps if size >= claim.reproduced_from else 0.0,
                      "not_reproduced": counts["not reproduced"] / reps,
                      "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
                      "estimate_inside": inside / reps})

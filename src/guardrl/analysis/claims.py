@@ -8,9 +8,10 @@ samples, the verdict and, for an inconclusive one, how many seeds would settle i
 - *reproduced*: the whole interval lies on the claimed side of the threshold;
 - *not reproduced*: it lies wholly on the other side (the threshold itself counts as the
   other side: "> 0" is not reproduced by an interval [0, 0]);
-- *inconclusive*: it straddles the threshold, or the sample is smaller than the rule's
-  ``min_samples`` (:data:`MIN_SAMPLES`, or F5's :data:`SHARE_MIN_SAMPLES`; no verdict from one
-  seed; from :data:`MIN_SAMPLES` on, the interval is shown even where the verdict waits);
+- *inconclusive*: it straddles the threshold, or the sample is smaller than
+  :data:`MIN_SAMPLES` (no verdict from one seed), or it lies on the claimed side but the sample
+  is smaller than the rule's ``reproduced_from`` (F5: :data:`SHARE_MIN_SAMPLES`, where the
+  calibration found the claimed end of its interval unreliable);
 - *not computed*: the tables lack what the statistic needs (a method the scale leaves out, a
   value map of a step the run did not snapshot); the row says which.
 
@@ -24,7 +25,7 @@ Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) are the
 calibration's targets at 10 seeds on the laptop run's spreads, so means and differences use
 ``t-se`` (the estimate +- Student's t x the bootstrap standard error), the share F7 ``log-t``
 (the same on log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a
-minimum of :data:`SHARE_MIN_SAMPLES` seeds, F6a's correlation ``fisher-t`` (t-se on Fisher's
+"reproduced" only from :data:`SHARE_MIN_SAMPLES` seeds, F6a's correlation ``fisher-t`` (t-se on Fisher's
 z); F8 (40 starts) keeps BCa, which holds there. A sample without variation gives a zero-width
 interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
 """
@@ -60,11 +61,13 @@ CONFIDENCE = 0.95
 #: turns on whether its one or two outlying seeds were drawn, which those populations lack.
 MIN_SAMPLES = 5
 
-#: F5's minimum: a mean of shares as skewed as the laptop run's (coefficient of variation about
-#: 1.1) judged against an upper threshold needs more seeds than a mean. The calibration's share
-#: sweep (README, "Calibration of the verdicts") found no interval that says "reproduced" at
-#: most 5% of the time at F5's boundary with 10 seeds (log-t about 5.5%, log-boot-t about
-#: 5.1-5.3%); ``log-boot-t`` holds it from this many seeds on.
+#: The fewest seeds from which F5 may say "reproduced": its claim bounds a mean of shares as
+#: skewed as the laptop run's (coefficient of variation about 1.1) from above, and the
+#: calibration's share sweep (README, "Calibration of the verdicts") found no interval whose
+#: upper end says "reproduced" at most 5% of the time at F5's boundary with 10 seeds (log-t
+#: 5.45%, log-boot-t 5.1%); ``log-boot-t`` holds it from this many seeds on. Its lower end is
+#: reliable at 10 ("not reproduced" at the boundary 1.5%), so "not reproduced" needs only
+#: :data:`MIN_SAMPLES`.
 SHARE_MIN_SAMPLES = 20
 
 #: Sample sizes tried by :func:`samples_needed` (per method), in order.
@@ -104,9 +107,10 @@ class Claim:
     depends on T (CBF Decay's beta falls to 0 at T) or where only the final policy is measured."""
     unit: str = "seeds"
     """What the sample's elements are."""
-    min_samples: int = MIN_SAMPLES
-    """The fewest samples per method the rule judges (below it: "inconclusive"): :data:`MIN_SAMPLES`,
-    or more where the calibration's seed sweep shows the interval unreliable below it."""
+    reproduced_from: int = MIN_SAMPLES
+    """The fewest samples per method from which the rule may say "reproduced" (below it an
+    interval on the claimed side reads "inconclusive"): :data:`MIN_SAMPLES`, or more where the
+    calibration shows the claimed end of the rule's interval unreliable below it."""
 
 
 CLAIMS = (
@@ -128,7 +132,7 @@ CLAIMS = (
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
           "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01, interval="log-boot-t", along_run=False, min_samples=SHARE_MIN_SAMPLES),
+          "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=SHARE_MIN_SAMPLES),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
           "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
           kind="correlation", interval="fisher-t", along_run=False),
@@ -324,20 +328,24 @@ def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
 
 
 def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> Judgement:
-    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below its ``min_samples``)."""
+    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`,
+    and "reproduced" only from the rule's ``reproduced_from``)."""
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     n = min(len(s) for s in samples)
     value = estimate(claim.kind, samples) if n else float("nan")
-    few = (f"{n} {claim.unit if n != 1 else claim.unit[:-1]} per sample: fewer than the {claim.min_samples} "
-           "the calibration supports, no verdict")
+    unit = claim.unit if n != 1 else claim.unit[:-1]
     if n < MIN_SAMPLES:
         return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
-                         "inconclusive", few)
+                         "inconclusive", f"{n} {unit} per sample: fewer than the {MIN_SAMPLES} the calibration "
+                                         "supports, no verdict")
     low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
-    if n < claim.min_samples:  # the interval is shown, but the calibration does not trust a verdict on it
-        return Judgement(value, low, high, used, _n_label(claim, samples), "inconclusive", few)
-    return Judgement(value, low, high, used, _n_label(claim, samples), verdict(claim.side, claim.threshold, low, high))
+    said = verdict(claim.side, claim.threshold, low, high)
+    if n < claim.reproduced_from and said != "not reproduced":  # the interval is shown; "reproduced" waits
+        return Judgement(value, low, high, used, _n_label(claim, samples), "inconclusive",
+                         f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
+                         f"calibration){'; the interval alone would' if said == 'reproduced' else ''}")
+    return Judgement(value, low, high, used, _n_label(claim, samples), said)
 
 
 def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: tuple[int, ...] = SIZES,
@@ -353,13 +361,14 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: t
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     rng = np.random.default_rng([RANDOM_STATE, CLAIMS.index(claim) if claim in CLAIMS else 0])
     for size in sizes:
-        if size < min(len(s) for s in samples) or size < claim.min_samples:
+        if size < min(len(s) for s in samples):
             continue
         decisive = 0
         for draw in range(draws):
             drawn = tuple(s[rng.integers(len(s), size=size)] for s in samples)
             low, high, _ = interval(claim.kind, drawn, claim.interval, n_resamples, seed=RANDOM_STATE + draw)
-            decisive += verdict(claim.side, claim.threshold, low, high) in ("reproduced", "not reproduced")
+            said = verdict(claim.side, claim.threshold, low, high)
+            decisive += said == "not reproduced" or (said == "reproduced" and size >= claim.reproduced_from)
             if decisive > draws // 2 or decisive + (draws - draw - 1) <= draws // 2:
                 break  # decided either way
         if decisive > draws // 2:
