@@ -25,6 +25,7 @@ POLICY = Path(__file__).resolve().parents[1] / "docs" / "policies" / "laptop_sac
 
 pytestmark = [
     pytest.mark.ros,
+    pytest.mark.xdist_group("ros"),  # real time: one worker runs them all, one after another
     pytest.mark.skipif(shutil.which("roscore") is None or not ros_python().exists(),
                        reason="ROS 1 is not installed here: bash scripts/setup-ros.sh"),
 ]
