@@ -96,3 +96,10 @@ def test_claims_calibration_summary_reads_the_boundary_and_margins():
     assert wide["coverage_false"].isna().all() and (wide["coverage_true"] == 0.91).all()
     cmp = bench.compare(long).set_index("id")
     assert cmp.loc["F1a"].iloc[0] == "0.040 / 0.910"
+
+
+def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent():
+    bench = _load("claims_calibration")
+    assert bench._from(pd.Series({10: 0.051, 15: 0.055, 20: 0.0445, 25: 0.041})) == 20
+    assert bench._from(pd.Series({10: 0.04, 15: 0.06, 20: 0.03})) == 20  # a rise later resets it
+    assert bench._from(pd.Series({10: 0.06, 20: 0.07})) == "none"

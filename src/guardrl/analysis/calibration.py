@@ -39,7 +39,7 @@ from typing import Callable
 
 import numpy as np
 
-from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict
+from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict, verdict_on
 
 __all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "map_noise", "population", "states"]
 
@@ -206,8 +206,8 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
 
     ``method``: the interval method (the rule's own by default). The verdict is the rule's
     interval against its threshold, without the minimum-sample rule (so that n below it can be
-    measured); ``judged_reproduced`` is the rate ``claims.judge`` gives, 0 below the rule's
-    ``reproduced_from``.
+    measured); ``judged_reproduced`` is the rate of "reproduced" as ``claims.judge`` gives
+    it (:func:`guardrl.analysis.claims.verdict_on`: none below the rule's ``reproduced_from``).
     """
     method = method or claim.interval
     rows = []
@@ -222,16 +222,19 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
         size = pop.n
         rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size, SHAPES.index(shape)])
         counts = {"reproduced": 0, "not reproduced": 0, "inconclusive": 0, "not computed": 0}
+        judged = 0
         covered = inside = 0
         for rep in range(reps):
             drawn = pop.draw(rng, size)
             low, high, _ = interval(claim.kind, drawn, method, seed=rep)
-            counts[verdict(claim.side, claim.threshold, low, high)] += 1
+            said = verdict(claim.side, claim.threshold, low, high)
+            counts[said] += 1
+            judged += verdict_on(claim, size, said) == "reproduced"
             covered += low <= truth <= high
             inside += low <= estimate(claim.kind, drawn) <= high
         rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method, "noise": noise,
                      "shape": shape, "reproduced_from": claim.reproduced_from, "reproduced": counts["reproduced"] / reps,
-                     "judged_reproduced": counts["reproduced"] / reps if size >= claim.reproduced_from else 0.0,
+                     "judged_reproduced": judged / reps,
                      "not_reproduced": counts["not reproduced"] / reps,
                      "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
                      "estimate_inside": inside / reps})

@@ -42,7 +42,7 @@ from scipy import stats
 
 __all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "SIZES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
-           "markdown", "one_sample", "rule_samples", "samples_needed", "verdict"]
+           "markdown", "one_sample", "rule_samples", "samples_needed", "verdict", "verdict_on"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
@@ -237,7 +237,7 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     if all(np.all(s == s[0]) for s in samples):
         return value, value, "none (no variation)"
     if method == "log-boot-t":
-        return (*_log_boot_t(samples, value, n_resamples, seed), method)
+        return (*_log_boot_t(samples, n_resamples, seed), method)
     if method in _SE_METHODS:  # the estimate +- a quantile x the bootstrap SE, on a transformed scale
         scale, quantile = _SE_METHODS[method]
         if (scale == "atanh") != (kind == "correlation"):
@@ -260,7 +260,7 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     return float("nan"), float("nan"), method
 
 
-def _log_boot_t(samples: tuple[np.ndarray, ...], value: float, n_resamples: int, seed: int) -> tuple[float, float]:
+def _log_boot_t(samples: tuple[np.ndarray, ...], n_resamples: int, seed: int) -> tuple[float, float]:
     """The bootstrap-t interval of log(mean) of one sample of non-negative values (see :data:`INTERVALS`)."""
     if len(samples) != 1 or np.any(samples[0] < 0):
         raise ValueError("the log-boot-t interval is for a mean of non-negative values")
@@ -268,14 +268,16 @@ def _log_boot_t(samples: tuple[np.ndarray, ...], value: float, n_resamples: int,
     forward, back = _scale("log", x)
     n = len(x)
 
-    def se(v, axis=-1):  # delta method: sd(v) / (sqrt(n) mean(v)), the mean floored as on the log scale
-        return np.std(v, axis=axis, ddof=1) / np.sqrt(n) / np.exp(forward(np.mean(v, axis=axis)))
+    def log_mean_and_se(v, axis=-1):  # delta method: se = sd(v) / (sqrt(n) mean(v)), the mean floored
+        log_mean = forward(np.mean(v, axis=axis))
+        return log_mean, np.std(v, axis=axis, ddof=1) / np.sqrt(n) / np.exp(log_mean)
 
-    centre, se0 = forward(value), float(se(x))
+    centre, se0 = log_mean_and_se(x)
 
     def studentized(v, axis=-1):  # a resample without spread (se 0) lies beyond every other one
+        log_mean, se = log_mean_and_se(v, axis)
         with np.errstate(divide="ignore", invalid="ignore"):
-            z = (forward(np.mean(v, axis=axis)) - centre) / se(v, axis=axis)
+            z = (log_mean - centre) / se
         return np.where(np.isnan(z), 0.0, z)
 
     res = _bootstrap((x,), studentized, "percentile", n_resamples, seed, n)
@@ -327,6 +329,14 @@ def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
     return f"{label} {claim.unit}" if claim.unit != "seeds" else label
 
 
+def verdict_on(claim: Claim, n: int, said: str) -> str:
+    """The rule's verdict on ``n`` samples per method whose interval says ``said`` (:func:`verdict`):
+    "inconclusive" below :data:`MIN_SAMPLES`, and a "reproduced" below the rule's ``reproduced_from``."""
+    if n < MIN_SAMPLES or (said == "reproduced" and n < claim.reproduced_from):
+        return "inconclusive"
+    return said
+
+
 def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> Judgement:
     """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`,
     and "reproduced" only from the rule's ``reproduced_from``)."""
@@ -341,11 +351,11 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
                                          "supports, no verdict")
     low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
     said = verdict(claim.side, claim.threshold, low, high)
+    note = ""
     if n < claim.reproduced_from and said != "not reproduced":  # the interval is shown; "reproduced" waits
-        return Judgement(value, low, high, used, _n_label(claim, samples), "inconclusive",
-                         f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
-                         f"calibration){'; the interval alone would' if said == 'reproduced' else ''}")
-    return Judgement(value, low, high, used, _n_label(claim, samples), said)
+        note = (f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
+                f"calibration){'; the interval alone would' if said == 'reproduced' else ''}")
+    return Judgement(value, low, high, used, _n_label(claim, samples), verdict_on(claim, n, said), note)
 
 
 def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: tuple[int, ...] = SIZES,
@@ -367,8 +377,7 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: t
         for draw in range(draws):
             drawn = tuple(s[rng.integers(len(s), size=size)] for s in samples)
             low, high, _ = interval(claim.kind, drawn, claim.interval, n_resamples, seed=RANDOM_STATE + draw)
-            said = verdict(claim.side, claim.threshold, low, high)
-            decisive += said == "not reproduced" or (said == "reproduced" and size >= claim.reproduced_from)
+            decisive += verdict_on(claim, size, verdict(claim.side, claim.threshold, low, high)) != "inconclusive"
             if decisive > draws // 2 or decisive + (draws - draw - 1) <= draws // 2:
                 break  # decided either way
         if decisive > draws // 2:
