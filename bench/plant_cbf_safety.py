@@ -19,17 +19,8 @@ import numpy as np
 
 from guardrl.config import Config
 from guardrl.demo import steer_at_obstacle
+from guardrl.rollout import Scenes
 from guardrl.sim2real import plant_rollout
-from guardrl.env import make_env
-
-
-def scenarios(cfg: Config, n: int):
-    env = make_env(cfg).unwrapped
-    out = []
-    for k in range(n):
-        env.reset(seed=k)
-        out.append((env.pose.copy(), env.goal.copy(), env.obstacle.copy()))
-    return (np.array(x) for x in zip(*out))
 
 
 def main() -> None:
@@ -37,7 +28,7 @@ def main() -> None:
     parser.add_argument("--starts", type=int, default=100)
     args = parser.parse_args()
     cfg = Config()
-    starts, goals, obstacles = scenarios(cfg, args.starts)
+    scenes = Scenes.drawn(cfg.env, cfg.cbf, range(args.starts))
     limo = cfg.robot
     cases = [("Limo plant (as specified)", limo, cfg.cbf)]
     cases += [(f"  without {e}", limo.without(e), cfg.cbf) for e in ("latency", "lag", "slip", "noise")]
@@ -48,14 +39,13 @@ def main() -> None:
     cases += [(f"  pose noise {s} m", replace(limo, pose_noise_xy=s), cfg.cbf) for s in (0.01, 0.03)]
     cases += [("  latency 8 periods, delta 0.65", replace(limo, latency_steps=8), replace(cfg.cbf, delta=0.65))]
     cases += [("  latency 8 periods, gamma 0.3", replace(limo, latency_steps=8), replace(cfg.cbf, gamma=0.3))]
-    collision = cfg.env.agent_radius + cfg.env.obstacle_radius
     print(f"{'plant':<34} {'collisions':>10} {'min clearance (m)':>18}")
     for name, robot, cbf in cases:
-        run_cfg = replace(cfg, cbf=cbf)
-        run = plant_rollout(steer_at_obstacle, run_cfg, starts, goals, obstacles, "with_cbf", robot,
-                            max_steps=400, stop_on_exit=False)
-        clearance = min(np.min(np.linalg.norm(p[:, :2] - o, axis=1)) for p, o in zip(run.poses, obstacles)) - collision
-        print(f"{name:<34} {int(run.hit.sum()):>4}/{args.starts:<5} {clearance:>18.4f}")
+        run_cfg = replace(cfg, cbf=cbf, robot=robot)
+        run = plant_rollout(steer_at_obstacle, run_cfg, scenes, "with_cbf", max_steps=400, stop_on_exit=False)
+        clearance = min(np.min(np.linalg.norm(run.poses(k)[:, :2] - scenes.obstacles[k], axis=1))
+                        for k in range(len(scenes))) - cfg.env.collision_distance
+        print(f"{name:<34} {int(run.ever(run.in_collision).sum()):>4}/{args.starts:<5} {clearance:>18.4f}")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, barrier_gradient, shifted_point
+from guardrl.env import EnvConfig
 
 # One torch thread, as every training job runs (sac.torch_threads): on a machine whose other
 # core is busy, torch's second thread waits on it, and SB3's [256, 256] update ran 50x slower
@@ -38,7 +39,7 @@ def tiny(backend: str = "sb3", **sections) -> dict:
     return out
 
 
-def random_states(n: int, seed: int, params: CBFParams = CBFParams()) -> dict[str, np.ndarray]:
+def random_states(n: int, seed: int, params: CBFParams = CBFParams(), box: EnvConfig = EnvConfig()) -> dict[str, np.ndarray]:
     """``n`` states: a third anywhere near the obstacle, a third exactly on h = 0, a third deep inside."""
     rng = np.random.default_rng(seed)
     pose = np.c_[rng.uniform(-0.75, 0.75, (n, 2)), rng.uniform(-np.pi, np.pi, n)]
@@ -58,7 +59,7 @@ def random_states(n: int, seed: int, params: CBFParams = CBFParams()) -> dict[st
     obstacle[2 * k :] = shifted_point(pose[2 * k :], params) + radius[:, None] * np.c_[
         np.cos(bearing), np.sin(bearing)
     ]
-    omega_rl = rng.uniform(-1.2 * params.omega_max, 1.2 * params.omega_max, n)
+    omega_rl = rng.uniform(-1.2 * box.omega_max, 1.2 * box.omega_max, n)
     return {"pose": pose, "obstacle": obstacle, "omega_rl": omega_rl}
 
 
@@ -67,10 +68,10 @@ def states_10k() -> dict[str, np.ndarray]:
     return random_states(10_000, seed=20261213)
 
 
-def box_max(pose, obstacle, params: CBFParams = CBFParams()) -> tuple[np.ndarray, np.ndarray]:
+def box_max(pose, obstacle, params: CBFParams = CBFParams(), box: EnvConfig = EnvConfig()) -> tuple[np.ndarray, np.ndarray]:
     """``(h, max over the box of h_dot + gamma h)``: feasible exactly where the second is >= 0."""
     h, a_v, a_w = barrier_gradient(pose, obstacle, params)
-    best = np.maximum(a_v * params.v_min, a_v * params.v_des) + np.abs(a_w) * params.omega_max
+    best = np.maximum(a_v * box.v_min, a_v * box.v_des) + np.abs(a_w) * box.omega_max
     return h, best + params.gamma * h
 
 

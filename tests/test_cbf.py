@@ -8,31 +8,59 @@ from guardrl.cbf import (
     CBFParams,
     barrier,
     barrier_gradient,
-    filtered_action,
     in_zone,
-    safe_action,
     shifted_point,
 )
+from guardrl.cbf import safe_action as _safe_action
+from guardrl.env import EnvConfig
+from guardrl.methods import guard, spec
 
 P = CBFParams()
+#: The QP's box: the env's speed and turn-rate limits.
+B = EnvConfig()
+
+
+def safe_action(pose, obstacle, omega_rl, params=P, box=B, solver="closed_form"):
+    """The QP in the default env's box."""
+    return _safe_action(pose, obstacle, omega_rl, params, box, solver)
 
 
 def test_defaults_are_table_one_and_spec():
-    assert (P.delta, P.kappa, P.v_des, P.omega_max) == (0.45, 500.0, 0.2, 0.7)
-    assert (P.eps, P.gamma, P.v_min) == (0.05, 1.0, 0.0)
+    assert (P.delta, P.kappa, B.v_des, B.omega_max) == (0.45, 500.0, 0.2, 0.7)
+    assert (P.eps, P.gamma, B.v_min) == (0.05, 1.0, 0.0)
     assert P.zone_radius == pytest.approx(0.5)
 
 
-@pytest.mark.parametrize("field", ["delta", "eps", "gamma", "kappa", "omega_max"])
+@pytest.mark.parametrize("field", ["delta", "eps", "gamma", "kappa"])
 @pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
 def test_params_reject_bad_values(field, bad):
     with pytest.raises(ValueError, match=field):
         CBFParams(**{field: bad})
 
 
-def test_params_reject_v_min_above_v_des():
+@pytest.mark.parametrize("field", ["omega_max", "v_des", "v_min"])
+def test_the_speed_limits_are_the_envs(field):
+    """The box the QP keeps to is the env's action box: CBFParams has no limits of its own."""
+    assert not hasattr(P, field) and hasattr(B, field)
+    with pytest.raises(TypeError):
+        CBFParams(**{field: 0.1})
+
+
+def test_env_rejects_v_min_above_v_des_and_a_bad_turn_rate():
     with pytest.raises(ValueError, match="v_min"):
-        CBFParams(v_min=0.3)
+        EnvConfig(v_min=0.3)
+    with pytest.raises(ValueError, match="omega_max"):
+        EnvConfig(omega_max=0.0)
+
+
+def test_the_qp_keeps_to_the_box_it_is_given():
+    """Another env's limits move the QP's answer with them (the box is an argument, not a default)."""
+    pose, obstacle = np.array([0.0, 0.0, 0.0]), np.array([0.45, 0.0])
+    slow = EnvConfig(v_des=0.1, omega_max=0.3)
+    v, w = safe_action(pose, obstacle, 2.0, box=slow)
+    assert 0.0 <= float(v) <= 0.1 and abs(float(w)) <= 0.3
+    v_far, w_far = safe_action(pose, np.array([5.0, 5.0]), 2.0, box=slow)
+    assert (float(v_far), float(w_far)) == (0.1, 0.3)
 
 
 def test_barrier_hand_computed():
@@ -104,12 +132,12 @@ def test_closed_form_is_optimal_against_a_dense_grid():
     v, w = safe_action(**s)
     h, a_v, a_w = barrier_gradient(s["pose"], s["obstacle"])
     _, best = box_max(s["pose"], s["obstacle"])
-    gv, gw = np.meshgrid(np.linspace(0, P.v_des, 201), np.linspace(-P.omega_max, P.omega_max, 281))
+    gv, gw = np.meshgrid(np.linspace(0, B.v_des, 201), np.linspace(-B.omega_max, B.omega_max, 281))
     gv, gw = gv.ravel(), gw.ravel()
     for i in np.flatnonzero(best >= 0):
         ok = a_v[i] * gv + a_w[i] * gw + P.gamma * h[i] >= 0
-        grid_cost = np.min(P.kappa * (gv[ok] - P.v_des) ** 2 + (gw[ok] - s["omega_rl"][i]) ** 2, initial=np.inf)
-        cost = P.kappa * (v[i] - P.v_des) ** 2 + (w[i] - s["omega_rl"][i]) ** 2
+        grid_cost = np.min(P.kappa * (gv[ok] - B.v_des) ** 2 + (gw[ok] - s["omega_rl"][i]) ** 2, initial=np.inf)
+        cost = P.kappa * (v[i] - B.v_des) ** 2 + (w[i] - s["omega_rl"][i]) ** 2
         assert cost <= grid_cost + 1e-9
 
 
@@ -158,11 +186,13 @@ def test_bad_input_is_named():
         safe_action([0, 0, np.nan], [1, 1], 0.0)
 
 
-def test_filtered_action_passes_through_outside_the_zone():
+def test_the_filter_passes_through_outside_the_zone():
+    """The deployment filter (cbf_filter's guard): the QP's action in the zone, the policy's outside."""
     pose = np.array([[0, 0, 0], [0, 0, 0]])
     obstacle = np.array([[0.45, 0.0], [3.0, 0.0]])
-    v, w, active = filtered_action(pose, obstacle, np.array([0.1, 0.1]))
-    assert active.tolist() == [True, False]
+    g = guard(spec("cbf_filter"), pose, obstacle, np.array([0.1, 0.1]), 1.0, P, B)
+    v, w, active = g.v, g.omega, g.cbf_active
+    assert active.tolist() == [True, False] and g.zone.tolist() == [True, False]
     assert (v[1], w[1]) == (0.2, 0.1)
     v_qp, w_qp = safe_action(pose[0], obstacle[0], 0.1)
     assert (v[0], w[0]) == (float(v_qp), float(w_qp))
@@ -187,8 +217,8 @@ def test_ill_conditioned_infeasible_states_agree_on_v_and_the_margin(offset, ome
     v_r, w_r = safe_action(pose, obstacle, np.array([omega_rl]), solver="cvxpy")
     # Below _NO_EFFECT (the whole omega range moves h_dot by < 1e-9 m^2/s) omega counts as having
     # no effect and the objective keeps the policy's omega (SPEC: ties broken by the objective).
-    no_effect = abs(a_w[0]) * 2 * P.omega_max < 1e-9
-    assert (float(v_c[0]), float(w_c[0])) == (0.0, omega_rl if no_effect else -P.omega_max)
+    no_effect = abs(a_w[0]) * 2 * B.omega_max < 1e-9
+    assert (float(v_c[0]), float(w_c[0])) == (0.0, omega_rl if no_effect else -B.omega_max)
     margin = lambda v, w: a_v * v + a_w * w + P.gamma * h  # noqa: E731
     np.testing.assert_allclose(margin(v_c, w_c), best, rtol=0, atol=1e-9)  # the least violation, to _NO_EFFECT
     np.testing.assert_allclose(margin(v_r, w_r), margin(v_c, w_c), rtol=0, atol=1e-8)

@@ -76,7 +76,7 @@ def test_backend_names_come_from_the_registry(monkeypatch):
     from guardrl import backends
 
     assert schema()["properties"]["train"]["properties"]["backend"]["enum"] == list(backends.BACKENDS)
-    monkeypatch.setitem(backends.BACKENDS, "fake", "guardrl.backends.sb3:SB3Learner")
+    monkeypatch.setitem(backends.BACKENDS, "fake", backends.BackendSpec("fake", "guardrl.backends.sb3:SB3Learner", 1, 40))
     assert from_dict({"train": {"backend": "fake"}}).train.backend == "fake"
     with pytest.raises(ConfigError, match="not one of"):
         from_dict({"train": {"backend": "unregistered"}})
@@ -143,3 +143,33 @@ def test_a_reserved_variant_name_is_refused_not_dropped(name):
     """``base`` is the scale itself: a variant of that name would be silently merged away (issue 20)."""
     with pytest.raises(ConfigError, match=rf"variants\.{name}: the name '{name}' is reserved"):
         from_dict({"variants": {name: {"cbf": {"eps": 0.2}}}})
+
+
+@pytest.mark.parametrize("key", ["v_des", "omega_max", "v_min"])
+def test_the_speed_limits_moved_to_env_and_the_old_place_is_refused_by_name(key):
+    """The limits are the env's action box: ``env.<key>``; under ``cbf`` (where they once were) the
+    refusal names the new place, in a variant too."""
+    assert getattr(from_dict({"env": {key: 0.1 if key != "omega_max" else 0.5}}).env, key) in (0.1, 0.5)
+    with pytest.raises(ConfigError, match=rf"cbf\.{key}: moved to env\.{key}"):
+        from_dict({"cbf": {key: 0.1}})
+    with pytest.raises(ConfigError, match=rf"variants\.slow\.cbf\.{key}: moved to variants\.slow\.env\.{key}"):
+        from_dict({"variants": {"slow": {"cbf": {key: 0.1}}}})
+
+
+def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
+    """A run folder whose run.yaml has the limits under cbf (made before they moved) is accepted as
+    this config's run, and one with another limit is still refused, naming it."""
+    from guardrl.checkpoints import RunConfigMismatch, check_run
+    from guardrl.config import upgrade_run_config
+
+    cfg = from_dict({})
+    now = cfg.run_config("sac", 0)
+    old = {**now, "env": {k: v for k, v in now["env"].items() if k not in ("v_des", "omega_max", "v_min")},
+           "cbf": {**now["cbf"], "v_des": 0.2, "omega_max": 0.7, "v_min": 0.0}}
+    assert upgrade_run_config(old) == now and upgrade_run_config(now) == now
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
+    assert check_run(tmp_path, now) is True
+    old["cbf"]["omega_max"] = 0.5
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
+    with pytest.raises(RunConfigMismatch, match="omega_max"):
+        check_run(tmp_path, now)

@@ -220,7 +220,8 @@ def test_a_non_finite_action_is_refused(control, action):
     from guardrl.config import Config
     from guardrl.env import make_env
 
-    env = make_env(Config(), control=control).unwrapped
+    cfg = Config()
+    env = make_env(cfg.env, cfg.cbf, control=control).unwrapped
     env.reset(seed=0)
     pose = env.pose.copy()
     with pytest.raises(ValueError, match="finite"):

@@ -336,16 +336,18 @@ def test_demo_refuses_zero_episodes(capsys):
 
 @pytest.mark.parametrize("draw", range(8))
 def test_closed_form_equals_cvxpy_for_random_valid_params(draw):
-    """Property test: random valid CBFParams, half of them with a zero-width v box (v_min == v_des)."""
+    """Property test: random valid CBFParams and env boxes, half of them with a zero-width v box (v_min == v_des)."""
+    from guardrl.env import EnvConfig
+
     rng = np.random.default_rng(1000 + draw)
     v_des = float(rng.uniform(0.05, 0.5))
     params = CBFParams(delta=float(rng.uniform(0.1, 0.6)), eps=float(rng.uniform(0.01, 0.3)),
-                       gamma=float(10 ** rng.uniform(-1, 0.7)), kappa=float(10 ** rng.uniform(0, 3)), v_des=v_des,
-                       omega_max=float(rng.uniform(0.2, 2.0)),
-                       v_min=v_des if draw % 2 == 0 else float(rng.uniform(0, v_des)))
-    s = random_states(45, seed=draw, params=params)
-    v_c, w_c = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, "closed_form")
-    v_r, w_r = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, "cvxpy")
+                       gamma=float(10 ** rng.uniform(-1, 0.7)), kappa=float(10 ** rng.uniform(0, 3)))
+    box = EnvConfig(v_des=v_des, omega_max=float(rng.uniform(0.2, 2.0)),
+                    v_min=v_des if draw % 2 == 0 else float(rng.uniform(0, v_des)))
+    s = random_states(45, seed=draw, params=params, box=box)
+    v_c, w_c = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, box, "closed_form")
+    v_r, w_r = safe_action(s["pose"], s["obstacle"], s["omega_rl"], params, box, "cvxpy")
     h, a_v, a_w = barrier_gradient(s["pose"], s["obstacle"], params)
     margin_c, margin_r = a_v * v_c + a_w * w_c + params.gamma * h, a_v * v_r + a_w * w_r + params.gamma * h
     assert np.all(margin_c >= np.minimum(margin_r, 0) - 1e-9)  # never more violation than the reference

@@ -85,14 +85,14 @@ def test_jnp_env_and_guard_equal_numpy(method):
     """From every state of a NumPy rollout of 4 seeds (CBF zone visited, resets included), one
     traced step of guard + transition gives the NumPy one: values to 1e-12, flags exactly."""
     cfg = from_dict({"env": {"max_steps": 60}})
-    env = make_env(cfg, control="twist").unwrapped
+    env = cfg.env
     m, p = spec(method), cfg.cbf
-    venv = VecUnicycle(env, [3, 4, 5, 6])
+    venv = VecUnicycle(env, p, [3, 4, 5, 6])
 
     @jax.jit
     def jstep(pose, goal, obstacle, steps, omega, b):
-        g = guard(m, pose, obstacle, omega, b, p)
-        out = transition(env, pose, goal, obstacle, steps, g.v.astype(jnp.float32), g.omega.astype(jnp.float32))
+        g = guard(m, pose, obstacle, omega, b, p, env)
+        out = transition(env, p, pose, goal, obstacle, steps, g.v.astype(jnp.float32), g.omega.astype(jnp.float32))
         return vars(g), vars(out), clipped_obs(env, out.pose, goal, obstacle)
 
     rng = np.random.default_rng(1)
@@ -103,7 +103,7 @@ def test_jnp_env_and_guard_equal_numpy(method):
         omega[::2] = np.clip(3.0 * np.arctan2(obs[::2, 3], obs[::2, 2]), -0.7, 0.7)  # steer at the obstacle
         b = 1.0 - t / 300
         state = (venv.pose.copy(), venv.goal.copy(), venv.obstacle.copy(), venv.steps.copy())
-        g = guard(m, venv.pose, venv.obstacle, omega, b, p)
+        g = guard(m, venv.pose, venv.obstacle, omega, b, p, env)
         out = venv.step(g.v.astype(np.float32), g.omega.astype(np.float32))
         gj, outj, obsj = jstep(*state, jnp.asarray(omega), jnp.asarray(b))
         for name in ("v", "omega", "omega_rl", "v_cbf", "omega_cbf", "shaping"):
@@ -124,12 +124,12 @@ def test_jnp_env_and_guard_equal_numpy(method):
 def test_jax_resets_draw_the_env_law():
     """The jax reset draws only scenarios that the NumPy reset's tests accept, and covers the arena as it does."""
     cfg = from_dict({})
-    env = make_env(cfg, control="twist").unwrapped
+    env = cfg.env
     keys = jax.vmap(jax.random.fold_in, in_axes=(None, 0))(jax.random.key(0), jnp.arange(2000))
-    pose, goal, obstacle = (np.asarray(x) for x in jax.jit(jax.vmap(lambda k: draw_scenario(env, k)))(keys))
-    assert goal_fits(env, goal, obstacle).all() and start_fits(env, pose, goal, obstacle).all()
+    pose, goal, obstacle = (np.asarray(x) for x in jax.jit(jax.vmap(lambda k: draw_scenario(env, cfg.cbf, k)))(keys))
+    assert goal_fits(env, goal, obstacle).all() and start_fits(env, cfg.cbf, pose, goal, obstacle).all()
     assert np.abs(pose[:, :2]).max() <= env.arena_half_size and np.abs(pose[:, 2]).max() <= np.pi
-    venv = VecUnicycle(env, list(range(2000)))  # the NumPy law, one draw per seed
+    venv = VecUnicycle(env, cfg.cbf, list(range(2000)))  # the NumPy law, one draw per seed
     for ours, theirs in ((pose, venv.pose), (goal, venv.goal), (obstacle, venv.obstacle)):
         se = np.sqrt(2 / len(ours)) * theirs.std(0)  # of a difference of two means
         assert np.all(np.abs(ours.mean(0) - theirs.mean(0)) < 4 * se)
@@ -166,7 +166,7 @@ def test_rollout_rules(jax_cfg):
     assert int(learner.carry.n_updates) == 300 - ls  # train_freq 1, gradient_steps 1, from step ls + 1
     buf = jax.tree.map(np.asarray, learner.carry.buf)
     assert np.all(np.abs(buf.actions[:, :300]) <= 1.0) and not buf.obs[:, 300:].any()
-    env = make_env(cfg, control="twist").unwrapped
+    env = cfg.env
     reached = np.linalg.norm(buf.next_obs[:, :300, :2], axis=-1) <= env.goal_distance + 1e-6
     np.testing.assert_array_equal(buf.dones[:, :300, 0].astype(bool), reached)  # termination only
     follows = np.all(buf.obs[:, 1:300] == buf.next_obs[:, :299], axis=-1)

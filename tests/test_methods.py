@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, safe_action
-from guardrl.env import ENV_ID
+from guardrl.env import ENV_ID, EnvConfig
 from guardrl.methods import METHODS, beta, spec
 from guardrl.wrappers import Guardrail
 
@@ -24,7 +24,7 @@ def one_step(method: str, scenario: dict, steps_done: int = 0, total: int = 100)
 
 
 def qp_action():
-    v, w = safe_action(IN_ZONE["agent"], IN_ZONE["obstacle"], OMEGA_RL)
+    v, w = safe_action(IN_ZONE["agent"], IN_ZONE["obstacle"], OMEGA_RL, P, EnvConfig())
     return float(v), float(w)
 
 

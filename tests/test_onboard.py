@@ -12,14 +12,15 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.sac.policies import SACPolicy
 
-from guardrl.cbf import CBFParams, filtered_action
+from guardrl.cbf import CBFParams
+from guardrl.methods import guard, spec
 from guardrl.checkpoints import load_policy, save_policy
 from guardrl.config import from_dict
 from guardrl.deploy import export_numpy_policy
 from guardrl.env import EnvConfig, observe
 from guardrl.onboard import STOP_REASONS, Controller, Limits, NumpyActor
 from guardrl.robots.skid_steer import SkidSteerParams
-from guardrl.sim2real import plant_trajectories
+from guardrl.trajectories import plant_trajectories
 
 ENV, CBF = EnvConfig(), CBFParams()
 
@@ -27,7 +28,7 @@ ENV, CBF = EnvConfig(), CBFParams()
 @pytest.fixture(scope="module", params=[[16, 16], [64, 64]], ids=lambda a: "x".join(map(str, a)))
 def snapshot(request, tmp_path_factory):
     torch.manual_seed(sum(request.param))
-    w = CBF.omega_max
+    w = ENV.omega_max
     policy = SACPolicy(spaces.Box(-5, 5, (4,), np.float32), spaces.Box(-w, w, (1,), np.float32),
                        lr_schedule=lambda _: 0.0, net_arch=request.param)
     with torch.no_grad():  # weights large enough that tanh saturates somewhere
@@ -92,12 +93,12 @@ def test_the_command_is_the_envs_observation_policy_and_filter(actor, use_cbf):
         cmd = _controller(actor, use_cbf).command(pose, stamp=k * ENV.dt, now=k * ENV.dt)
         assert cmd.stop is None, cmd
         omega_rl = np.clip(actor.predict(observe(pose[None], np.array([[0.5, 0.5]]), np.zeros((1, 2))))[:, 0],
-                           -CBF.omega_max, CBF.omega_max)
+                           -ENV.omega_max, ENV.omega_max)
         if use_cbf:
-            v, w, active = filtered_action(pose[None], np.zeros((1, 2)), omega_rl, CBF)
-            assert (cmd.v, cmd.omega, cmd.cbf_active) == (float(v[0]), float(w[0]), bool(active[0]))
+            g = guard(spec("cbf_filter"), pose[None], np.zeros((1, 2)), omega_rl, 1.0, CBF, ENV)
+            assert (cmd.v, cmd.omega, cmd.cbf_active) == (float(g.v[0]), float(g.omega[0]), bool(g.zone[0]))
         else:
-            assert (cmd.v, cmd.omega, cmd.cbf_active) == (CBF.v_des, float(omega_rl[0]), False)
+            assert (cmd.v, cmd.omega, cmd.cbf_active) == (ENV.v_des, float(omega_rl[0]), False)
 
 
 @pytest.mark.parametrize("before, pose, reason", [
@@ -160,7 +161,7 @@ def test_time_limit_and_shutdown(actor):
 def test_controller_in_lockstep_with_the_plant_is_sim2reals_real_run(actor, mode):
     """The controller core, stepped with the plant, makes ``sim2real``'s real runs pose for pose."""
     from guardrl.robots.skid_steer import SkidSteerPlant
-    from guardrl.sim2real import start_poses
+    from guardrl.trajectories import start_poses
 
     cfg = from_dict({"trajectories": {"starts": 4}})
     want = plant_trajectories(actor.predict, cfg, mode, seed=3)

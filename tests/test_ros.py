@@ -19,7 +19,7 @@ from guardrl.config import from_dict
 from guardrl.onboard import NumpyActor
 from guardrl.recordings import read_recording, recordings_table
 from guardrl.ros1.runner import RosSession, ros_python, simulated_runs
-from guardrl.sim2real import plant_trajectories, start_poses
+from guardrl.trajectories import plant_trajectories, start_poses
 
 POLICY = Path(__file__).resolve().parents[1] / "docs" / "policies" / "laptop_sac_seed0.npz"
 

@@ -99,14 +99,8 @@ def test_filter_on_the_plant_keeps_the_steering_policy_out(cfg):
 
 
 def test_without_filter_the_plant_does_collide(cfg):
-    from guardrl.env import make_env
+    from guardrl.rollout import Scenes
 
-    env = make_env(cfg).unwrapped
-    scen = []
-    for k in range(20):
-        env.reset(seed=k)
-        scen.append((env.pose.copy(), env.goal.copy(), env.obstacle.copy()))
-    starts, goals, obstacles = (np.array(x) for x in zip(*scen))
-    run = plant_rollout(steer_at_obstacle, cfg, starts, goals, obstacles, "without_cbf", cfg.robot,
+    run = plant_rollout(steer_at_obstacle, cfg, Scenes.drawn(cfg.env, cfg.cbf, range(20)), "without_cbf",
                         max_steps=300, stop_on_exit=False)
-    assert run.hit.mean() > 0.5
+    assert run.ever(run.in_collision).mean() > 0.5

@@ -240,3 +240,73 @@ def test_a_run_without_checkpoints_says_so(tmp_path, caplog):
         train_seeds(short, "sac", [0], [tmp_path / "run"], progress=False)
     assert "no checkpoint is written before the run ends" in caplog.text
     assert latest_checkpoint(tmp_path / "run") is None and snapshot_path(tmp_path / "run", 200).exists()
+
+
+# -- a backend added through the registry ------------------------------------------------------
+
+
+class FrozenLearner:
+    """A fake backend that never learns: every snapshot is the policy SB3 would start from.
+
+    What the registry asks of a backend, and nothing more: build, load, learn, snapshots, checkpoints.
+    """
+
+    def __init__(self, cfg, seeds, t=0):
+        from guardrl.backends.common import sb3_initial_states, sb3_policy
+
+        self.cfg, self.seeds, self.t = cfg, list(seeds), t
+        self.policies = []
+        for state in sb3_initial_states(cfg, self.seeds):
+            policy = sb3_policy(cfg)
+            policy.load_state_dict(state)
+            self.policies.append(policy)
+
+    @classmethod
+    def build(cls, cfg, method, seeds):
+        return cls(cfg, seeds)
+
+    @classmethod
+    def load(cls, cfg, method, seeds, folders):
+        import json
+
+        return cls(cfg, seeds, json.loads((Path(folders[0]) / "frozen.json").read_text())["t"])
+
+    @property
+    def num_timesteps(self):
+        return self.t
+
+    def learn(self, until, bar=None):
+        if bar is not None:
+            bar.update((until - self.t) * len(self.seeds))
+        self.t = until
+        return [[] for _ in self.seeds]
+
+    def save_snapshot(self, k, path):
+        from guardrl.checkpoints import save_policy
+
+        save_policy(self.policies[k], path)
+
+    def save_checkpoint(self, k, folder):
+        import json
+
+        (Path(folder) / "frozen.json").write_text(json.dumps({"t": self.t}))
+
+
+def test_a_backend_added_to_the_registry_trains_and_its_runs_evaluate(tmp_path, monkeypatch):
+    """Register a fake backend (this module's FrozenLearner); a config names it, train_seeds drives it
+    into ordinary run folders, and evaluation reads them. An unregistered name is refused."""
+    from guardrl import backends
+
+    with pytest.raises(ConfigError, match="frozen"):
+        from_dict(tiny("frozen"))
+    monkeypatch.setitem(backends.BACKENDS, "frozen",
+                        backends.BackendSpec("frozen", f"{__name__}:FrozenLearner", max_seeds=None,
+                                             planned_steps_per_s=1000))
+    cfg = from_dict(tiny("frozen"))
+    dirs = train_seeds(cfg, "cbf_filter", [1, 2], [tmp_path / "s1", tmp_path / "s2"], progress=False)
+    for d in dirs:
+        assert (d / "done.json").exists() and yaml.safe_load((d / "run.yaml").read_text())["train"]["backend"] == "frozen"
+    first, last = (weights(snapshot_path(dirs[0], s)) for s in (cfg.snapshot_steps()[0], cfg.snapshot_steps()[-1]))
+    assert all(torch.equal(first[k], last[k]) for k in first)  # frozen: it never learnt
+    table = evaluate_run(dirs[0], cfg, progress=False)
+    assert list(table.columns) == list(COLUMNS) and len(table) == 2 * cfg.evaluation.episodes * len(cfg.snapshot_steps())

@@ -91,7 +91,7 @@ def test_batched_env_and_guard_follow_the_gym_wrapper(method):
     cfg = from_dict({"env": {"max_steps": 60}, "train": {"total_steps": 400, "eval_every": 400,
                                                             "checkpoint_every": 400}, "values": {"fractions": [1.0]}})
     seeds = [3, 4, 5, 6]
-    venv = VecUnicycle(make_env(cfg, control="twist").unwrapped, seeds)
+    venv = VecUnicycle(cfg.env, cfg.cbf, seeds)
     wrappers = [make_training_env(cfg, method) for _ in seeds]
     obs = np.array([w.reset(seed=s)[0] for w, s in zip(wrappers, seeds)])
     np.testing.assert_array_equal(venv.obs(), obs)
@@ -101,7 +101,7 @@ def test_batched_env_and_guard_follow_the_gym_wrapper(method):
         omega = rng.uniform(-0.8, 0.8, len(seeds))
         omega[::2] = np.clip(3.0 * np.arctan2(venv.obs()[::2, 3], venv.obs()[::2, 2]), -0.7, 0.7)  # steer at it
         omega = omega.astype(np.float32)
-        g = guard(spec(method), venv.pose, venv.obstacle, omega.astype(np.float64), wrappers[0].beta, cfg.cbf)
+        g = guard(spec(method), venv.pose, venv.obstacle, omega.astype(np.float64), wrappers[0].beta, cfg.cbf, cfg.env)
         out = venv.step(g.v.astype(np.float32), g.omega.astype(np.float32))
         for k, w in enumerate(wrappers):
             o, r, term, trunc, info = w.step(omega[k : k + 1])

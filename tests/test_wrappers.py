@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from guardrl.cbf import CBFParams, filtered_action, safe_action
+from guardrl.cbf import CBFParams, safe_action
 from guardrl.demo import steer_at_obstacle
-from guardrl.dynamics import unicycle_step
-from guardrl.env import ENV_ID, observe
+from guardrl.env import ENV_ID, EnvConfig
+from guardrl.rollout import Scenes, Unicycle, rollout
 from guardrl.wrappers import CBFFilter
 
 
@@ -41,7 +41,39 @@ def test_inside_the_zone_the_qp_action_is_applied():
     start = (0.0, 0.0, 0.0)
     env.reset(seed=0, options={"agent": start, "goal": (-0.6, 0.6), "obstacle": (0.5, 0.0)})
     _, _, _, _, info = env.step([0.0])
-    v, w = safe_action(start, (0.5, 0.0), 0.0, env.unwrapped.cbf)
+    v, w = safe_action(start, (0.5, 0.0), 0.0, env.unwrapped.cbf, env.unwrapped.params)
+    assert info["cbf_active"] is True and info["omega_rl"] == 0.0
+    assert info["v"] == pytest.approx(float(v), abs=1e-6) and info["omega"] == pytest.approx(float(w), abs=1e-6)
+    assert (info["v"], info["omega"]) != (0.2, 0.0)
+
+
+def filtered_rollout(seeds, policy: str, steps: int = 1000):
+    """The filter's closed loop for many episodes at once (:func:`guardrl.rollout.rollout`), from the
+    env's own resets. Returns (collided, reached, the rollout)."""
+    env, cbf = EnvConfig(), CBFParams()
+    rng = np.random.default_rng(0)
+    act = (lambda obs: rng.uniform(-0.7, 0.7, len(obs))) if policy == "random" else steer_at_obstacle
+    scenes = Scenes.drawn(env, cbf, seeds)
+    run = rollout(Unicycle(env), act, scenes, ["with_cbf"] * len(scenes), env, cbf, max_steps=steps)
+    return run.ever(run.in_collision), run.ever(run.goal_reached), run
+
+
+def test_outside_the_zone_the_policy_action_is_applied():
+    env = filtered_env()
+    env.reset(seed=0, options={"agent": (-0.6, -0.6, 0.0), "goal": (0.6, 0.6), "obstacle": (0.6, -0.6)})
+    _, _, _, _, info = env.step([0.3])
+    assert info["cbf_active"] is False
+    assert info["omega_rl"] == pytest.approx(0.3)
+    assert info["omega"] == pytest.approx(0.3) and info["v"] == pytest.approx(0.2)
+
+
+def test_inside_the_zone_the_qp_action_is_applied():
+    env = filtered_env()
+    # Heading straight at the obstacle, already inside the zone (pinned, so allowed).
+    start = (0.0, 0.0, 0.0)
+    env.reset(seed=0, options={"agent": start, "goal": (-0.6, 0.6), "obstacle": (0.5, 0.0)})
+    _, _, _, _, info = env.step([0.0])
+    v, w = safe_action(start, (0.5, 0.0), 0.0, env.unwrapped.cbf, env.unwrapped.params)
     assert info["cbf_active"] is True and info["omega_rl"] == 0.0
     assert info["v"] == pytest.approx(float(v), abs=1e-6) and info["omega"] == pytest.approx(float(w), abs=1e-6)
     assert (info["v"], info["omega"]) != (0.2, 0.0)
@@ -79,8 +111,9 @@ def batched_filtered_rollout(seeds, policy: str, params: CBFParams = CBFParams()
     return collided, ~alive, np.array(trace)
 
 
-def test_batched_rollout_matches_the_wrapper():
-    _, _, trace = batched_filtered_rollout(range(3), "steer", steps=300)
+def test_the_rollout_is_the_wrapper_step_for_step():
+    """The batched rollout and the gym wrapper's own loop give the same poses, bit for bit."""
+    _, _, run = filtered_rollout(range(3), "steer", steps=300)
     for i in range(3):
         env = filtered_env()
         obs, _ = env.reset(seed=i)
@@ -90,13 +123,12 @@ def test_batched_rollout_matches_the_wrapper():
             poses.append(env.unwrapped.pose.copy())
             if terminated:
                 break
-        poses = np.array(poses)
-        np.testing.assert_allclose(trace[: len(poses), i], poses, atol=1e-5)
+        np.testing.assert_array_equal(run.poses(i), np.array(poses))
 
 
 @pytest.mark.parametrize("policy", ["random", "steer"])
 def test_filter_never_collides_in_1000_episodes(policy):
-    collided, reached, _ = batched_filtered_rollout(range(1000), policy)
+    collided, reached, _ = filtered_rollout(range(1000), policy)
     assert not collided.any(), f"{collided.sum()} of 1000 {policy} episodes collided"
     if policy == "random":
         assert reached.sum() > 0  # the episodes are real: some random walks find the goal

@@ -6,12 +6,12 @@ import logging
 
 from gymnasium.envs.registration import register, registry
 
-from guardrl.cbf import CBFParams, barrier, filtered_action, safe_action
+from guardrl.cbf import CBFParams, barrier, safe_action
 from guardrl.env import ENV_ID, UnicycleObstacleEnv
 
 __version__ = "0.1.0"
 
-__all__ = ["CBFParams", "ENV_ID", "UnicycleObstacleEnv", "barrier", "filtered_action", "safe_action"]
+__all__ = ["CBFParams", "ENV_ID", "UnicycleObstacleEnv", "barrier", "safe_action"]
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

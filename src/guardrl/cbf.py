@@ -1,7 +1,9 @@
 """The safety QP: a control barrier function on a point shifted ahead of a unicycle.
 
 Pure functions of arrays (paper section III-C, SPEC section 2). Nothing here knows about
-gymnasium, the environment or the learner; wrappers apply these functions.
+gymnasium or the learner; :func:`guardrl.methods.guard` applies these functions. The QP's box is
+the environment's action box: every solver takes it as ``box``, any object with ``v_min``,
+``v_des`` and ``omega_max`` (a :class:`guardrl.env.EnvConfig`, which owns them).
 
 For a pose ``(x, y, theta)`` the shifted point is ``p' = p + eps (cos theta, sin theta)`` and the
 barrier ``h = |p' - o|^2 - (delta + eps)^2``. Under unicycle dynamics
@@ -26,7 +28,7 @@ from __future__ import annotations
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,9 +37,9 @@ from guardrl.xp import is_numpy, namespace
 
 __all__ = [
     "CBFParams",
+    "ControlBox",
     "barrier",
     "barrier_gradient",
-    "filtered_action",
     "in_zone",
     "safe_action",
     "shifted_point",
@@ -52,9 +54,18 @@ Solver = Literal["closed_form", "cvxpy"]
 _NO_EFFECT = 1e-9
 
 
+class ControlBox(Protocol):
+    """The controls' box the QP keeps to: :class:`guardrl.env.EnvConfig` is one."""
+
+    v_min: float
+    v_des: float
+    omega_max: float
+
+
 @dataclass(frozen=True)
 class CBFParams:
-    """Parameters of the barrier and its QP (paper Table I; SPEC section 2)."""
+    """Parameters of the barrier and its QP (paper Table I; SPEC section 2). The box of the
+    controls is the env's (:class:`guardrl.env.EnvConfig`'s ``v_min``, ``v_des``, ``omega_max``)."""
 
     delta: float = 0.45
     """Safe distance delta (m), Table I."""
@@ -64,22 +75,12 @@ class CBFParams:
     """Gain (1/s) of the linear class-K function alpha(h) = gamma h; not given by the paper."""
     kappa: float = 500.0
     """Priority kappa of keeping v at v_des in the QP objective, Table I."""
-    v_des: float = 0.2
-    """Desired (fixed) linear velocity (m/s), Table I; the upper bound of v."""
-    omega_max: float = 0.7
-    """Bound (rad/s) of the angular velocity, Table I: omega in [-omega_max, omega_max]."""
-    v_min: float = 0.0
-    """Lower bound (m/s) of the linear velocity the QP may choose."""
 
     def __post_init__(self) -> None:
-        for name in ("delta", "eps", "gamma", "kappa", "omega_max"):
+        for name in ("delta", "eps", "gamma", "kappa"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"CBFParams.{name} must be a finite number > 0, got {value!r}")
-        if not (np.isfinite(self.v_min) and np.isfinite(self.v_des) and 0 <= self.v_min <= self.v_des):
-            raise ValueError(
-                f"CBFParams needs 0 <= v_min <= v_des, got v_min={self.v_min!r}, v_des={self.v_des!r}"
-            )
 
     @property
     def zone_radius(self) -> float:
@@ -137,10 +138,11 @@ def safe_action(
     pose: ArrayLike,
     obstacle: ArrayLike,
     omega_rl: ArrayLike,
-    params: CBFParams = CBFParams(),
+    params: CBFParams,
+    box: ControlBox,
     solver: Solver = "closed_form",
 ) -> tuple[NDArray, NDArray]:
-    """Solve the CBF QP; return ``(v, omega)``, each of the broadcast batch shape.
+    """Solve the CBF QP inside ``box``; return ``(v, omega)``, each of the broadcast batch shape.
 
     ``pose`` is ``(..., 3)``, ``obstacle`` ``(..., 2)``, ``omega_rl`` ``(...)``; the leading
     shapes broadcast. The answer is always inside the box and never NaN for finite input.
@@ -152,33 +154,14 @@ def safe_action(
     if is_numpy(xp) and not (np.all(np.isfinite(h)) and np.all(np.isfinite(omega_rl))):
         raise ValueError("safe_action needs finite pose, obstacle and omega_rl")
     if solver == "closed_form":
-        return _solve_closed_form(h, a_v, a_w, omega_rl, params)
+        return _solve_closed_form(h, a_v, a_w, omega_rl, params, box)
     if solver == "cvxpy":
-        return _solve_cvxpy(h, a_v, a_w, omega_rl, params)
+        return _solve_cvxpy(h, a_v, a_w, omega_rl, params, box)
     raise ValueError(f"unknown solver {solver!r}; expected 'closed_form' or 'cvxpy'")
 
 
-def filtered_action(
-    pose: ArrayLike,
-    obstacle: ArrayLike,
-    omega_rl: ArrayLike,
-    params: CBFParams = CBFParams(),
-    solver: Solver = "closed_form",
-) -> tuple[NDArray, NDArray, NDArray]:
-    """The CBF filter: the QP's ``(v, omega)`` inside the zone, ``(v_des, omega_rl)`` outside.
-
-    Returns ``(v, omega, active)`` where ``active`` is the zone mask ``h <= 0``.
-    """
-    v_cbf, w_cbf = safe_action(pose, obstacle, omega_rl, params, solver)
-    active = in_zone(pose, obstacle, params)
-    w_rl = np.broadcast_to(np.clip(omega_rl, -params.omega_max, params.omega_max), active.shape)
-    v = np.where(active, v_cbf, params.v_des)
-    w = np.where(active, w_cbf, w_rl)
-    return v, w, active
-
-
 def _solve_closed_form(
-    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams
+    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams, box: ControlBox
 ) -> tuple[NDArray, NDArray]:
     """Exact solution by active-set enumeration; no Python loop over states.
 
@@ -193,13 +176,13 @@ def _solve_closed_form(
     NumPy or jax arrays (:mod:`guardrl.xp`): the same lines run eagerly or trace to XLA.
     """
     xp = namespace(h, a_v, a_w, omega_rl)
-    lo = xp.asarray([p.v_min, -p.omega_max], dtype=xp.float64)
-    hi = xp.asarray([p.v_des, p.omega_max], dtype=xp.float64)
+    lo = xp.asarray([box.v_min, -box.omega_max], dtype=xp.float64)
+    hi = xp.asarray([box.v_des, box.omega_max], dtype=xp.float64)
     b = p.gamma * h
     a = xp.stack([a_v, a_w], axis=-1)
     weight = xp.asarray([p.kappa, 1.0], dtype=xp.float64)
 
-    target = xp.stack([xp.full_like(omega_rl, p.v_des), omega_rl], axis=-1)
+    target = xp.stack([xp.full_like(omega_rl, box.v_des), omega_rl], axis=-1)
     u_box = xp.clip(target, lo, hi)
     # A control whose whole range moves h_dot by less than _NO_EFFECT (a zero-width box,
     # v_min == v_des, or a ~0 coefficient) is fixed where the objective wants it, its part of
@@ -239,8 +222,12 @@ def _solve_closed_form(
     return u[..., 0], u[..., 1]
 
 
+def _box_key(box: ControlBox) -> tuple[float, float, float]:
+    return float(box.v_min), float(box.v_des), float(box.omega_max)
+
+
 @functools.lru_cache(maxsize=8)
-def _cvxpy_problems(p: CBFParams):
+def _cvxpy_problems(p: CBFParams, box_key: tuple[float, float, float]):
     """The reference, compiled once per parameter set; data enters through cvxpy Parameters.
 
     Least violation first, then the objective (a lexicographic solve, the limit of a slack
@@ -250,17 +237,18 @@ def _cvxpy_problems(p: CBFParams):
     """
     import cvxpy as cp
 
+    v_min, v_des, omega_max = box_key
     a = cp.Parameter(2)
     omega_rl = cp.Parameter()
     rhs = cp.Parameter()
 
     def box(u):
-        return [u[0] >= p.v_min, u[0] <= p.v_des, u[1] >= -p.omega_max, u[1] <= p.omega_max]
+        return [u[0] >= v_min, u[0] <= v_des, u[1] >= -omega_max, u[1] <= omega_max]
 
     u_lp = cp.Variable(2)
     lp = cp.Problem(cp.Maximize(a @ u_lp), box(u_lp))
     u = cp.Variable(2)
-    objective = cp.Minimize(p.kappa * cp.square(u[0] - p.v_des) + cp.square(u[1] - omega_rl))
+    objective = cp.Minimize(p.kappa * cp.square(u[0] - v_des) + cp.square(u[1] - omega_rl))
     qp = cp.Problem(objective, [a @ u >= rhs, *box(u)])
     assert lp.is_dcp(dpp=True) and qp.is_dcp(dpp=True)
     return lp, u_lp, qp, u, (a, omega_rl, rhs)
@@ -276,12 +264,12 @@ _QP_SETTINGS = (
 
 
 def _solve_cvxpy(
-    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams
+    h: NDArray, a_v: NDArray, a_w: NDArray, omega_rl: NDArray, p: CBFParams, box: ControlBox
 ) -> tuple[NDArray, NDArray]:
     """Reference solver: per state, an LP (HiGHS) then the QP (OSQP or Clarabel), through cvxpy."""
     import cvxpy as cp
 
-    lp, u_lp, qp, u, (a, w_rl, rhs) = _cvxpy_problems(p)
+    lp, u_lp, qp, u, (a, w_rl, rhs) = _cvxpy_problems(p, _box_key(box))
     shape = h.shape
     a_flat = np.stack([a_v.ravel(), a_w.ravel()], axis=-1)
     b_flat = (p.gamma * h).ravel()
@@ -316,5 +304,5 @@ def _solve_cvxpy(
             out[i] = u_lp.value
         else:
             raise RuntimeError(f"cvxpy reference QP failed (status {qp.status!r}) at a={a.value}, rhs={rhs.value}")
-    out = np.clip(out, [p.v_min, -p.omega_max], [p.v_des, p.omega_max])
+    out = np.clip(out, [box.v_min, -box.omega_max], [box.v_des, box.omega_max])
     return out[:, 0].reshape(shape), out[:, 1].reshape(shape)

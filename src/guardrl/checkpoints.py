@@ -181,7 +181,9 @@ def check_run(out: Path, run_config: dict[str, Any]) -> bool:
                 f"{out} holds training output ({', '.join(found) or 'run.yaml'}) but no readable run.yaml, so it "
                 f"cannot be checked against this config; refusing to write into it.", [out])
         return False
-    differences = _diff(old, run_config)
+    from guardrl.config import upgrade_run_config
+
+    differences = _diff(upgrade_run_config(old), run_config)
     if differences:
         raise RunConfigMismatch(
             f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "

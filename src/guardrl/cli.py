@@ -59,7 +59,7 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 def _cmd_sim_limo(args: argparse.Namespace) -> None:
     from guardrl.onboard import NumpyActor
     from guardrl.ros1.runner import RosSession, simulated_runs
-    from guardrl.sim2real import start_poses
+    from guardrl.trajectories import start_poses
 
     cfg = _config(args)
     out = Path(args.out)

@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from guardrl.cbf import CBFParams
-from guardrl.env import EnvConfig
+from guardrl.env import MOVED_TO_ENV, EnvConfig, upgrade_sections
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
@@ -40,8 +40,9 @@ __all__ = [
 ]
 
 
-from guardrl.backends import BACKENDS
+from guardrl.backends import backend_names
 from guardrl.methods import METHODS, method_names
+from guardrl.plants import plant_names
 
 #: The scale the workflow runs when none is named; its figures go to figures/, others' to
 #: figures/<scale>/.
@@ -170,8 +171,10 @@ class Config:
     """Critic value heatmaps (and the fixed goal and obstacle of the figures)."""
     trajectories: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     """The trajectory figure."""
+    plant: str = field(default_factory=lambda: plant_names()[0])
+    """The "real" plant of the sim2real runs (a name of :data:`guardrl.plants.PLANTS`)."""
     robot: SkidSteerParams = field(default_factory=SkidSteerParams)
-    """The "real" robot of the sim2real runs (the Limo as a skid-steer plant)."""
+    """The skid-steer plant's parameters (the Limo)."""
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Named partial configs, each merged over this one (an ablation); "base" is this one."""
 
@@ -302,8 +305,9 @@ def schema() -> dict[str, Any]:
     text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
     out = yaml.safe_load(text)
     out["$defs"]["method"] = {**out["$defs"]["method"], "enum": list(method_names())}
+    out["properties"]["plant"] = {**out["properties"]["plant"], "enum": list(plant_names())}
     backend = out["properties"]["train"]["properties"]["backend"]
-    out["properties"]["train"]["properties"]["backend"] = {**backend, "enum": list(BACKENDS)}
+    out["properties"]["train"]["properties"]["backend"] = {**backend, "enum": list(backend_names())}
     return out
 
 
@@ -331,8 +335,29 @@ def _validator():
     return jsonschema.validators.extend(jsonschema.Draft202012Validator, type_checker=checker)
 
 
+def _moved(data: dict[str, Any], prefix: str = "") -> list[str]:
+    """Lines naming each key of ``data`` (and of its variants) still under ``cbf`` that moved to ``env``."""
+    lines = [f"  {prefix}cbf.{key}: moved to {prefix}env.{key} (the speed and turn-rate limits are the env's action "
+             "box, which the CBF's QP keeps to)"
+             for key in MOVED_TO_ENV if isinstance(data.get("cbf"), dict) and key in data["cbf"]]
+    variants = data.get("variants")
+    for name, overrides in variants.items() if isinstance(variants, dict) else ():
+        if isinstance(overrides, dict):
+            lines += _moved(overrides, f"variants.{name}.")
+    return lines
+
+
+def upgrade_run_config(recorded: dict[str, Any]) -> dict[str, Any]:
+    """A run folder's recorded config in today's layout (:func:`guardrl.env.upgrade_sections`): a run
+    recorded before the speed and turn-rate limits moved from ``cbf`` to ``env`` reads as the same run."""
+    return upgrade_sections(recorded)
+
+
 def validate(data: dict[str, Any], source: str = "config") -> None:
     """Validate ``data`` against the schema; raise :class:`ConfigError` naming the bad key."""
+    moved = _moved(data) if isinstance(data, dict) else []
+    if moved:
+        raise ConfigError(f"{source} is not a valid guardrl config:\n" + "\n".join(moved))
     validator = _validator()(schema())
     errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
     if errors:
@@ -374,7 +399,7 @@ def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool =
         return cfg.check() if check else cfg
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
-    except ValueError as err:  # CBFParams' own checks
+    except ValueError as err:  # EnvConfig's and CBFParams' own checks
         raise ConfigError(f"{source}: {err}") from None
 
 

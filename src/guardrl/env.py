@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -14,15 +14,15 @@ from guardrl.cbf import CBFParams, barrier
 from guardrl.dynamics import unicycle_step
 from guardrl.xp import namespace
 
-if TYPE_CHECKING:
-    from guardrl.config import Config
-
-__all__ = ["ENV_ID", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "draw_scenario", "events", "goal_fits",
-           "make_env", "observe", "start_fits", "transition"]
+__all__ = ["ENV_ID", "MAX_RESET_TRIES", "MOVED_TO_ENV", "upgrade_sections", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs", "draw_scenario",
+           "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 
 Control = Literal["omega", "twist"]
+
+#: Rejected proposals after which a reset gives up (the NumPy reset raises; the jax one keeps the last).
+MAX_RESET_TRIES = 10_000
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,9 @@ class EnvConfig:
     """The environment's constants (Table I): the one place their defaults are written.
 
     The env's constructor arguments, the ``env`` section of a config and the env's
-    :meth:`UnicycleObstacleEnv.describe` all read them from here.
+    :meth:`UnicycleObstacleEnv.describe` all read them from here. The batched functions of this
+    module (and so every backend and the rollout) take one; the CBF's QP takes its box
+    (``v_min``, ``v_des``, ``omega_max``) from it, since the box is the env's action space.
     """
 
     arena_half_size: float = 0.75
@@ -49,9 +51,15 @@ class EnvConfig:
     """Reward on every step in collision (no termination)."""
     max_steps: int = 1000
     """Steps before truncation."""
+    v_des: float = 0.2
+    """Desired (fixed) linear velocity (m/s), Table I: the policy's v, and the upper bound of v."""
+    omega_max: float = 0.7
+    """Bound (rad/s) of the angular velocity, Table I: omega in [-omega_max, omega_max]."""
+    v_min: float = 0.0
+    """Lower bound (m/s) of the linear velocity (what the CBF's QP may brake to)."""
 
     def __post_init__(self) -> None:
-        for name in ("arena_half_size", "agent_radius", "obstacle_radius", "goal_radius", "dt"):
+        for name in ("arena_half_size", "agent_radius", "obstacle_radius", "goal_radius", "dt", "omega_max"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
@@ -60,6 +68,8 @@ class EnvConfig:
                 raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
         if int(self.max_steps) != self.max_steps or self.max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        if not (np.isfinite(self.v_min) and np.isfinite(self.v_des) and 0 <= self.v_min <= self.v_des):
+            raise ValueError(f"env needs 0 <= v_min <= v_des, got v_min={self.v_min!r}, v_des={self.v_des!r}")
 
     @property
     def goal_distance(self) -> float:
@@ -71,8 +81,29 @@ class EnvConfig:
         """Distance below which agent and obstacle discs overlap."""
         return self.agent_radius + self.obstacle_radius
 
+    @property
+    def obs_bound(self) -> float:
+        """The observation Box's bound (m): the arena's diagonal plus the farthest an episode can drive."""
+        return float(2 * np.sqrt(2) * self.arena_half_size + self.max_steps * self.v_des * self.dt)
+
 
 _DEFAULT = EnvConfig()
+
+#: The keys that moved from the ``cbf`` section to ``env`` (the speed and turn-rate limits are the
+#: env's action box). A config naming them under ``cbf`` is refused; a record made before the move
+#: (a run folder's ``run.yaml``, an exported policy's metadata) is read through :func:`upgrade_sections`.
+MOVED_TO_ENV = ("v_des", "omega_max", "v_min")
+
+
+def upgrade_sections(recorded: dict[str, Any]) -> dict[str, Any]:
+    """A recorded config (or policy metadata) in today's layout: :data:`MOVED_TO_ENV` moved from
+    ``cbf`` to ``env``. A record already in it comes back equal; the input is not changed."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in recorded.items()}
+    if isinstance(out.get("cbf"), dict) and isinstance(out.get("env"), dict):
+        for key in MOVED_TO_ENV:
+            if key in out["cbf"]:
+                out["env"][key] = out["cbf"].pop(key)
+    return out
 
 
 def observe(pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
@@ -97,7 +128,7 @@ class UnicycleObstacleEnv(gym.Env):
 
     ## Dynamics
     Forward-Euler unicycle ``x' = v cos th, y' = v sin th, th' = omega`` with time step ``dt``.
-    The linear velocity is fixed at ``cbf.v_des``; the agent controls only ``omega``. With
+    The linear velocity is fixed at ``v_des``; the agent controls only ``omega``. With
     ``control="twist"`` (for the CBF wrappers, which set ``v`` too) the action is ``(v, omega)``.
 
     ## Action space
@@ -144,38 +175,36 @@ class UnicycleObstacleEnv(gym.Env):
         goal_reward: float = _DEFAULT.goal_reward,
         collision_reward: float = _DEFAULT.collision_reward,
         max_steps: int = _DEFAULT.max_steps,
+        v_des: float = _DEFAULT.v_des,
+        omega_max: float = _DEFAULT.omega_max,
+        v_min: float = _DEFAULT.v_min,
         cbf: CBFParams = CBFParams(),
         control: Control = "omega",
         render_mode: str | None = None,
-        max_reset_tries: int = 10_000,
+        max_reset_tries: int = MAX_RESET_TRIES,
     ) -> None:
         self.params = EnvConfig(float(arena_half_size), float(agent_radius), float(obstacle_radius),
-                                float(goal_radius), float(dt), float(goal_reward), float(collision_reward), max_steps)
+                                float(goal_radius), float(dt), float(goal_reward), float(collision_reward), max_steps,
+                                float(v_des), float(omega_max), float(v_min))
         if control not in ("omega", "twist"):
             raise ValueError(f"control must be 'omega' or 'twist', got {control!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.arena_half_size = float(arena_half_size)
-        self.agent_radius = float(agent_radius)
-        self.obstacle_radius = float(obstacle_radius)
-        self.goal_radius = float(goal_radius)
-        self.dt = float(dt)
-        self.goal_reward = float(goal_reward)
-        self.collision_reward = float(collision_reward)
-        self.max_steps = int(max_steps)
+        for f in fields(EnvConfig):  # the constants, readable as attributes (``env.unwrapped.dt``)
+            setattr(self, f.name, getattr(self.params, f.name))
         self.cbf = cbf
         self.control = control
         self.render_mode = render_mode
         self.max_reset_tries = int(max_reset_tries)
 
-        w = cbf.omega_max
+        p = self.params
         if control == "omega":
-            self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)
+            self.action_space = spaces.Box(-p.omega_max, p.omega_max, shape=(1,), dtype=np.float32)
         else:
             self.action_space = spaces.Box(
-                np.array([cbf.v_min, -w], dtype=np.float32), np.array([cbf.v_des, w], dtype=np.float32)
+                np.array([p.v_min, -p.omega_max], dtype=np.float32), np.array([p.v_des, p.omega_max], dtype=np.float32)
             )
-        self.obs_bound = float(2 * np.sqrt(2) * self.arena_half_size + self.max_steps * cbf.v_des * self.dt)
+        self.obs_bound = p.obs_bound
         self.observation_space = spaces.Box(-self.obs_bound, self.obs_bound, shape=(4,), dtype=np.float32)
 
         self.pose = np.zeros(3)
@@ -195,10 +224,10 @@ class UnicycleObstacleEnv(gym.Env):
         return self.params.collision_distance
 
     def _events(self) -> dict[str, Any]:
-        return {k: (float(v) if k == "h" else bool(v)) for k, v in events(self, self.pose, self.goal, self.obstacle).items()}
+        return {k: (float(v) if k == "h" else bool(v)) for k, v in events(self.params, self.cbf, self.pose, self.goal, self.obstacle).items()}
 
     def _obs(self) -> NDArray:
-        return clipped_obs(self, self.pose, self.goal, self.obstacle)
+        return clipped_obs(self.params, self.pose, self.goal, self.obstacle)
 
     # -- gymnasium API -------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -215,17 +244,17 @@ class UnicycleObstacleEnv(gym.Env):
         return self._obs(), info
 
     def _draw_scenario(self, pinned: dict[str, NDArray]) -> tuple[NDArray, NDArray, NDArray]:
-        return draw_scenario(self, self.np_random, pinned)
+        return draw_scenario(self.params, self.cbf, self.np_random, pinned, self.max_reset_tries)
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if self.control == "omega":
-            v, omega = self.cbf.v_des, float(action[0])
+            v, omega = self.params.v_des, float(action[0])
         else:
             v, omega = float(action[0]), float(action[1])
         if not (np.isfinite(v) and np.isfinite(omega)):
             raise ValueError(f"the action must be finite, got {action.tolist()!r}")
-        out = transition(self, self.pose, self.goal, self.obstacle, self.steps, v, omega)
+        out = transition(self.params, self.cbf, self.pose, self.goal, self.obstacle, self.steps, v, omega)
         self.pose, self.steps = out.pose, int(out.steps)
         info = {k: (float(v) if k == "h" else bool(v)) for k, v in out.events.items()}
         info.update(env_reward=float(out.reward), v=float(out.v), omega=float(out.omega), pose=self.pose.copy())
@@ -265,22 +294,24 @@ class UnicycleObstacleEnv(gym.Env):
 
 # -- the env's dynamics, rewards and resets as functions of arrays ----------------------------
 # One implementation, used by the gymnasium env (a batch of one), by :class:`VecUnicycle` (the
-# vectorised training backend's N scenarios) and, traced with jax arrays, by the jax backend's
-# compiled loop (:mod:`guardrl.xp`: no in-place updates). ``env`` supplies the constants only.
+# vectorised training backend's N scenarios), by the batched rollout (:mod:`guardrl.rollout`) and,
+# traced with jax arrays, by the jax backend's compiled loop (:mod:`guardrl.xp`: no in-place
+# updates). ``env`` is the constants (an :class:`EnvConfig`), ``cbf`` the barrier whose zone the
+# env reports.
 
 
-def clipped_obs(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
+def clipped_obs(env: EnvConfig, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
     """:func:`observe`, clipped to the env's observation bound."""
     return namespace(pose).clip(observe(pose, goal, obstacle), -env.obs_bound, env.obs_bound)
 
 
-def events(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> dict[str, NDArray]:
+def events(env: EnvConfig, cbf: CBFParams, pose: NDArray, goal: NDArray, obstacle: NDArray) -> dict[str, NDArray]:
     """Goal, collision, arena and zone flags (and ``h``) of a batch of poses, shape ``(...)``."""
     xp = namespace(pose, goal, obstacle)
     pose = xp.asarray(pose, dtype=xp.float64)
     g = pose[..., :2] - goal
     o = pose[..., :2] - obstacle
-    h = barrier(pose, obstacle, env.cbf)
+    h = barrier(pose, obstacle, cbf)
     return {
         "goal_reached": xp.sqrt(g[..., 0] ** 2 + g[..., 1] ** 2) <= env.goal_distance,
         "in_collision": xp.sqrt(o[..., 0] ** 2 + o[..., 1] ** 2) < env.collision_distance,
@@ -304,42 +335,51 @@ class Transition:
     events: dict[str, NDArray]
 
 
-def transition(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray, steps: ArrayLike,
+def transition(env: EnvConfig, cbf: CBFParams, pose: NDArray, goal: NDArray, obstacle: NDArray, steps: ArrayLike,
                v: ArrayLike, omega: ArrayLike) -> Transition:
     """One step of a batch of scenarios: clip ``(v, omega)`` to the box, move, score, end.
 
-    The env's reward (``goal_reward`` on reaching the goal, ``collision_reward`` on every
-    step in collision), termination on the goal and truncation at ``max_steps``.
+    The env's reward (:func:`reward`), termination on the goal and truncation at ``max_steps``.
     """
-    p = env.cbf
     xp = namespace(pose, v, omega)
-    v = xp.clip(xp.asarray(v, dtype=xp.float64), p.v_min, p.v_des)
-    omega = xp.clip(xp.asarray(omega, dtype=xp.float64), -p.omega_max, p.omega_max)
-    pose = unicycle_step(pose, v, omega, env.dt)
+    pose, v, omega = drive(env, pose, v, omega)
     steps = xp.asarray(steps) + 1
-    ev = events(env, pose, goal, obstacle)
-    reward = env.goal_reward * ev["goal_reached"] + env.collision_reward * ev["in_collision"]
+    ev = events(env, cbf, pose, goal, obstacle)
     terminated = ev["goal_reached"]
     truncated = ~terminated & (steps >= env.max_steps)
-    return Transition(pose, steps, v, omega, reward, terminated, truncated, ev)
+    return Transition(pose, steps, v, omega, reward(env, ev), terminated, truncated, ev)
 
 
-def goal_fits(env: UnicycleObstacleEnv, goal: NDArray, obstacle: NDArray) -> NDArray:
+def drive(env: EnvConfig, pose: NDArray, v: ArrayLike, omega: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+    """``(pose, v, omega)`` after one step: ``(v, omega)`` clipped to the env's box, then the unicycle moved."""
+    xp = namespace(pose, v, omega)
+    v = xp.clip(xp.asarray(v, dtype=xp.float64), env.v_min, env.v_des)
+    omega = xp.clip(xp.asarray(omega, dtype=xp.float64), -env.omega_max, env.omega_max)
+    return unicycle_step(pose, v, omega, env.dt), v, omega
+
+
+def reward(env: EnvConfig, ev: dict[str, NDArray]) -> NDArray:
+    """The env's reward of a step's :func:`events`: ``goal_reward`` on reaching the goal plus
+    ``collision_reward`` on every step in collision."""
+    return env.goal_reward * ev["goal_reached"] + env.collision_reward * ev["in_collision"]
+
+
+def goal_fits(env: EnvConfig, goal: NDArray, obstacle: NDArray) -> NDArray:
     """Whether a drawn goal keeps clear of the obstacle (a reset's first test)."""
     xp = namespace(goal, obstacle)
     return ~(xp.linalg.norm(goal - obstacle, axis=-1) < env.goal_radius + env.obstacle_radius)
 
 
-def start_fits(env: UnicycleObstacleEnv, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
+def start_fits(env: EnvConfig, cbf: CBFParams, pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
     """Whether a drawn start is off the goal, out of collision and outside the CBF zone (the second)."""
     xp = namespace(pose, goal, obstacle)
     return ~((xp.linalg.norm(pose[..., :2] - goal, axis=-1) <= env.goal_distance)
              | (xp.linalg.norm(pose[..., :2] - obstacle, axis=-1) < env.collision_distance)
-             | (barrier(pose, obstacle, env.cbf) <= 0.0))
+             | (barrier(pose, obstacle, cbf) <= 0.0))
 
 
-def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
-                  pinned: dict[str, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
+def draw_scenario(env: EnvConfig, cbf: CBFParams, rng: np.random.Generator, pinned: dict[str, NDArray] | None = None,
+                  max_tries: int = MAX_RESET_TRIES) -> tuple[NDArray, NDArray, NDArray]:
     """``(pose, goal, obstacle)`` drawn from ``rng`` by rejection (the env's reset, see its docstring).
 
     Uniform on the scenarios that pass :func:`goal_fits` and :func:`start_fits`; the jax
@@ -347,7 +387,7 @@ def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
     """
     pinned = pinned or {}
     half = env.arena_half_size
-    for _ in range(env.max_reset_tries):
+    for _ in range(max_tries):
         obstacle = pinned.get("obstacle")
         if obstacle is None:
             obstacle = rng.uniform(-half, half, size=2)
@@ -359,10 +399,10 @@ def draw_scenario(env: UnicycleObstacleEnv, rng: np.random.Generator,
         pose = pinned.get("agent")
         if pose is None:
             pose = np.concatenate([rng.uniform(-half, half, size=2), rng.uniform(-np.pi, np.pi, size=1)])
-            if not start_fits(env, pose, goal, obstacle):
+            if not start_fits(env, cbf, pose, goal, obstacle):
                 continue
         return pose.astype(np.float64), goal.astype(np.float64), obstacle.astype(np.float64)
-    raise RuntimeError(f"could not draw a scenario fitting the pinned {sorted(pinned)} in {env.max_reset_tries} tries")
+    raise RuntimeError(f"could not draw a scenario fitting the pinned {sorted(pinned)} in {max_tries} tries")
 
 
 class VecUnicycle:
@@ -373,10 +413,10 @@ class VecUnicycle:
     Finished episodes are not reset automatically: call :meth:`reset` with their mask.
     """
 
-    def __init__(self, env: UnicycleObstacleEnv, seeds: list[int]) -> None:
+    def __init__(self, env: EnvConfig, cbf: CBFParams, seeds: list[int]) -> None:
         from gymnasium.utils.seeding import np_random
 
-        self.env = env
+        self.env, self.cbf = env, cbf
         self.n = len(seeds)
         self.rngs = [np_random(int(s))[0] for s in seeds]
         self.pose = np.zeros((self.n, 3))
@@ -388,7 +428,7 @@ class VecUnicycle:
     def reset(self, mask: NDArray) -> None:
         """Start a new episode in every env where ``mask`` holds."""
         for k in np.flatnonzero(mask):
-            self.pose[k], self.goal[k], self.obstacle[k] = draw_scenario(self.env, self.rngs[k])
+            self.pose[k], self.goal[k], self.obstacle[k] = draw_scenario(self.env, self.cbf, self.rngs[k])
             self.steps[k] = 0
 
     def obs(self) -> NDArray:
@@ -399,7 +439,7 @@ class VecUnicycle:
         """Step every env with ``(v, omega)``; the state moves on, ended episodes stay ended."""
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(omega))):
             raise ValueError("the actions must be finite")
-        out = transition(self.env, self.pose, self.goal, self.obstacle, self.steps, v, omega)
+        out = transition(self.env, self.cbf, self.pose, self.goal, self.obstacle, self.steps, v, omega)
         self.pose, self.steps = out.pose, out.steps
         return out
 
@@ -415,9 +455,9 @@ class VecUnicycle:
         self.rngs[k].bit_generator.state = state["rng"]
 
 
-def make_env(cfg: Config, control: Control = "omega", **kwargs: Any) -> gym.Env:
-    """The registered env with a config's constants (``cfg.env`` and ``cfg.cbf``)."""
-    return gym.make(ENV_ID, cbf=cfg.cbf, control=control, **asdict(cfg.env), **kwargs)
+def make_env(env: EnvConfig, cbf: CBFParams, control: Control = "omega", **kwargs: Any) -> gym.Env:
+    """The registered env with these constants (a config's ``cfg.env`` and ``cfg.cbf``)."""
+    return gym.make(ENV_ID, cbf=cbf, control=control, **asdict(env), **kwargs)
 
 
 def _pinned(key: str, value: Any, size: int) -> NDArray:

@@ -22,17 +22,14 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from guardrl.cbf import barrier_gradient
 from guardrl.checkpoints import load_policy, load_snapshot, snapshot_steps_on_disk, verify_outputs
-from guardrl.config import Config, ConfigError
-from guardrl.env import make_env
-from guardrl.wrappers import CBFFilter
+from guardrl.config import Config, ConfigError, upgrade_run_config
+from guardrl.rollout import MODES, Act, Rollout, Scenes, Unicycle, rollout
 
-__all__ = ["MODES", "COLUMNS", "evaluate_policy", "evaluate_run", "load_policy", "read_episodes", "read_run", "scenarios"]
+__all__ = ["MODES", "COLUMNS", "episode_rows", "evaluate_policies", "evaluate_policy", "evaluate_run", "load_policy", "read_episodes", "read_run",
+           "scenarios"]
 
 logger = logging.getLogger(__name__)
-
-MODES = ("with_cbf", "without_cbf")
 
 #: The evaluation table's columns, one row per episode.
 COLUMNS = (
@@ -66,81 +63,92 @@ def read_episodes(paths: list[str | Path]) -> pd.DataFrame:
     return pd.concat(tables, ignore_index=True)
 
 
-def scenarios(cfg: Config) -> list[dict[str, tuple[float, ...]]]:
-    """The pinned evaluation scenarios, as ``reset`` options."""
-    env = make_env(cfg).unwrapped
-    out = []
-    for k in range(cfg.evaluation.episodes):
-        env.reset(seed=cfg.evaluation.scenario_seed + k)
-        out.append({"agent": tuple(env.pose), "goal": tuple(env.goal), "obstacle": tuple(env.obstacle)})
-    return out
+def scenarios(cfg: Config) -> Scenes:
+    """The pinned evaluation scenarios: scenario ``k`` is the env's ``reset(seed=scenario_seed + k)``."""
+    e = cfg.evaluation
+    return Scenes.drawn(cfg.env, cfg.cbf, range(e.scenario_seed, e.scenario_seed + e.episodes))
 
 
-def evaluate_policy(
-    act: Callable[[np.ndarray], np.ndarray], cfg: Config, mode: str, cases: list[dict] | None = None
-) -> list[dict[str, Any]]:
-    """Play every scenario once in lockstep; ``act`` maps a batch of observations to omegas.
-
-    Returns one dict per episode: return (env reward only), length, goal_reached,
-    collision_steps, zone_share (share of steps taken from a state with h <= 0), out_of_arena,
-    and the zone's QP sums of the module docstring (zone_steps, zone_v, steer_fix, brake_fix).
-    """
-    if mode not in MODES:
-        raise ValueError(f"unknown mode {mode!r}; expected one of {list(MODES)}")
-    cases = scenarios(cfg) if cases is None else cases
-    envs = [CBFFilter(make_env(cfg, control="twist")) if mode == "with_cbf" else make_env(cfg) for _ in cases]
-    obs, zone = [], []
-    for env, case in zip(envs, cases):
-        o, info = env.reset(options=case)
-        obs.append(o)
-        zone.append(info["in_cbf_zone"])
-    n = len(envs)
-    stats = {k: np.zeros(n) for k in ("return", "length", "collision_steps", "zone_steps", "zone_v", "steer_fix",
-                                      "brake_fix")}
-    goal = np.zeros(n, dtype=bool)
-    out = np.zeros(n, dtype=bool)
-    alive = np.ones(n, dtype=bool)
-    obs = np.array(obs)
-    while alive.any():
-        idx = np.flatnonzero(alive)
-        actions = np.asarray(act(obs[idx]), dtype=np.float32).reshape(len(idx), -1)
-        for j, i in enumerate(idx):
-            base = envs[i].unwrapped
-            before = base.pose.copy()
-            o, _, terminated, truncated, info = envs[i].step(actions[j])
-            obs[i] = o
-            stats["return"][i] += info["env_reward"]
-            stats["length"][i] += 1
-            stats["collision_steps"][i] += info["in_collision"]
-            if zone[i]:
-                stats["zone_steps"][i] += 1
-                stats["zone_v"][i] += info["v"] / base.cbf.v_des
-                if "v_cbf" in info:
-                    _, a_v, a_w = barrier_gradient(before, base.obstacle, base.cbf)
-                    stats["steer_fix"][i] += abs(a_w * (info["omega_cbf"] - info["omega_rl"]))
-                    stats["brake_fix"][i] += abs(a_v * (info["v_cbf"] - base.cbf.v_des))
-            zone[i] = info["in_cbf_zone"]
-            goal[i] |= info["goal_reached"]
-            out[i] |= info["out_of_arena"]
-            if terminated or truncated:
-                alive[i] = False
-    return [
-        {
+def episode_rows(run: Rollout, modes: list[str], scenes: int, v_des: float) -> list[dict[str, Any]]:
+    """One dict per episode of ``run`` (the table's columns from ``mode`` on); episode ``k`` plays scenario ``k % scenes``."""
+    zone = run.zone
+    length = run.length
+    stats = {
+        "return": run.total(run.reward),
+        "collision_steps": run.taken.sum(axis=0, where=run.in_collision),
+        "zone_steps": run.taken.sum(axis=0, where=zone),
+        "zone_v": run.total(run.v / v_des, zone),
+        "steer_fix": run.total(np.abs(run.a_w * (run.omega_cbf - run.omega_rl)), zone),
+        "brake_fix": run.total(np.abs(run.a_v * (run.v_cbf - v_des)), zone),
+    }
+    goal, out = run.ever(run.goal_reached), run.ever(run.out_of_arena)
+    rows = []
+    for k, mode in enumerate(modes):
+        rows.append({
             "mode": mode,
-            "episode": k,
+            "episode": k % scenes,
             "return": float(stats["return"][k]),
-            "length": int(stats["length"][k]),
+            "length": int(length[k]),
             "goal_reached": bool(goal[k]),
             "collision_steps": int(stats["collision_steps"][k]),
-            "zone_share": float(stats["zone_steps"][k] / stats["length"][k]),
+            "zone_share": float(stats["zone_steps"][k] / length[k]),
             "out_of_arena": bool(out[k]),
             "zone_steps": int(stats["zone_steps"][k]),
             "zone_v": float(stats["zone_v"][k]),
             "steer_fix": float(stats["steer_fix"][k]),
             "brake_fix": float(stats["brake_fix"][k]),
-        }
-        for k in range(n)
-    ]
+        })
+    return rows
+
+
+def evaluate_policies(acts: list[Act], cfg: Config, modes: tuple[str, ...] = MODES, cases: Scenes | None = None,
+                      progress: str | None = None) -> list[list[dict[str, Any]]]:
+    """Play every scenario once in each mode with each policy, all as one batch
+    (:func:`guardrl.rollout.rollout`; each policy and mode queried on its own live episodes).
+
+    Returns, per policy, one dict per mode and episode, in that order: return (env reward
+    only), length, goal_reached, collision_steps, zone_share (share of steps taken from a state
+    with h <= 0), out_of_arena, and the zone's QP sums of the module docstring (zone_steps,
+    zone_v, steer_fix, brake_fix).
+    """
+    unknown = sorted(set(modes) - set(MODES))
+    if unknown:
+        raise ValueError(f"unknown mode(s) {unknown}; expected one of {list(MODES)}")
+    cases = scenarios(cfg) if cases is None else cases
+    per_policy = [m for m in modes for _ in range(len(cases))]
+    per_episode = per_policy * len(acts)
+    groups = [(i, m) for i in range(len(acts)) for m in per_policy]
+    run = rollout(Unicycle(cfg.env), {(i, m): a for i, a in enumerate(acts) for m in modes},
+                  cases.repeat(len(modes) * len(acts)), per_episode, cfg.env, cfg.cbf, groups=groups, progress=progress)
+    rows = episode_rows(run, per_episode, len(cases), cfg.env.v_des)
+    size = len(per_policy)
+    return [rows[i * size:(i + 1) * size] for i in range(len(acts))]
+
+
+def evaluate_policy(act: Act, cfg: Config, modes: tuple[str, ...] = MODES, cases: Scenes | None = None
+                    ) -> list[dict[str, Any]]:
+    """:func:`evaluate_policies` of one policy: one dict per mode and episode."""
+    return evaluate_policies([act], cfg, modes, cases)[0]
+
+
+def deterministic_act(policy) -> Act:
+    """An SB3 ``SACPolicy``'s deterministic action as a plain function: what
+    ``policy.predict(obs, deterministic=True)[0]`` returns, bit for bit (the squashed Gaussian's
+    mode, ``tanh`` of the actor's mean, rescaled to the action box), without predict's per-call
+    bookkeeping (switching every module to eval mode, building the action distribution): that
+    took 70% of an evaluation's time. The policy must be in eval mode (:func:`load_policy` leaves it so)."""
+    import torch
+
+    actor = policy.actor
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            features = actor.extract_features(torch.as_tensor(np.asarray(obs, dtype=np.float32)),
+                                              actor.features_extractor)
+            actions = torch.tanh(actor.mu(actor.latent_pi(features)))
+        return policy.unscale_action(actions.numpy().reshape(-1, *policy.action_space.shape))
+
+    return act
 
 
 def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
@@ -155,6 +163,7 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
         raise ConfigError(f"{path} is empty or not a run's config (a mapping with method, seed, env, cbf, train); "
                           f"is {run_dir} a run folder?")
     verify_outputs(run_dir, ["run.yaml"])
+    recorded = upgrade_run_config(recorded)
     wanted = cfg.run_config(recorded["method"], recorded["seed"])
     for key in ("env", "cbf", "train"):
         if recorded.get(key) != wanted[key]:
@@ -163,23 +172,15 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
 
 
 def evaluate_run(run_dir: str | Path, cfg: Config, progress: bool = True) -> pd.DataFrame:
-    """Evaluate every snapshot of a finished run; the tidy table of :data:`COLUMNS`."""
-    from tqdm.auto import tqdm
-
+    """Evaluate every snapshot of a finished run, all as one batch; the tidy table of :data:`COLUMNS`."""
     recorded = read_run(run_dir, cfg)
     steps = snapshot_steps_on_disk(run_dir)
     missing = sorted(set(cfg.snapshot_steps()) - set(steps))
     if missing:
         raise FileNotFoundError(f"{run_dir} lacks the snapshots of steps {missing}: is its training finished?")
-    cases = scenarios(cfg)
-    rows = []
-    for step in tqdm(cfg.snapshot_steps(), desc=f"evaluate {run_dir}", disable=not progress):
-        policy = load_snapshot(run_dir, step)
-
-        def act(batch: np.ndarray) -> np.ndarray:
-            return policy.predict(batch, deterministic=True)[0]
-
-        for mode in MODES:
-            for row in evaluate_policy(act, cfg, mode, cases):
-                rows.append({"method": recorded["method"], "seed": recorded["seed"], "step": step, **row})
+    steps = cfg.snapshot_steps()
+    acts = [deterministic_act(load_snapshot(run_dir, step)) for step in steps]
+    per_snapshot = evaluate_policies(acts, cfg, MODES, scenarios(cfg), progress=f"evaluate {run_dir}" if progress else None)
+    rows = [{"method": recorded["method"], "seed": recorded["seed"], "step": step, **row}
+            for step, part in zip(steps, per_snapshot) for row in part]
     return pd.DataFrame(rows, columns=list(COLUMNS))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guardrl.cbf import CBFParams, Solver, in_zone, safe_action
+from guardrl.cbf import CBFParams, ControlBox, Solver, in_zone, safe_action
 from guardrl.xp import is_numpy, namespace
 
 __all__ = ["METHODS", "REGISTRY", "GuardStep", "MethodSpec", "beta", "guard", "method_names", "spec"]
@@ -130,32 +130,35 @@ def guard(
     omega_rl: ArrayLike,
     beta_now: float,
     params: CBFParams,
+    box: ControlBox,
     solver: Solver = "closed_form",
 ) -> GuardStep:
     """One method's use of the CBF on a batch of states: the applied action and the shaping.
 
     The single implementation of the table above, used by :class:`guardrl.wrappers.Guardrail`
-    (a batch of one) and by the vectorised backend (one state per seed). Inside the zone the
+    (a batch of one), by the vectorised and jax backends (one state per seed), and, as the
+    deployment filter (``cbf_filter``'s guard: the QP's action in the zone, the policy's
+    outside), by the rollout (:mod:`guardrl.rollout`) and the robot's controller. ``box`` is
+    the env's action box (:class:`guardrl.env.EnvConfig`). Inside the zone the
     applied action is ``w a_cbf + (1 - w) (v_des, omega_rl)`` with ``w = method.cbf_weight(beta)``;
     outside it, ``(v_des, omega_rl)``. NumPy or jax arrays (:mod:`guardrl.xp`); with jax the
     QP is solved wherever the method uses it (a traced zone mask cannot skip it).
     """
-    p = params
     xp = namespace(pose, obstacle, omega_rl, beta_now)
-    omega_rl = xp.clip(xp.asarray(omega_rl, dtype=xp.float64), -p.omega_max, p.omega_max)
-    zone = xp.asarray(in_zone(pose, obstacle, p))
+    omega_rl = xp.clip(xp.asarray(omega_rl, dtype=xp.float64), -box.omega_max, box.omega_max)
+    zone = xp.asarray(in_zone(pose, obstacle, params))
     omega_rl = xp.broadcast_to(omega_rl, zone.shape)
     weight = xp.where(zone, method.cbf_weight(beta_now), 0.0)
-    v_cbf = xp.full(zone.shape, p.v_des)
+    v_cbf = xp.full(zone.shape, box.v_des)
     omega_cbf = omega_rl
     if method.needs_qp and (not is_numpy(xp) or zone.any()):
-        v_qp, w_qp = safe_action(pose, obstacle, omega_rl, p, solver)
+        v_qp, w_qp = safe_action(pose, obstacle, omega_rl, params, box, solver)
         v_cbf = xp.where(zone, v_qp, v_cbf)
         omega_cbf = xp.where(zone, w_qp, omega_rl)
-    v = weight * v_cbf + (1.0 - weight) * p.v_des
+    v = weight * v_cbf + (1.0 - weight) * box.v_des
     omega = weight * omega_cbf + (1.0 - weight) * omega_rl
     if method.penalise_deviation:
-        shaping = xp.where(zone, -(xp.abs(v_cbf - p.v_des) + xp.abs(omega_cbf - omega_rl)), 0.0)
+        shaping = xp.where(zone, -(xp.abs(v_cbf - box.v_des) + xp.abs(omega_cbf - omega_rl)), 0.0)
     else:
         shaping = xp.zeros(zone.shape)
     return GuardStep(v, omega, omega_rl, v_cbf, omega_cbf, zone, weight > 0, shaping)

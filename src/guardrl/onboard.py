@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guardrl.cbf import CBFParams, filtered_action
+from guardrl.cbf import CBFParams
 from guardrl.dynamics import wrap_angle
-from guardrl.env import EnvConfig, observe
+from guardrl.env import EnvConfig, observe, upgrade_sections
+from guardrl.methods import guard, spec
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = ["NUMPY_POLICY_FORMAT", "STOP_REASONS", "Command", "Controller", "Limits", "NumpyActor", "policy_meta"]
@@ -109,12 +110,12 @@ class NumpyActor:
     @property
     def env(self) -> EnvConfig:
         """The env parameters the policy was trained with (from its metadata)."""
-        return EnvConfig(**self.meta["env"])
+        return EnvConfig(**upgrade_sections(self.meta)["env"])
 
     @property
     def cbf(self) -> CBFParams:
         """The CBF parameters the policy was trained with (from its metadata)."""
-        return CBFParams(**self.meta["cbf"])
+        return CBFParams(**upgrade_sections(self.meta)["cbf"])
 
 
 def policy_meta(env: EnvConfig, cbf: CBFParams, **extra: Any) -> dict[str, Any]:
@@ -256,12 +257,12 @@ class Controller:
         if np.linalg.norm(pose[:2] - self.goal) <= self.env.goal_distance:
             return self._stop("goal_reached", f"at ({pose[0]:.3f}, {pose[1]:.3f})")
         omega_rl = float(np.clip(self.actor.predict(observe(pose[None], self.goal[None], self.obstacle[None]))[0, 0],
-                                 -self.cbf.omega_max, self.cbf.omega_max))
-        if self.use_cbf:
-            v, omega, active = filtered_action(pose[None], self.obstacle[None], np.array([omega_rl]), self.cbf)
-            v, omega, active = float(v[0]), float(omega[0]), bool(active[0])
+                                 -self.env.omega_max, self.env.omega_max))
+        if self.use_cbf:  # the deployment filter: cbf_filter's guard
+            g = guard(spec("cbf_filter"), pose[None], self.obstacle[None], np.array([omega_rl]), 1.0, self.cbf, self.env)
+            v, omega, active = float(g.v[0]), float(g.omega[0]), bool(g.cbf_active[0])
         else:
-            v, omega, active = self.cbf.v_des, omega_rl, False
+            v, omega, active = self.env.v_des, omega_rl, False
         if not (math.isfinite(v) and math.isfinite(omega)):
             return self._stop("non_finite", f"command v={v}, omega={omega}")
         half = abs(omega) * self.limits.track / 2

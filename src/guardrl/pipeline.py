@@ -71,6 +71,8 @@ def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
     that the scale's config ``cfg`` would not accept: another recorded config, or none readable."""
     import yaml
 
+    from guardrl.config import upgrade_run_config
+
     stale = []
     for run in run_folders(Path(root)):
         m = _RUN.match(run.as_posix())
@@ -80,7 +82,8 @@ def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
             recorded = yaml.safe_load((run / "run.yaml").read_text())
         except (OSError, yaml.YAMLError):
             recorded = None
-        if recorded != cfg.variant(m["variant"]).run_config(m["method"], int(m["seed"])):
+        if not isinstance(recorded, dict) or upgrade_run_config(recorded) != cfg.variant(m["variant"]).run_config(
+                m["method"], int(m["seed"])):
             stale.append(run)
     return stale
 

@@ -191,7 +191,7 @@ def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_
     """
     import pandas as pd
 
-    from guardrl.sim2real import outcome
+    from guardrl.trajectories import outcome
 
     parts, count = [], {}
     for rec in recs:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from guardrl.backends import backend
+from guardrl.backends import backend, backend_spec
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
 from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
@@ -115,7 +115,7 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
             folders = folders or {seed: latest_checkpoint(run_dir) for seed, run_dir in todo}
             at = {seed: _step(folders[seed]) for seed, _ in todo}
             start = min(at.values())
-            group = [(s, d) for s, d in todo if at[s] == start][: learner_cls.max_seeds]
+            group = [(s, d) for s, d in todo if at[s] == start][: backend_spec(cfg.train.backend).max_seeds]
             stop = min([step for step in at.values() if step > start] + [total])
             g_seeds, g_dirs = [s for s, _ in group], [d for _, d in group]
             g_folders = [folders[s] for s in g_seeds]

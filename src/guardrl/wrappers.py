@@ -55,7 +55,7 @@ class Guardrail(gym.Wrapper):
         self.total_steps = total_steps
         self.solver = solver
         self.steps_done = 0
-        w = base.cbf.omega_max
+        w = base.params.omega_max
         self.action_space = spaces.Box(-w, w, shape=(1,), dtype=np.float32)
 
     @property
@@ -69,7 +69,7 @@ class Guardrail(gym.Wrapper):
         if not np.isfinite(action[0]):
             raise ValueError(f"the action must be finite, got {action.tolist()!r}")
         b = self.beta
-        g = guard(self.method, base.pose, base.obstacle, action[0], b, base.cbf, self.solver)
+        g = guard(self.method, base.pose, base.obstacle, action[0], b, base.cbf, base.params, self.solver)
         obs, reward, terminated, truncated, info = self.env.step(np.array([g.v, g.omega], dtype=np.float32))
         shaping = float(g.shaping)
         self.steps_done += 1
@@ -106,4 +106,4 @@ class CBFFilter(Guardrail):
 
 def make_training_env(cfg, method: str) -> Guardrail:
     """The env one method trains in: the twist env under that method's :class:`Guardrail`."""
-    return Guardrail(make_env(cfg, control="twist"), method, total_steps=cfg.train.total_steps)
+    return Guardrail(make_env(cfg.env, cfg.cbf, control="twist"), method, total_steps=cfg.train.total_steps)

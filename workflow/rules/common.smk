@@ -2,6 +2,7 @@
 # Every path of the workflow is built here (from guardrl.pipeline's layout); rules call these.
 import re
 
+from guardrl.backends import backend_spec
 from guardrl.checkpoints import snapshot_path
 from guardrl.config import BASE_VARIANT, from_dict
 from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, recordings_dir, results_dir, variant_dir
@@ -128,8 +129,11 @@ def chunks(items, size):
     return [items[i : i + size] for i in range(0, len(items), size)]
 
 
-#: Seeds trained together by one job of the vectorized or jax backend (the same for every variant).
-SEED_CHUNKS = chunks(SEEDS, CFG.train.seeds_per_job)
+#: The training backend (guardrl.backends.BACKENDS): one job per seed (max_seeds 1), or per chunk of seeds.
+BACKEND = backend_spec(CFG.train.backend)
+
+#: Seeds trained together by one job of a many-seed backend (the same for every variant).
+SEED_CHUNKS = chunks(SEEDS, min(CFG.train.seeds_per_job, BACKEND.max_seeds or len(SEEDS)))
 
 
 def chunk_label(chunk):
@@ -140,16 +144,10 @@ def chunk_rule_name(chunk):
     return f"train_{chunk_label(chunk).replace('-', '_')}"
 
 
-#: Seed-steps per second per core that the SLURM runtime plans for, per backend: about half
-#: of what bench/training_throughput.py measured at SB3's [256, 256] networks (sb3 ~75,
-#: vectorized ~140 at 10 seeds), so a slower node still finishes; twice that on a retry.
-STEPS_PER_S = {"sb3": 40, "vectorized": 70, "jax": 70}
-
-
 def train_runtime(variant, n_seeds):
-    """Minutes a training job of n_seeds seeds asks for."""
+    """Minutes a training job of n_seeds seeds asks for (at the backend's planned seed-steps per second)."""
     cfg = VCFG[variant]
-    seconds = cfg.train.total_steps * n_seeds / STEPS_PER_S[cfg.train.backend]
+    seconds = cfg.train.total_steps * n_seeds / backend_spec(cfg.train.backend).planned_steps_per_s
     return max(30, int(seconds / 60))
 
 

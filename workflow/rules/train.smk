@@ -1,10 +1,10 @@
-# Training. With train.backend "sb3", one job per (variant, method, seed). With "vectorized" or "jax", one
-# job per variant, method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each
+# Training. With a backend that trains one seed per process (sb3), one job per (variant, method, seed).
+# With one that trains many (vectorized, jax), one job per variant, method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each
 # job's outputs are its seeds' done.json files); everything downstream depends on the per-seed
 # done.json. Only the variants that change a training section train (owned("train")).
 # Training is the critical path: its jobs go first when cores free up (priority), so that the
 # last method's training does not wait behind the first methods' evaluations.
-if CFG.train.backend == "sb3":
+if BACKEND.max_seeds == 1:
 
     rule train:
         output:

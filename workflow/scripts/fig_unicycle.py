@@ -4,5 +4,4 @@ from guardrl.plots import unicycle
 
 setup_logging(snakemake.log[0])
 cfg = config_from_params(snakemake.params.cfg)
-unicycle.plot(cfg.cbf, cfg.env.agent_radius, cfg.env.obstacle_radius, snakemake.output.pdf,
-              scale=snakemake.params.scale)
+unicycle.plot(cfg.cbf, cfg.env, snakemake.output.pdf, scale=snakemake.params.scale)

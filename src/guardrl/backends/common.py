@@ -73,10 +73,8 @@ class Learner(Protocol):
 
 
 class Backend(Learner, Protocol):
-    """A learner class: how it is built from nothing or from checkpoints."""
-
-    max_seeds: int | None
-    """How many seeds one learner can train at once (None: any number)."""
+    """A learner class: how it is built from nothing or from checkpoints (how many seeds one
+    trains at once is its :class:`~guardrl.backends.BackendSpec`'s ``max_seeds``)."""
 
     @classmethod
     def build(cls, cfg: Config, method: str, seeds: list[int]) -> "Learner":
@@ -135,11 +133,9 @@ def policy_spaces(cfg: Config):
     :class:`~guardrl.wrappers.Guardrail`'s action Box, the policy's omega in ``[-omega_max, omega_max]``."""
     from gymnasium import spaces
 
-    from guardrl.env import make_env
-
-    w = cfg.cbf.omega_max
-    env = make_env(cfg, control="twist").unwrapped  # the observation Box is the same in both control modes
-    return env.observation_space, spaces.Box(-w, w, shape=(1,), dtype=np.float32)
+    e = cfg.env
+    return (spaces.Box(-e.obs_bound, e.obs_bound, shape=(4,), dtype=np.float32),
+            spaces.Box(-e.omega_max, e.omega_max, shape=(1,), dtype=np.float32))
 
 
 def sb3_policy(cfg: Config):

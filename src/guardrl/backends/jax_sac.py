@@ -57,7 +57,8 @@ from guardrl.backends.common import (  # noqa: E402
 )
 from guardrl.checkpoints import save_policy  # noqa: E402
 from guardrl.config import Config  # noqa: E402
-from guardrl.env import clipped_obs, goal_fits, make_env, start_fits, transition  # noqa: E402
+from guardrl.cbf import CBFParams  # noqa: E402
+from guardrl.env import MAX_RESET_TRIES, EnvConfig, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.methods import MethodSpec, beta, guard, spec  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
@@ -260,11 +261,11 @@ class Carry(NamedTuple):
     buf: Buffer
 
 
-def draw_scenario(env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+def draw_scenario(env: EnvConfig, cbf: CBFParams, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
     """One scenario by rejection, uniform on those :func:`guardrl.env.goal_fits` and
     :func:`guardrl.env.start_fits` accept: the law of :func:`guardrl.env.draw_scenario`, drawn from ``key``.
 
-    A compiled loop cannot raise: after ``env.max_reset_tries`` rejected proposals the last one is
+    A compiled loop cannot raise: after :data:`guardrl.env.MAX_RESET_TRIES` rejected proposals the last one is
     kept (where the NumPy reset raises). With the paper's geometry 63% of proposals pass.
     """
     half = env.arena_half_size
@@ -273,11 +274,11 @@ def draw_scenario(env, key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]
         u = jax.random.uniform(k, (7,), dtype=jnp.float64, minval=-1.0, maxval=1.0)
         obstacle, goal = half * u[0:2], half * u[2:4]
         pose = jnp.stack([half * u[4], half * u[5], jnp.pi * u[6]])
-        return pose, goal, obstacle, goal_fits(env, goal, obstacle) & start_fits(env, pose, goal, obstacle)
+        return pose, goal, obstacle, goal_fits(env, goal, obstacle) & start_fits(env, cbf, pose, goal, obstacle)
 
     def cond(c):
         ok, tries = c[3], c[4]
-        return (~ok) & (tries < env.max_reset_tries)
+        return (~ok) & (tries < MAX_RESET_TRIES)
 
     def body(c):
         tries = c[4]
@@ -322,8 +323,7 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
     ``goal`` ``(L, N)`` and ``beta`` ``(L,)``: what the training log's rows are made of.
     """
     s = cfg.sac
-    env = make_env(cfg, control="twist").unwrapped
-    p = cfg.cbf
+    env, p = cfg.env, cfg.cbf
     consts = _consts(cfg)
     total = cfg.train.total_steps
     _, act_space = policy_spaces(cfg)
@@ -342,8 +342,8 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
         policy = sample(sd.sac.actor, obs[None], noise[None])[0][0]
         scaled = jnp.where(t < s.learning_starts, uniform, policy)
         omega_rl = (low + 0.5 * (scaled + 1.0) * (high - low))[0]  # SB3's unscale_action, float32
-        g = guard(method, e.pose, e.obstacle, omega_rl.astype(jnp.float64), beta(t, total), p)
-        out = transition(env, e.pose, e.goal, e.obstacle, e.steps, g.v.astype(jnp.float32),
+        g = guard(method, e.pose, e.obstacle, omega_rl.astype(jnp.float64), beta(t, total), p, env)
+        out = transition(env, p, e.pose, e.goal, e.obstacle, e.steps, g.v.astype(jnp.float32),
                          g.omega.astype(jnp.float32))  # as Guardrail's float32 twist
         learner_reward = out.reward + g.shaping
         stored = (obs, f32(scaled), f32(learner_reward)[None], clipped_obs(env, out.pose, e.goal, e.obstacle),
@@ -351,7 +351,7 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
         done = out.terminated | out.truncated
         sums = e.sums + jnp.stack([out.reward, learner_reward, 1.0, out.events["in_collision"], g.zone])
         reset_key = jax.random.fold_in(sd.keys[_ENV], t + 1)
-        pose, goal, obstacle = lax.cond(done, lambda: draw_scenario(env, reset_key),
+        pose, goal, obstacle = lax.cond(done, lambda: draw_scenario(env, p, reset_key),
                                         lambda: (out.pose, e.goal, e.obstacle))
         env_state = EnvState(pose, goal, obstacle, jnp.where(done, 0, out.steps), jnp.where(done, 0.0, sums))
         return env_state, stored, (done, sums, out.events["goal_reached"])
@@ -428,7 +428,6 @@ _CHUNKS: dict[tuple, Any] = {}
 class JaxSACLearner:
     """N seeds of one method as one compiled program (see :class:`guardrl.backends.common.Learner`)."""
 
-    max_seeds = None
 
     def __init__(self, cfg: Config, method: str, seeds: list[int], carry: Carry) -> None:
         self.cfg, self.seeds, self.method = cfg, list(seeds), spec(method)
@@ -455,10 +454,9 @@ class JaxSACLearner:
     @classmethod
     def build(cls, cfg: Config, method: str, seeds: list[int]) -> "JaxSACLearner":
         c = _consts(cfg)
-        env = make_env(cfg, control="twist").unwrapped
         parts = []
         for seed, sd in zip(seeds, sb3_initial_states(cfg, seeds)):
-            pose, goal, obstacle = draw_scenario(env, jax.random.fold_in(seed_keys(seed)[_ENV], 0))
+            pose, goal, obstacle = draw_scenario(cfg.env, cfg.cbf, jax.random.fold_in(seed_keys(seed)[_ENV], 0))
             start = EnvState(pose, goal, obstacle, jnp.asarray(0), jnp.zeros(5))
             parts.append(Seed(init_state(c, sd, 0.0), start, seed_keys(seed)))  # SB3: log alpha = log(1.0)
         return cls(cfg, method, seeds, cls._stack(cfg, 0, 0, parts))

@@ -83,7 +83,6 @@ def _new_model(cfg: Config, venv: DummyVecEnv, seed: int) -> SAC:
 class SB3Learner:
     """One seed on stable-baselines3's SAC (see :class:`guardrl.backends.common.Learner`)."""
 
-    max_seeds = 1
 
     def __init__(self, seed: int, model: SAC, wrapper: Guardrail, stats: EpisodeStats) -> None:
         self.seeds = [seed]

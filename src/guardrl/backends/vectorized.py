@@ -38,7 +38,7 @@ from guardrl.backends.common import (LOG_SQRT_2PI, TANH_EPS, EpisodeStats, polic
                                      sb3_policy)
 from guardrl.checkpoints import save_policy
 from guardrl.config import Config
-from guardrl.env import VecUnicycle, make_env
+from guardrl.env import VecUnicycle
 from guardrl.methods import beta, guard, spec
 
 __all__ = ["StackedSAC", "VecSACLearner", "stacked_from_sb3"]
@@ -310,15 +310,13 @@ class _Blocks:
 class VecSACLearner:
     """N seeds of one method (see :class:`guardrl.backends.common.Learner` and the module doc)."""
 
-    max_seeds = None
 
     def __init__(self, cfg: Config, method: str, seeds: list[int]) -> None:
         self.cfg, self.seeds, self.method = cfg, list(seeds), spec(method)
         s = cfg.sac
         self.device = torch.device(cfg.train.device)
         torch.set_num_threads(s.torch_threads)
-        self.env = make_env(cfg, control="twist").unwrapped
-        self.venv = VecUnicycle(self.env, self.seeds)
+        self.venv = VecUnicycle(cfg.env, cfg.cbf, self.seeds)
         self.observation_space, self.action_space = policy_spaces(cfg)
         self.n = len(self.seeds)
         self.capacity = min(s.buffer_size, cfg.train.total_steps)
@@ -394,7 +392,7 @@ class VecSACLearner:
                     scaled = self.nets.sample(obs_t, noise)[0][:, 0, :].cpu().numpy()
             omega_rl = (low + 0.5 * (scaled + 1.0) * (high - low))[:, 0]  # SB3's unscale_action
             b = beta(self.t, total)
-            g = guard(self.method, self.venv.pose, self.venv.obstacle, omega_rl.astype(np.float64), b, cfg.cbf)
+            g = guard(self.method, self.venv.pose, self.venv.obstacle, omega_rl.astype(np.float64), b, cfg.cbf, cfg.env)
             out = self.venv.step(g.v.astype(np.float32), g.omega.astype(np.float32))  # as Guardrail's float32 twist
             learner_reward = out.reward + g.shaping
             next_obs = self.venv.obs()

@@ -8,19 +8,19 @@ import numpy as np
 from matplotlib.patches import Circle, FancyArrowPatch
 
 from guardrl.cbf import CBFParams, shifted_point
+from guardrl.env import EnvConfig
 from guardrl.plots.style import plt, save
 
 
-def plot(params: CBFParams, agent_radius: float, obstacle_radius: float, out: str | Path,
-         scale: str | None = None) -> None:
+def plot(params: CBFParams, env: EnvConfig, out: str | Path, scale: str | None = None) -> None:
     """Draw :func:`figure` to ``out``."""
-    save(figure(params, agent_radius, obstacle_radius), out, scale)
+    save(figure(params, env), out, scale)
 
 
-def figure(params: CBFParams, agent_radius: float, obstacle_radius: float,
-           pose: tuple[float, float, float] = (0.0, 0.0, np.radians(25)),
+def figure(params: CBFParams, env: EnvConfig, pose: tuple[float, float, float] = (0.0, 0.0, np.radians(25)),
            obstacle: tuple[float, float] = (0.75, 0.45)) -> plt.Figure:
-    """Every length is the code's own: eps, delta + eps, r_agent + r_obstacle."""
+    """Every length is the code's own: eps, delta + eps, the env's collision distance."""
+    agent_radius, obstacle_radius = env.agent_radius, env.obstacle_radius
     pose = np.asarray(pose, dtype=float)
     shifted = shifted_point(pose, params)
     fig, ax = plt.subplots(figsize=(5, 4))
@@ -31,8 +31,8 @@ def figure(params: CBFParams, agent_radius: float, obstacle_radius: float,
     ax.plot(*pose[:2], "o", color="tab:blue")
     ax.plot(*shifted, "o", color="tab:orange", label=f"x' (eps = {params.eps} m ahead)")
     ax.add_patch(Circle(obstacle, obstacle_radius, color="tab:red", alpha=0.7, label="obstacle"))
-    ax.add_patch(Circle(obstacle, agent_radius + obstacle_radius, fill=False, ls="--", color="purple",
-                        label=f"collision (r_agent + r_obs = {agent_radius + obstacle_radius:.2f} m)"))
+    ax.add_patch(Circle(obstacle, env.collision_distance, fill=False, ls="--", color="purple",
+                        label=f"collision (r_agent + r_obs = {env.collision_distance:.2f} m)"))
     ax.add_patch(Circle(obstacle, params.zone_radius, fill=False, ls=":", color="tab:green", lw=1.5,
                         label=f"h = 0 (delta + eps = {params.zone_radius:.2f} m)"))
     ax.text(*(pose[:2] + np.array([0.02, -0.07])), "x")

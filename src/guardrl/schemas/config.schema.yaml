@@ -17,6 +17,8 @@ properties:
   scale: {type: string, pattern: "^[a-z][a-z0-9_-]*$", description: "name of the scale; results go to results/<scale>/"}
   methods: {type: array, items: {$ref: "#/$defs/method"}, minItems: 1, uniqueItems: true}
   seeds: {type: array, items: {$ref: "#/$defs/seed"}, minItems: 1, uniqueItems: true}
+  # The names of guardrl.plants.PLANTS; guardrl.config.schema() adds them as an enum.
+  plant: {type: string, description: "the sim2real runs' plant, a name of guardrl.plants.PLANTS"}
   variants:
     type: object
     description: >
@@ -36,6 +38,9 @@ properties:
       goal_reward: {type: number}
       collision_reward: {type: number}
       max_steps: {$ref: "#/$defs/step_count"}
+      v_des: {$ref: "#/$defs/positive"}
+      omega_max: {$ref: "#/$defs/positive"}
+      v_min: {type: number, minimum: 0}
   cbf:
     type: object
     additionalProperties: false
@@ -44,9 +49,6 @@ properties:
       eps: {$ref: "#/$defs/positive"}
       gamma: {$ref: "#/$defs/positive"}
       kappa: {$ref: "#/$defs/positive"}
-      v_des: {$ref: "#/$defs/positive"}
-      omega_max: {$ref: "#/$defs/positive"}
-      v_min: {type: number, minimum: 0}
   sac:
     type: object
     additionalProperties: false

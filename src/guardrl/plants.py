@@ -1,0 +1,63 @@
+"""The "real" plants of the sim2real runs, by name: the one place a plant kind is defined.
+
+A plant is a :class:`guardrl.rollout.World` built from a config and a seed (its noise's).
+The config's ``plant`` names one (the schema's enum is this registry's names); the trajectory
+figure's "real" runs, the robot's collision check and the plant benchmark build it here.
+Adding a plant kind is a module with its model and an entry here (:func:`register_plant`
+adds one at run time, as the tests' fake plant does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
+
+if TYPE_CHECKING:
+    from guardrl.config import Config
+    from guardrl.rollout import World
+
+__all__ = ["PLANTS", "PlantSpec", "make_plant", "plant_names", "register_plant"]
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """One kind of "real" plant."""
+
+    name: str
+    """Its name, as in configs (``plant: <name>``)."""
+    label: str
+    """Its name in figures and tables."""
+    make: Callable[["Config", int], "World"]
+    """The plant of a config (its parameters, e.g. ``cfg.robot``), its noise drawn from ``seed``."""
+
+
+def _skid_steer(cfg: "Config", seed: int) -> "World":
+    from guardrl.robots.skid_steer import SkidSteerPlant
+    from guardrl.rollout import Plant
+
+    return Plant(SkidSteerPlant(cfg.robot, seed=seed))
+
+
+#: The plants, by name; the config's default is the first.
+PLANTS: dict[str, PlantSpec] = {
+    p.name: p for p in (PlantSpec("skid_steer", "skid-steer Limo", _skid_steer),)
+}
+
+
+def plant_names() -> tuple[str, ...]:
+    """The names of the registered plants, in registry order."""
+    return tuple(PLANTS)
+
+
+def register_plant(spec: PlantSpec) -> None:
+    """Add (or replace) a plant kind; configs validated afterwards accept its name."""
+    PLANTS[spec.name] = spec
+
+
+def make_plant(cfg: "Config", seed: int = 0) -> "World":
+    """The plant ``cfg.plant`` names, built from the config, its noise seeded with ``seed``."""
+    try:
+        spec = PLANTS[cfg.plant]
+    except KeyError:
+        raise ValueError(f"unknown plant {cfg.plant!r}; expected one of {list(PLANTS)}") from None
+    return spec.make(cfg, seed)
