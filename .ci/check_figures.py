@@ -6,13 +6,13 @@ import sys
 from pathlib import Path
 
 from guardrl.config import BASE_VARIANT
-from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, variant_dir
+from guardrl.layout import PAPER_FIGURES, VARIANT_TABLES, Layout
 
 
 def main(scale: str) -> int:
     bad = []
     for name in PAPER_FIGURES:
-        pdf = Path(figure_dir(scale)) / f"{name}.pdf"
+        pdf = Path(Layout(scale).figure(name))
         png = pdf.with_suffix(".png")
         data = pdf.read_bytes() if pdf.exists() else b""
         if not (data.startswith(b"%PDF-") and b"%%EOF" in data[-1024:] and len(data) > 2000):
@@ -20,7 +20,7 @@ def main(scale: str) -> int:
         if not (png.exists() and png.read_bytes().startswith(b"\x89PNG")):
             bad.append(f"{png}: missing or not a PNG")
     for table in VARIANT_TABLES:
-        path = Path(variant_dir(scale, BASE_VARIANT)) / "tables" / table
+        path = Path(Layout(scale).table(BASE_VARIANT, table))
         if not path.exists() or path.stat().st_size < 100:
             bad.append(f"{path}: missing or empty")
     for line in bad:

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from guardrl.config import BASE_VARIANT
-from guardrl.pipeline import figure_dir, variant_dir
+from guardrl.layout import Layout
 
 FOLDERS = ("tables", "eval", "values", "trajectories")
 
@@ -26,7 +26,7 @@ def files(root: Path, figures: bool = False) -> set[Path]:
 
 def main(reference: str, scale: str) -> int:
     ref = Path(reference)
-    pairs = [(ref / "figures", Path(figure_dir(scale)))] + [(ref / f, Path(variant_dir(scale, BASE_VARIANT)) / f)
+    pairs = [(ref / "figures", Path(Layout(scale).figures))] + [(ref / f, Path(Layout(scale).variant(BASE_VARIANT)) / f)
                                                              for f in FOLDERS]
     problems, compared = [], 0
     for a, b in pairs:

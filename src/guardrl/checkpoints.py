@@ -151,29 +151,16 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
     }
 
 
-def _diff(old: Any, new: Any, prefix: str = "") -> list[str]:
-    if isinstance(old, dict) and isinstance(new, dict):
-        out = []
-        for key in sorted(set(old) | set(new)):
-            out += _diff(old.get(key, "<absent>"), new.get(key, "<absent>"), f"{prefix}{key}.")
-        return out
-    return [] if old == new else [f"{prefix[:-1]}: {old!r} in the folder, {new!r} asked"]
-
-
 def check_run(out: Path, run_config: dict[str, Any]) -> bool:
     """Whether ``out`` already holds this very run (False: it is new or empty); writes nothing.
 
     Raises :class:`RunConfigMismatch` naming each differing key if it holds another run, or
     training output without a readable ``run.yaml``.
     """
+    from guardrl.identity import mismatch, recorded
+
     out = Path(out)
-    recorded = out / "run.yaml"
-    try:
-        old = yaml.safe_load(recorded.read_text()) if recorded.exists() else None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        old = "unreadable"
-    if old is not None and not isinstance(old, dict):
-        old = "unreadable"
+    old = recorded(out)
     if old is None or old == "unreadable":
         found = [name for name in TRAINING_OUTPUT if (out / name).exists()]
         if found or old == "unreadable":
@@ -181,9 +168,7 @@ def check_run(out: Path, run_config: dict[str, Any]) -> bool:
                 f"{out} holds training output ({', '.join(found) or 'run.yaml'}) but no readable run.yaml, so it "
                 f"cannot be checked against this config; refusing to write into it.", [out])
         return False
-    from guardrl.config import upgrade_run_config
-
-    differences = _diff(upgrade_run_config(old), run_config)
+    differences = mismatch(old, run_config)
     if differences:
         raise RunConfigMismatch(
             f"{out} holds a run made with another config; refusing to overwrite it. Differences:\n  "

@@ -75,6 +75,7 @@ def _cmd_sim_limo(args: argparse.Namespace) -> None:
 
 def _cmd_supersede(args: argparse.Namespace) -> None:
     from guardrl.config import ConfigError, from_dict, workflow_config
+    from guardrl.layout import scale_of
     from guardrl.pipeline import run_folders, stale_runs, supersede
 
     runs = []
@@ -84,9 +85,9 @@ def _cmd_supersede(args: argparse.Namespace) -> None:
         if args.all:
             runs += run_folders(root)
             continue
-        parts = root.parts
+        scale = scale_of(root)
         scale_file = Path(args.config) if args.config else (
-            Path("workflow/config") / f"{parts[1]}.yaml" if len(parts) > 1 and parts[0] == "results" else None)
+            Path("workflow/config") / f"{scale}.yaml" if scale is not None else None)
         if scale_file is None:
             raise ConfigError(f"{root} is not under results/<scale>/: name the scale's file with --config, or use --all")
         overrides = {}

@@ -18,7 +18,8 @@ from typing import Any
 import yaml
 
 from guardrl.cbf import CBFParams
-from guardrl.env import MOVED_TO_ENV, EnvConfig, upgrade_sections
+from guardrl.env import MOVED_TO_ENV, EnvConfig
+from guardrl.layout import DEFAULT_SCALE, SCALE_FOLDERS
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
@@ -44,16 +45,13 @@ from guardrl.backends import backend_names
 from guardrl.methods import METHODS, method_names
 from guardrl.plants import plant_names
 
-#: The scale the workflow runs when none is named; its figures go to figures/, others' to
-#: figures/<scale>/.
-DEFAULT_SCALE = "laptop"
 
 #: The variant every scale has: the scale's own config.
 BASE_VARIANT = "base"
 
 #: Names a variant may not take: the implicit base, and the scale-level folders beside the
 #: variants' folders in results/<scale>/.
-RESERVED_VARIANT_NAMES = (BASE_VARIANT, "tables", "logs", "benchmarks", "superseded")
+RESERVED_VARIANT_NAMES = (BASE_VARIANT, *SCALE_FOLDERS)
 
 #: What a variant may not change: they are the scale's, shared by every variant.
 _SCALE_KEYS = ("scale", "methods", "seeds", "variants")
@@ -250,17 +248,11 @@ class Config:
         return [int(round(f * self.train.total_steps)) for f in self.values.fractions]
 
     def run_config(self, method: str, seed: int) -> dict[str, Any]:
-        """What determines one training run: it is recorded in, and checked against, its folder."""
-        if method not in method_names():
-            raise ConfigError(f"unknown method {method!r}; expected one of {list(method_names())}")
-        return {
-            "method": method,
-            "seed": int(seed),
-            "env": asdict(self.env),
-            "cbf": asdict(self.cbf),
-            "sac": _plain(asdict(self.sac)),
-            "train": {k: v for k, v in asdict(self.train).items() if k not in _NOT_IN_RUN_IDENTITY},
-        }
+        """What determines one training run (:func:`guardrl.identity.run_identity`): it is recorded
+        in, and checked against, its folder."""
+        from guardrl.identity import run_identity
+
+        return run_identity(self, method, seed)
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, YAML-ready dict of every field (``variants`` only where there are some)."""
@@ -290,10 +282,6 @@ def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{key}"] = value
     return out
-
-
-#: Training keys that do not change a run's numbers, so are not part of its recorded identity.
-_NOT_IN_RUN_IDENTITY = ("seeds_per_job",)
 
 
 def schema() -> dict[str, Any]:
@@ -345,12 +333,6 @@ def _moved(data: dict[str, Any], prefix: str = "") -> list[str]:
         if isinstance(overrides, dict):
             lines += _moved(overrides, f"variants.{name}.")
     return lines
-
-
-def upgrade_run_config(recorded: dict[str, Any]) -> dict[str, Any]:
-    """A run folder's recorded config in today's layout (:func:`guardrl.env.upgrade_sections`): a run
-    recorded before the speed and turn-rate limits moved from ``cbf`` to ``env`` reads as the same run."""
-    return upgrade_sections(recorded)
 
 
 def validate(data: dict[str, Any], source: str = "config") -> None:

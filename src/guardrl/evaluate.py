@@ -20,10 +20,10 @@ from typing import Any, Callable
 
 import numpy as np
 import pandas as pd
-import yaml
 
 from guardrl.checkpoints import load_policy, load_snapshot, snapshot_steps_on_disk, verify_outputs
-from guardrl.config import Config, ConfigError, upgrade_run_config
+from guardrl.config import Config, ConfigError
+from guardrl.identity import TRAINED_BY, mismatch, recorded
 from guardrl.rollout import MODES, Act, Rollout, Scenes, Unicycle, rollout
 
 __all__ = ["MODES", "COLUMNS", "episode_rows", "evaluate_policies", "evaluate_policy", "evaluate_run", "load_policy", "read_episodes", "read_run",
@@ -152,23 +152,21 @@ def deterministic_act(policy) -> Act:
 
 
 def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
-    """A run's recorded config; refuses a run trained in another env, with another CBF or
-    another training section (another length would evaluate other snapshots)."""
+    """A run's recorded identity (:func:`guardrl.identity.recorded`); refuses a run that is not
+    this config's (:func:`guardrl.identity.run_identity`: its env, CBF, SAC or training section
+    differs), naming each difference."""
     path = Path(run_dir) / "run.yaml"
-    try:
-        recorded = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"{path} is missing or unreadable ({type(err).__name__}); is {run_dir} a run folder?") from None
-    if not isinstance(recorded, dict) or not {"method", "seed", "env", "cbf", "train"} <= set(recorded):
-        raise ConfigError(f"{path} is empty or not a run's config (a mapping with method, seed, env, cbf, train); "
-                          f"is {run_dir} a run folder?")
+    found = recorded(run_dir)
+    if found is None:
+        raise ConfigError(f"{path} is missing; is {run_dir} a run folder?")
+    if found == "unreadable" or not {"method", "seed", *TRAINED_BY} <= set(found):
+        raise ConfigError(f"{path} is empty or not a run's config (a YAML mapping with method, seed, "
+                          f"{', '.join(TRAINED_BY)}); is {run_dir} a run folder?")
     verify_outputs(run_dir, ["run.yaml"])
-    recorded = upgrade_run_config(recorded)
-    wanted = cfg.run_config(recorded["method"], recorded["seed"])
-    for key in ("env", "cbf", "train"):
-        if recorded.get(key) != wanted[key]:
-            raise ConfigError(f"{run_dir} was trained with {key}={recorded.get(key)}, but the config says {wanted[key]}")
-    return recorded
+    differences = mismatch(found, cfg.run_config(found["method"], found["seed"]))
+    if differences:
+        raise ConfigError(f"{run_dir} was trained with another config than this one:\n  " + "\n  ".join(differences))
+    return found
 
 
 def evaluate_run(run_dir: str | Path, cfg: Config, progress: bool = True) -> pd.DataFrame:

@@ -1,53 +1,17 @@
-"""Glue for the workflow: where its outputs live, logging to a rule's log file, config from params.
-
-The output layout is defined here once; ``workflow/rules/common.smk`` builds every rule's
-paths from these functions and CI's checks read the same lists.
-"""
+"""Glue for the workflow: finding and superseding run folders, logging to a rule's log file,
+config from params. Where outputs live is :mod:`guardrl.layout`'s."""
 
 from __future__ import annotations
 
 import logging
-import re
 import sys
 from pathlib import Path
 from typing import Any
 
-from guardrl.config import DEFAULT_SCALE, Config, from_dict
+from guardrl.config import Config, from_dict
+from guardrl.layout import SUPERSEDED, parse_run_dir, superseded
 
-__all__ = ["PAPER_FIGURES", "VARIANT_TABLES", "config_from_params", "figure_dir", "results_dir", "run_folders",
-           "setup_logging", "stale_runs", "supersede", "variant_dir"]
-
-#: The paper's figures (one rule each, drawn from the base variant of a scale).
-PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-                 "claims_along_run")
-
-#: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
-VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",
-                  "sim2real_gap.md", "claims.csv", "claims.md", "claims_along_run.csv")
-
-
-def results_dir(scale: str) -> str:
-    """A scale's results: ``results/<scale>`` (its variants' folders, and scale-level tables and logs)."""
-    return f"results/{scale}"
-
-
-def variant_dir(scale: str, variant: str) -> str:
-    """One variant's runs, evaluations, value maps, trajectories and tables: ``results/<scale>/<variant>``."""
-    return f"{results_dir(scale)}/{variant}"
-
-
-def recordings_dir(scale: str) -> str:
-    """Where a scale's robot recordings go (inputs, not outputs): ``recordings/<scale>``."""
-    return f"recordings/{scale}"
-
-
-def figure_dir(scale: str) -> str:
-    """Where a scale's figures go: ``figures/`` for the default scale, ``figures/<scale>/`` for another."""
-    return "figures" if scale == DEFAULT_SCALE else f"figures/{scale}"
-
-
-_RUN = re.compile(r"^results/(?P<scale>[^/]+)/(?P<variant>[^/]+)/runs/(?P<method>[^/]+)/seed(?P<seed>\d+)$")
-
+__all__ = ["config_from_params", "run_folders", "setup_logging", "stale_runs", "supersede"]
 
 def run_folders(root: Path) -> list[Path]:
     """Run folders at or under ``root`` (a run.yaml or training output), outside superseded/."""
@@ -60,7 +24,7 @@ def run_folders(root: Path) -> list[Path]:
         return [root]
     found = []
     for p in sorted(root.rglob("*")):
-        if p.is_dir() and "superseded" not in p.relative_to(root).parts and is_run(p) \
+        if p.is_dir() and SUPERSEDED not in p.relative_to(root).parts and is_run(p) \
                 and not any(parent in found for parent in p.parents):
             found.append(p)
     return found
@@ -69,21 +33,14 @@ def run_folders(root: Path) -> list[Path]:
 def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
     """The run folders under ``root`` (laid out as ``results/<scale>/<variant>/runs/<method>/seed<N>``)
     that the scale's config ``cfg`` would not accept: another recorded config, or none readable."""
-    import yaml
-
-    from guardrl.config import upgrade_run_config
+    from guardrl.identity import recorded
 
     stale = []
     for run in run_folders(Path(root)):
-        m = _RUN.match(run.as_posix())
+        m = parse_run_dir(run)
         if not m or m["scale"] != cfg.scale or m["variant"] not in cfg.variant_names():
             continue
-        try:
-            recorded = yaml.safe_load((run / "run.yaml").read_text())
-        except (OSError, yaml.YAMLError):
-            recorded = None
-        if not isinstance(recorded, dict) or upgrade_run_config(recorded) != cfg.variant(m["variant"]).run_config(
-                m["method"], int(m["seed"])):
+        if recorded(run) != cfg.variant(m["variant"]).run_config(m["method"], m["seed"]):
             stale.append(run)
     return stale
 
@@ -106,11 +63,7 @@ def supersede(runs: list[Path]) -> list[tuple[Path, Path]]:
         for run in runs:
             locks.enter_context(run_lock(run, ["guardrl", "supersede"]))
         for run in runs:
-            parts = run.parts
-            if len(parts) > 2 and parts[0] == "results":
-                target = Path(*parts[:2], "superseded", *parts[2:])
-            else:
-                target = run.parent / "superseded" / run.name
+            target = superseded(run)
             k, final = 0, target
             while final.exists():
                 k += 1

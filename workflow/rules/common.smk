@@ -5,14 +5,16 @@ import re
 from guardrl.backends import backend_spec
 from guardrl.checkpoints import snapshot_path
 from guardrl.config import BASE_VARIANT, from_dict
-from guardrl.pipeline import PAPER_FIGURES, VARIANT_TABLES, figure_dir, recordings_dir, results_dir, variant_dir
+from guardrl.identity import decided as decided_by, resolved
+from guardrl.layout import PAPER_FIGURES, VARIANT_TABLES, Layout
 from guardrl.recordings import recording_files
 
 CFG = from_dict(config, source=CONFIG_SOURCE)
 SCALE = CFG.scale
-RES = results_dir(SCALE)
-FIG = figure_dir(SCALE)
-RECORDINGS = recordings_dir(SCALE)
+LAYOUT = Layout(SCALE)
+RES = LAYOUT.results
+FIG = LAYOUT.figures
+RECORDINGS = LAYOUT.recordings
 METHOD_NAMES = list(CFG.methods)
 SEEDS = list(CFG.seeds)
 BASE = BASE_VARIANT
@@ -20,36 +22,21 @@ VARIANTS = CFG.variant_names()
 VCFG = {v: CFG.variant(v) for v in VARIANTS}
 
 
-def _resolved(cfg):
-    out = cfg.to_dict()
-    del out["train"]["seeds_per_job"]  # how seeds are grouped into jobs changes no number
-    return out
+RESOLVED = {v: resolved(c) for v, c in VCFG.items()}
 
 
-RESOLVED = {v: _resolved(c) for v, c in VCFG.items()}
-
-
-def sections(variant, *names):
-    """The resolved config sections a job depends on (its params, so that a change reruns it)."""
-    return {name: RESOLVED[variant][name] for name in names}
+def decided(variant, stage):
+    """The config sections that decide a job of ``stage`` (guardrl.identity.DECIDED_BY): its params,
+    so that a change reruns it and nothing else does."""
+    return decided_by(VCFG[variant], stage)
 
 
 # -- which variant's files a variant reuses ---------------------------------------------------
-#: The sections that decide each kind of output (upstream ones included): two variants equal
-#: on them share that output, which lives in the first such variant's folder (base first).
-_TRAINED_BY = ("env", "cbf", "sac", "train")
-DECIDED_BY = {
-    "train": _TRAINED_BY,
-    "evaluate": _TRAINED_BY + ("evaluation",),
-    "values": _TRAINED_BY + ("values",),
-    "trajectories": _TRAINED_BY + ("values", "trajectories", "robot"),
-}
-
-
 def owner(stage, variant):
-    """The variant whose folder holds ``variant``'s output of ``stage`` (itself, or one it equals)."""
-    mine = sections(variant, *DECIDED_BY[stage])
-    return next(v for v in VARIANTS if sections(v, *DECIDED_BY[stage]) == mine)
+    """The variant whose folder holds ``variant``'s output of ``stage``: the first (base first) whose
+    sections deciding ``stage`` equal its own."""
+    mine = decided(variant, stage)
+    return next(v for v in VARIANTS if decided(v, stage) == mine)
 
 
 def owned(stage):
@@ -58,56 +45,23 @@ def owned(stage):
 
 
 # -- paths ------------------------------------------------------------------------------------
-# Functions of (variant, method, seed, ...): pass wildcards as "{variant}" etc. in a rule's output.
-def vres(variant):
-    return variant_dir(SCALE, variant)
-
-
-def run_dir(variant, method, seed):
-    return f"{vres(variant)}/runs/{method}/seed{seed}"
+# guardrl.layout's, for this scale: functions of (variant, method, seed, ...); pass wildcards as
+# "{variant}" etc. in a rule's output.
+vres = LAYOUT.variant
+run_dir = LAYOUT.run_dir
+eval_csv = LAYOUT.eval_csv
+values_csv = LAYOUT.values_csv
+trajectory_csv = LAYOUT.trajectory_csv
+policy_file = LAYOUT.policy_file
+table = LAYOUT.table
+scale_table = LAYOUT.scale_table
+log = LAYOUT.log
+bench = LAYOUT.bench
+figure = LAYOUT.figure
 
 
 def run_done(variant, method, seed):
     return f"{run_dir(variant, method, seed)}/done.json"
-
-
-def eval_csv(variant, method, seed):
-    return f"{vres(variant)}/eval/{method}/seed{seed}.csv"
-
-
-def values_csv(variant, method, seed):
-    return f"{vres(variant)}/values/{method}/seed{seed}.csv"
-
-
-def trajectory_csv(variant, mode, method):
-    return f"{vres(variant)}/trajectories/{mode}/{method}.csv"
-
-
-def policy_file(variant, method, seed, ext="npz"):
-    """An exported policy: ``npz`` (NumPy, the robot's and the trajectory runs') or ``pt`` (TorchScript)."""
-    return f"{vres(variant)}/policies/{method}/seed{seed}.{ext}"
-
-
-def table(variant, name):
-    return f"{vres(variant)}/tables/{name}"
-
-
-def log(variant, name):
-    """A job's log; ``variant=None`` for a scale-level job (figures, the ablation)."""
-    return f"{vres(variant) if variant else RES}/logs/{name}.log"
-
-
-def bench(variant, name):
-    return f"{vres(variant) if variant else RES}/benchmarks/{name}.tsv"
-
-
-def scale_table(name):
-    """A table about all variants of the scale: ``results/<scale>/tables/<name>``."""
-    return f"{RES}/tables/{name}"
-
-
-def figure(name, ext="pdf"):
-    return f"{FIG}/{name}.{ext}"
 
 
 def per_seed(path, methods=None):

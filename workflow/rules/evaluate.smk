@@ -12,7 +12,7 @@ rule evaluate:
     benchmark:
         bench("{variant}", "evaluate/{method}/seed{seed}")
     params:
-        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "evaluation"),
+        cfg=lambda wc: decided(wc.variant, "evaluate"),
         run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
@@ -34,7 +34,7 @@ rule values:
     benchmark:
         bench("{variant}", "values/{method}/seed{seed}")
     params:
-        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "values"),
+        cfg=lambda wc: decided(wc.variant, "values"),
         run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
@@ -57,7 +57,7 @@ rule trajectories:
     benchmark:
         bench("{variant}", "trajectories/{mode}/{method}")
     params:
-        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train", "values", "trajectories", "robot"),
+        cfg=lambda wc: decided(wc.variant, "trajectories"),
         run_dir=lambda wc: trained_dir(wc.variant, wc.method, VCFG[wc.variant].trajectories.seed),
     threads: 1
     resources:
@@ -77,7 +77,7 @@ rule front_page_table:
     benchmark:
         bench(BASE, "front_page_table")
     params:
-        cfg=sections(BASE, "env", "cbf", "values"),
+        cfg=decided(BASE, "front_page_table"),
     threads: 1
     resources:
         mem_mb=1000,
@@ -101,7 +101,7 @@ rule export_policy:
     params:
         snapshot=lambda wc: str(snapshot_path(run_dir(wc.variant, wc.method, wc.seed),
                                               VCFG[wc.variant].train.total_steps)),
-        cfg=lambda wc: sections(wc.variant, "env", "cbf", "train"),
+        cfg=lambda wc: decided(wc.variant, "export"),
     threads: 1
     resources:
         mem_mb=1000,

@@ -33,7 +33,7 @@ rule fig_value_func:
     params:
         scale=SCALE,
         panels=value_panels(False),
-        cfg=sections(BASE, "env", "train", "values"),
+        cfg=decided(BASE, "figure_curves"),
         columns=3,
     conda:
         "../envs/guardrl.yaml"
@@ -54,7 +54,7 @@ rule fig_value_func_all:
     params:
         scale=SCALE,
         panels=value_panels(True),
-        cfg=sections(BASE, "env", "train", "values"),
+        cfg=decided(BASE, "figure_curves"),
         columns=len(METHOD_NAMES),
     conda:
         "../envs/guardrl.yaml"
@@ -74,7 +74,7 @@ rule fig_traj:
         bench(None, "figures/traj"),
     params:
         scale=SCALE,
-        cfg=sections(BASE, "env", "values"),
+        cfg=decided(BASE, "figure_traj"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -93,7 +93,7 @@ rule fig_traj_cbf:
         bench(None, "figures/traj_cbf"),
     params:
         scale=SCALE,
-        cfg=sections(BASE, "env", "values"),
+        cfg=decided(BASE, "figure_traj"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -110,7 +110,7 @@ rule fig_unicycle:
         bench(None, "figures/unicycle"),
     params:
         scale=SCALE,
-        cfg=sections(BASE, "env", "cbf"),
+        cfg=decided(BASE, "figure_schematic"),
     conda:
         "../envs/guardrl.yaml"
     script:
@@ -129,7 +129,7 @@ rule fig_front_page:
         bench(None, "figures/front_page"),
     params:
         scale=SCALE,
-        cfg=sections(BASE, "env", "cbf"),
+        cfg=decided(BASE, "figure_schematic"),
     conda:
         "../envs/guardrl.yaml"
     script:

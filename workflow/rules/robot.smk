@@ -16,7 +16,7 @@ rule robot_trajectory_table:
     benchmark:
         bench(BASE, "robot_trajectory_table")
     params:
-        cfg=sections(BASE, "env", "cbf", "values"),
+        cfg=decided(BASE, "robot_table"),
         methods=METHOD_NAMES,
     threads: 1
     resources:
@@ -40,7 +40,7 @@ rule fig_traj_robot:
         bench(None, "figures/traj_robot")
     params:
         scale=SCALE,
-        cfg=sections(BASE, "env", "values"),
+        cfg=decided(BASE, "figure_traj"),
     conda:
         "../envs/guardrl.yaml"
     script:

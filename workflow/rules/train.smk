@@ -14,7 +14,7 @@ if BACKEND.max_seeds == 1:
         benchmark:
             bench("{variant}", "train/{method}/seed{seed}")
         params:
-            cfg=lambda wc: sections(wc.variant, *DECIDED_BY["train"]),
+            cfg=lambda wc: decided(wc.variant, "train"),
             run_dirs=lambda wc: [run_dir(wc.variant, wc.method, wc.seed)],
             seeds=lambda wc: [int(wc.seed)],
         threads: CFG.sac.torch_threads
@@ -40,7 +40,7 @@ else:
             benchmark:
                 bench("{variant}", f"train/{{method}}/{chunk_label(chunk)}")
             params:
-                cfg=lambda wc: sections(wc.variant, *DECIDED_BY["train"]),
+                cfg=lambda wc: decided(wc.variant, "train"),
                 run_dirs=lambda wc, chunk=chunk: [run_dir(wc.variant, wc.method, s) for s in chunk],
                 seeds=list(chunk),
             threads: CFG.sac.torch_threads

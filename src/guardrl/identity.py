@@ -1,0 +1,96 @@
+"""What decides each stage's numbers, stated once: a run's identity and its stages' inputs.
+
+Every output of the pipeline is a function of some sections of the config (and of its upstream
+outputs). :data:`DECIDED_BY` names them per stage. The workflow hands a job exactly those
+sections as its params (so that changing one reruns the job, and nothing else does); two
+variants equal on a stage's sections share that stage's output (``owner`` in ``common.smk``);
+a run folder records :func:`run_identity` in its ``run.yaml``, and training, evaluation and
+``guardrl supersede`` all judge a folder by comparing that record with the config's
+(:func:`mismatch`, after :func:`guardrl.env.upgrade_sections` reads an older record).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from guardrl.config import Config
+
+__all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
+
+#: Keys that change no number (how seeds are grouped into jobs), so belong to no identity.
+NOT_IN_IDENTITY = {"train": ("seeds_per_job",)}
+
+#: What decides a training run: the env, the CBF, SAC and the training schedule.
+TRAINED_BY = ("env", "cbf", "sac", "train")
+
+#: Per stage, the config's sections (top-level keys) that decide its output, upstream ones included.
+DECIDED_BY: dict[str, tuple[str, ...]] = {
+    "train": TRAINED_BY,
+    "evaluate": TRAINED_BY + ("evaluation",),
+    "values": TRAINED_BY + ("values",),
+    "trajectories": TRAINED_BY + ("values", "trajectories", "plant", "robot"),
+    "export": TRAINED_BY,
+    "front_page_table": ("env", "cbf", "values"),
+    "robot_table": ("env", "cbf", "values"),
+    # figures: what the drawing reads besides its tables
+    "figure_curves": ("env", "train", "values"),
+    "figure_traj": ("env", "values"),
+    "figure_schematic": ("env", "cbf"),
+}
+
+
+def resolved(cfg: "Config") -> dict[str, Any]:
+    """The config as a plain dict without :data:`NOT_IN_IDENTITY`."""
+    out = cfg.to_dict()
+    for section, keys in NOT_IN_IDENTITY.items():
+        out[section] = {k: v for k, v in out[section].items() if k not in keys}
+    return out
+
+
+def decided(cfg: "Config", stage: str) -> dict[str, Any]:
+    """The sections of ``cfg`` that decide ``stage`` (:data:`DECIDED_BY`), resolved."""
+    try:
+        names = DECIDED_BY[stage]
+    except KeyError:
+        raise ValueError(f"unknown stage {stage!r}; expected one of {list(DECIDED_BY)}") from None
+    full = resolved(cfg)
+    return {name: full[name] for name in names}
+
+
+def run_identity(cfg: "Config", method: str, seed: int) -> dict[str, Any]:
+    """What determines one training run (recorded in, and checked against, its folder's ``run.yaml``)."""
+    from guardrl.methods import method_names
+    from guardrl.config import ConfigError
+
+    if method not in method_names():
+        raise ConfigError(f"unknown method {method!r}; expected one of {list(method_names())}")
+    return {"method": method, "seed": int(seed), **decided(cfg, "train")}
+
+
+def recorded(run_dir: str | Path) -> dict[str, Any] | None | str:
+    """A run folder's recorded identity in today's layout; None if it has no ``run.yaml``,
+    ``"unreadable"`` if it is not a YAML mapping."""
+    import yaml
+
+    from guardrl.env import upgrade_sections
+
+    path = Path(run_dir) / "run.yaml"
+    if not path.exists():
+        return None
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError, UnicodeDecodeError):
+        return "unreadable"
+    return upgrade_sections(data) if isinstance(data, dict) else "unreadable"
+
+
+def mismatch(recorded_identity: Any, wanted: Any, prefix: str = "") -> list[str]:
+    """One line per key where a recorded identity differs from the wanted one (empty: the same run)."""
+    if isinstance(recorded_identity, dict) and isinstance(wanted, dict):
+        out = []
+        for key in sorted(set(recorded_identity) | set(wanted), key=str):
+            out += mismatch(recorded_identity.get(key, "<absent>"), wanted.get(key, "<absent>"), f"{prefix}{key}.")
+        return out
+    return [] if recorded_identity == wanted else [f"{prefix[:-1]}: {recorded_identity!r} in the folder, {wanted!r} asked"]

@@ -1,0 +1,122 @@
+"""Where every output lives: the results layout, built and parsed here and nowhere else.
+
+    results/<scale>/                        a scale: tables/, logs/, benchmarks/ about all its variants
+    results/<scale>/<variant>/              one variant (``base``: the scale's own config)
+        runs/<method>/seed<seed>/           a training run (guardrl.checkpoints)
+        eval/<method>/seed<seed>.csv        its evaluation
+        values/<method>/seed<seed>.csv      its critic value maps
+        policies/<method>/seed<seed>.npz    its exported final policy (.pt: TorchScript)
+        trajectories/<mode>/<method>.csv    the trajectory figure's runs
+        tables/<name>                       the variant's tables (:data:`VARIANT_TABLES`)
+        logs/, benchmarks/                  its jobs' logs and Snakemake benchmarks
+    results/<scale>/superseded/...          run folders moved aside (never deleted)
+    figures/ (the default scale), figures/<scale>/ (another)
+    recordings/<scale>/                     robot recordings (inputs, not outputs)
+
+``workflow/rules/common.smk`` builds every rule's paths through :class:`Layout`; the CLI, the
+supersede command and CI's checks read paths back through :func:`parse_run_dir` and
+:func:`scale_of`. Paths are built only from their parts: no timestamps, no counters.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["DEFAULT_SCALE", "PAPER_FIGURES", "SCALE_FOLDERS", "SUPERSEDED", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
+
+#: The scale the workflow runs when none is named; its figures go to figures/, others' to figures/<scale>/.
+DEFAULT_SCALE = "laptop"
+
+#: The paper's figures (one rule each, drawn from the base variant of a scale).
+PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
+                 "claims_along_run")
+
+#: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
+VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",
+                  "sim2real_gap.md", "claims.csv", "claims.md", "claims_along_run.csv")
+
+#: The folder, under a scale's results, that run folders are moved aside into.
+SUPERSEDED = "superseded"
+
+#: The scale-level folders beside its variants' folders in ``results/<scale>/`` (no variant may take their names).
+SCALE_FOLDERS = ("tables", "logs", "benchmarks", SUPERSEDED)
+
+_RUN = re.compile(r"^(?:.*/)?results/(?P<scale>[^/]+)/(?P<variant>[^/]+)/runs/(?P<method>[^/]+)/seed(?P<seed>\d+)/?$")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The paths of one scale. ``variant=None`` in :meth:`log` and :meth:`bench`: a scale-level job."""
+
+    scale: str
+
+    @property
+    def results(self) -> str:
+        return f"results/{self.scale}"
+
+    @property
+    def figures(self) -> str:
+        return "figures" if self.scale == DEFAULT_SCALE else f"figures/{self.scale}"
+
+    @property
+    def recordings(self) -> str:
+        return f"recordings/{self.scale}"
+
+    def variant(self, variant: str) -> str:
+        return f"{self.results}/{variant}"
+
+    def run_dir(self, variant: str, method: str, seed: int | str) -> str:
+        return f"{self.variant(variant)}/runs/{method}/seed{seed}"
+
+    def eval_csv(self, variant: str, method: str, seed: int | str) -> str:
+        return f"{self.variant(variant)}/eval/{method}/seed{seed}.csv"
+
+    def values_csv(self, variant: str, method: str, seed: int | str) -> str:
+        return f"{self.variant(variant)}/values/{method}/seed{seed}.csv"
+
+    def policy_file(self, variant: str, method: str, seed: int | str, ext: str = "npz") -> str:
+        return f"{self.variant(variant)}/policies/{method}/seed{seed}.{ext}"
+
+    def trajectory_csv(self, variant: str, mode: str, method: str) -> str:
+        return f"{self.variant(variant)}/trajectories/{mode}/{method}.csv"
+
+    def table(self, variant: str, name: str) -> str:
+        return f"{self.variant(variant)}/tables/{name}"
+
+    def scale_table(self, name: str) -> str:
+        return f"{self.results}/tables/{name}"
+
+    def log(self, variant: str | None, name: str) -> str:
+        return f"{self.variant(variant) if variant else self.results}/logs/{name}.log"
+
+    def bench(self, variant: str | None, name: str) -> str:
+        return f"{self.variant(variant) if variant else self.results}/benchmarks/{name}.tsv"
+
+    def figure(self, name: str, ext: str = "pdf") -> str:
+        return f"{self.figures}/{name}.{ext}"
+
+
+def parse_run_dir(path: str | Path) -> dict[str, str | int] | None:
+    """``{scale, variant, method, seed}`` of a run folder laid out as :meth:`Layout.run_dir` builds it, else None."""
+    m = _RUN.match(Path(path).as_posix())
+    if not m or m["variant"] == SUPERSEDED:
+        return None
+    return {"scale": m["scale"], "variant": m["variant"], "method": m["method"], "seed": int(m["seed"])}
+
+
+def scale_of(path: str | Path) -> str | None:
+    """The scale of a path under ``results/<scale>/``, else None."""
+    parts = Path(path).parts
+    return parts[1] if len(parts) > 1 and parts[0] == "results" else None
+
+
+def superseded(run: str | Path) -> Path:
+    """Where a run folder is moved aside to: ``results/<scale>/X`` -> ``results/<scale>/superseded/X``
+    (elsewhere: ``<parent>/superseded/<name>``)."""
+    run = Path(run)
+    parts = run.parts
+    if scale_of(run) is not None and len(parts) > 2:
+        return Path(*parts[:2], SUPERSEDED, *parts[2:])
+    return run.parent / SUPERSEDED / run.name
