@@ -31,12 +31,14 @@ rule fig_ablation:
         scale_table("ablation.csv"),
     output:
         pdf=figure("ablation_{key}"),
-        png=report(figure("ablation_{key}", "png"), caption="../report/ablation.rst", category="Ablation"),
+        png=report(figure("ablation_{key}", "png"), caption="../report/figure.rst", category="Ablation"),
     log:
         log(None, "figures/ablation_{key}"),
     benchmark:
         bench(None, "figures/ablation_{key}")
     params:
+        plot="ablation",
+        caption="One config key swept one value at a time around the scale's base (dotted line). Per method, the seed mean and bootstrap 95% interval over the final window (the last 20% of training) of: the return w/ and w/o CBF, the share of steps taken in the CBF zone w/ and w/o CBF, the applied v / v_des in the zone w/ CBF (1: the QP never brakes), and the share of the constraint's correction carried by steering rather than braking.",
         scale=SCALE,
         base_value=lambda wc: SWEEPS[wc.key][BASE],
     wildcard_constraints:
@@ -44,4 +46,4 @@ rule fig_ablation:
     conda:
         "../envs/guardrl.yaml"
     script:
-        "../scripts/fig_ablation.py"
+        "../scripts/figure.py"

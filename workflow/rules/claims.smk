@@ -52,17 +52,19 @@ rule fig_claims_along_run:
         table(BASE, "claims_along_run.csv"),
     output:
         pdf=figure("claims_along_run"),
-        png=report(figure("claims_along_run", "png"), caption="../report/claims_along_run.rst", category="Claims"),
+        png=report(figure("claims_along_run", "png"), caption="../report/figure.rst", category="Claims"),
     log:
         log(None, "figures/claims_along_run"),
     benchmark:
         bench(None, "figures/claims_along_run")
     params:
+        plot="claims_along_run",
+        caption="Verdicts along one run of length T: each finding's verdict at each evaluation step of the run, as if its evaluations had stopped there (the final window moving with the step). Only the rules whose meaning does not depend on T (SAC, CBF Filter, CBF Reward: F1-F3); CBF Decay's rules are left out because its beta falls to 0 at T, so a step of a longer run is not a shorter run (the budget sweep, ``--config scale=budget``, trains each T).",
         scale=SCALE,
     conda:
         "../envs/guardrl.yaml"
     script:
-        "../scripts/fig_claims_along_run.py"
+        "../scripts/figure.py"
 
 
 # The budget sweep: variants that differ in T (train.total_steps), each trained to its own T.
@@ -92,17 +94,19 @@ rule fig_budget_sweep:
         scale_table("budget_sweep.csv"),
     output:
         pdf=figure("budget_sweep"),
-        png=report(figure("budget_sweep", "png"), caption="../report/budget_sweep.rst", category="Claims"),
+        png=report(figure("budget_sweep", "png"), caption="../report/figure.rst", category="Claims"),
     log:
         log(None, "figures/budget_sweep"),
     benchmark:
         bench(None, "figures/budget_sweep")
     params:
+        plot="budget_sweep",
+        caption="The budget sweep: CBF Decay's findings (F4a-d, F5, F7) against the training length T, each point a set of runs trained to its own T (Decay's beta reaching 0 at T), with its bootstrap 95% interval, the threshold dashed and the verdict's colour.",
         scale=SCALE,
     conda:
         "../envs/guardrl.yaml"
     script:
-        "../scripts/fig_budget_sweep.py"
+        "../scripts/figure.py"
 
 
 rule claims_by_variant:

@@ -45,3 +45,9 @@ def plot(table: pd.DataFrame, key: str, out: str | Path, base_value: float | Non
     axes[0, 0].legend(loc="best")
     fig.tight_layout()
     save(fig, out, scale)
+
+
+def draw(job, cfg=None) -> None:
+    """The workflow's figure rule: the ablation table's rows of one swept key (``job.wildcards.key``)."""
+    plot(pd.read_csv(job.input[0]), job.wildcards.key, job.output.pdf, base_value=job.params.base_value,
+         scale=job.params.scale)

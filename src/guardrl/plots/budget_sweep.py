@@ -47,3 +47,8 @@ def plot(table: pd.DataFrame, out: str | Path, scale: str | None = None) -> None
                loc="upper center", ncol=len(colours), frameon=False, fontsize=7)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
     save(fig, out, scale)
+
+
+def draw(job, cfg=None) -> None:
+    """The workflow's figure rule: the budget-sweep table in, the figure out."""
+    plot(pd.read_csv(job.input[0]), job.output.pdf, scale=job.params.scale)

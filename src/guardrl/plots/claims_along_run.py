@@ -39,3 +39,8 @@ def plot(table: pd.DataFrame, out: str | Path, scale: str | None = None) -> None
     ax.legend(handles=[Patch(color=c, label=v) for v, c in zip(VERDICTS, VERDICT_COLOURS)], loc="upper left",
               bbox_to_anchor=(1.01, 1.0), frameon=False)
     save(fig, out, scale)
+
+
+def draw(job, cfg=None) -> None:
+    """The workflow's figure rule: the along-run verdict table in, the figure out."""
+    plot(pd.read_csv(job.input[0]), job.output.pdf, scale=job.params.scale)

@@ -47,3 +47,9 @@ def plot(table: pd.DataFrame, out: str | Path, obstacle_radius: float, zone_radi
         ax.grid(alpha=0.3)
     fig.tight_layout()
     save(fig, out, scale)
+
+
+def draw(job, cfg) -> None:
+    """The workflow's figure rule: the three guardrail rollouts in, the figure out."""
+    plot(pd.read_csv(job.input[0]), job.output.pdf, obstacle_radius=cfg.env.obstacle_radius,
+         zone_radius=cfg.cbf.zone_radius, scale=job.params.scale)

@@ -30,3 +30,8 @@ def plot(summary: pd.DataFrame, out: str | Path, scale: str | None = None) -> No
     axes[0].legend(loc="best")
     fig.tight_layout()
     save(fig, out, scale)
+
+
+def draw(job, cfg=None) -> None:
+    """The workflow's figure rule (``workflow/scripts/figure.py``): the method summary table in, the figure out."""
+    plot(pd.read_csv(job.input[0]), job.output.pdf, scale=job.params.scale)

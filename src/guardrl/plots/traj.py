@@ -45,3 +45,10 @@ def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstac
     fig.legend(handles=handles, loc="lower center", ncol=5, frameon=False, bbox_to_anchor=(0.5, -0.06))
     fig.tight_layout()
     save(fig, out, scale)
+
+
+def draw(job, cfg) -> None:
+    """The workflow's figure rule: a trajectory table in, the figure out, in the config's scene."""
+    plot(pd.read_csv(job.input[0]), job.output.pdf, goal=cfg.values.goal, obstacle=cfg.values.obstacle,
+         obstacle_radius=cfg.env.obstacle_radius, collision_distance=cfg.env.collision_distance,
+         goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size, scale=job.params.scale)

@@ -45,3 +45,8 @@ def figure(params: CBFParams, env: EnvConfig, pose: tuple[float, float, float] =
     ax.legend(loc="upper left", fontsize=7)
     ax.set_title("Unicycle and the shifted-point CBF")
     return fig
+
+
+def draw(job, cfg) -> None:
+    """The workflow's figure rule: the schematic of the config's CBF and env."""
+    plot(cfg.cbf, cfg.env, job.output.pdf, scale=job.params.scale)

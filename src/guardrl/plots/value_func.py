@@ -37,3 +37,12 @@ def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, g
         ax.axis("off")
     fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.85, label="min(Q1, Q2)(s, mu(s))")
     save(fig, out, scale)
+
+
+def draw(job, cfg) -> None:
+    """The workflow's figure rule: the seed-averaged value grids in, the panels ``job.params.panels`` out."""
+    values = pd.concat([pd.read_csv(p) for p in job.input], ignore_index=True)
+    plot(values, [tuple(p) for p in job.params.panels], job.output.pdf, goal=cfg.values.goal,
+         obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
+         half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=job.params.scale,
+         columns=job.params.columns)
