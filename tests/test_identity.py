@@ -1,0 +1,94 @@
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from guardrl.config import ConfigError, from_dict
+from guardrl.identity import DECIDED_BY, NOT_IN_IDENTITY, TRAINED_BY, decided, mismatch, recorded, run_identity
+from guardrl.layout import Layout, parse_run_dir, scale_of, superseded
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_a_runs_identity_is_what_decides_training():
+    cfg = from_dict({"train": {"seeds_per_job": 3}})
+    ident = run_identity(cfg, "cbf_decay", 4)
+    assert set(ident) == {"method", "seed", *DECIDED_BY["train"]} and ident["seed"] == 4
+    assert ident == cfg.run_config("cbf_decay", 4)
+    assert "seeds_per_job" not in ident["train"] and NOT_IN_IDENTITY["train"] == ("seeds_per_job",)
+    # how seeds are grouped into jobs changes no identity
+    assert run_identity(from_dict({"train": {"seeds_per_job": 5}}), "cbf_decay", 4) == ident
+    with pytest.raises(ConfigError, match="ppo"):
+        run_identity(cfg, "ppo", 0)
+
+
+@pytest.mark.parametrize("change, stages", [
+    ({"evaluation": {"episodes": 7}}, {"evaluate"}),
+    ({"values": {"grid": 8}}, {"values", "trajectories", "front_page_table", "robot_table", "figure_curves",
+                               "figure_traj"}),
+    ({"cbf": {"gamma": 0.5}}, {"train", "evaluate", "values", "trajectories", "export", "front_page_table",
+                               "robot_table", "figure_schematic"}),
+    ({"robot": {"latency_steps": 3}}, {"trajectories"}),
+])
+def test_a_change_reaches_exactly_the_stages_it_decides(change, stages):
+    base, other = from_dict({}), from_dict(change)
+    assert {s for s in DECIDED_BY if decided(base, s) != decided(other, s)} == stages
+
+
+def test_every_stage_of_training_decides_its_downstream():
+    for stage, names in DECIDED_BY.items():
+        if stage in ("evaluate", "values", "trajectories", "export"):
+            assert set(TRAINED_BY) <= set(names), stage
+    with pytest.raises(ValueError, match="unknown stage"):
+        decided(from_dict({}), "evaluation")
+
+
+def test_the_rules_params_are_the_identitys():
+    """No rule writes its own list of sections: every ``cfg=`` param is ``decided(<variant>, <stage>)``."""
+    found = []
+    for smk in sorted((ROOT / "workflow" / "rules").glob("*.smk")):
+        for line in smk.read_text().splitlines():
+            if re.match(r"\s+cfg=", line):
+                found.append(line.strip())
+                m = re.search(r'decided\((?:wc\.variant|BASE), "([a-z_]+)"\)', line)
+                assert m and m[1] in DECIDED_BY, f"{smk.name}: {line.strip()}"
+    assert len(found) >= 10
+
+
+def test_a_recorded_run_is_compared_key_by_key(tmp_path):
+    cfg = from_dict({})
+    assert recorded(tmp_path) is None
+    (tmp_path / "run.yaml").write_text("- not a mapping\n")
+    assert recorded(tmp_path) == "unreadable"
+    other = run_identity(from_dict({"sac": {"net_arch": [64, 64]}}), "sac", 0)
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(other))
+    lines = mismatch(recorded(tmp_path), run_identity(cfg, "sac", 0))
+    assert lines == ["sac.net_arch: [64, 64] in the folder, [256, 256] asked"]
+
+
+def test_evaluation_refuses_a_run_of_another_sac_naming_it(tmp_path):
+    from guardrl.evaluate import read_run
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "run.yaml").write_text(yaml.safe_dump(run_identity(from_dict({"sac": {"tau": 0.01}}), "sac", 0)))
+    with pytest.raises(ConfigError, match=r"sac\.tau: 0\.01 in the folder, 0\.005 asked"):
+        read_run(run, from_dict({}))
+
+
+@pytest.mark.parametrize("scale, variant, method, seed", [("laptop", "base", "cbf_decay", 3),
+                                                          ("budget", "t60k", "sac", 12)])
+def test_the_layout_builds_and_parses_the_same_paths(scale, variant, method, seed):
+    layout = Layout(scale)
+    run = layout.run_dir(variant, method, seed)
+    assert run == f"results/{scale}/{variant}/runs/{method}/seed{seed}"
+    assert parse_run_dir(run) == {"scale": scale, "variant": variant, "method": method, "seed": seed}
+    assert parse_run_dir(Path("/somewhere") / run) == parse_run_dir(run)
+    assert scale_of(run) == scale
+    assert superseded(run) == Path(f"results/{scale}/superseded/{variant}/runs/{method}/seed{seed}")
+    assert parse_run_dir(superseded(run)) is None  # a run moved aside is no longer one of the scale's
+    assert parse_run_dir(layout.eval_csv(variant, method, seed)) is None
+    assert layout.figures == ("figures" if scale == "laptop" else f"figures/{scale}")
