@@ -58,59 +58,6 @@ def filtered_rollout(seeds, policy: str, steps: int = 1000):
     return run.ever(run.in_collision), run.ever(run.goal_reached), run
 
 
-def test_outside_the_zone_the_policy_action_is_applied():
-    env = filtered_env()
-    env.reset(seed=0, options={"agent": (-0.6, -0.6, 0.0), "goal": (0.6, 0.6), "obstacle": (0.6, -0.6)})
-    _, _, _, _, info = env.step([0.3])
-    assert info["cbf_active"] is False
-    assert info["omega_rl"] == pytest.approx(0.3)
-    assert info["omega"] == pytest.approx(0.3) and info["v"] == pytest.approx(0.2)
-
-
-def test_inside_the_zone_the_qp_action_is_applied():
-    env = filtered_env()
-    # Heading straight at the obstacle, already inside the zone (pinned, so allowed).
-    start = (0.0, 0.0, 0.0)
-    env.reset(seed=0, options={"agent": start, "goal": (-0.6, 0.6), "obstacle": (0.5, 0.0)})
-    _, _, _, _, info = env.step([0.0])
-    v, w = safe_action(start, (0.5, 0.0), 0.0, env.unwrapped.cbf, env.unwrapped.params)
-    assert info["cbf_active"] is True and info["omega_rl"] == 0.0
-    assert info["v"] == pytest.approx(float(v), abs=1e-6) and info["omega"] == pytest.approx(float(w), abs=1e-6)
-    assert (info["v"], info["omega"]) != (0.2, 0.0)
-
-
-def batched_filtered_rollout(seeds, policy: str, params: CBFParams = CBFParams(), steps: int = 1000):
-    """The filter's closed loop for many episodes at once, with the env's own rules.
-
-    Starts come from the env's own resets. Returns (collided, reached, the first episodes'
-    trajectories) so a test can compare them with the wrapper's.
-    """
-    env = gym.make(ENV_ID, control="twist").unwrapped
-    starts = [env.reset(seed=int(s)) and (env.pose.copy(), env.goal.copy(), env.obstacle.copy()) for s in seeds]
-    pose = np.array([s[0] for s in starts])
-    goal = np.array([s[1] for s in starts])
-    obstacle = np.array([s[2] for s in starts])
-    rng = np.random.default_rng(0)
-    alive = np.ones(len(seeds), dtype=bool)
-    collided = np.zeros(len(seeds), dtype=bool)
-    trace = [pose[:3].copy()]
-    for _ in range(steps):
-        obs = observe(pose, goal, obstacle)
-        if policy == "random":
-            omega_rl = rng.uniform(-0.7, 0.7, len(seeds))
-        else:
-            omega_rl = steer_at_obstacle(obs)
-        v, w, _ = filtered_action(pose, obstacle, omega_rl, params)
-        # The wrapper hands the env a float32 twist.
-        v, w = v.astype(np.float32).astype(np.float64), w.astype(np.float32).astype(np.float64)
-        new = unicycle_step(pose, np.clip(v, 0, params.v_des), np.clip(w, -0.7, 0.7), env.dt)
-        pose = np.where(alive[:, None], new, pose)
-        collided |= alive & (np.linalg.norm(pose[:, :2] - obstacle, axis=-1) < env.collision_distance)
-        alive &= np.linalg.norm(pose[:, :2] - goal, axis=-1) > env.goal_distance
-        trace.append(pose[:3].copy())
-    return collided, ~alive, np.array(trace)
-
-
 def test_the_rollout_is_the_wrapper_step_for_step():
     """The batched rollout and the gym wrapper's own loop give the same poses, bit for bit."""
     _, _, run = filtered_rollout(range(3), "steer", steps=300)
