@@ -3,8 +3,9 @@
     python bench/evaluation.py RESULTS_VARIANT [--runs N] [--out FILE]
     python bench/evaluation.py results/laptop/base            # every run of the laptop scale
 
-For each run folder under ``RESULTS_VARIANT/runs/<method>/seed<N>`` (the first ``--runs`` of them,
-methods interleaved), the run's whole evaluation is made twice in this process, one after the
+For each run of the scale (its methods x its seeds, ``guardrl.layout``'s run folders under
+``RESULTS_VARIANT``; the first ``--runs`` of them, seed by seed), the run's whole evaluation is
+made twice in this process, one after the
 other: by ``guardrl.evaluate.evaluate_run`` (every snapshot and both modes as one batch of
 :func:`guardrl.rollout.rollout`) and by the reference below, the loop evaluation ran before
 (one gymnasium env per episode, stepped one at a time in lockstep, the CBF filter as the
@@ -29,6 +30,7 @@ from guardrl.checkpoints import load_snapshot
 from guardrl.config import Config, load_config
 from guardrl.env import make_env
 from guardrl.evaluate import COLUMNS, MODES, evaluate_run, read_run, scenarios
+from guardrl.layout import Layout
 from guardrl.wrappers import CBFFilter
 
 
@@ -105,7 +107,9 @@ def main() -> None:
     args = parser.parse_args()
     scale = args.variant_dir.resolve().parent.name
     cfg = load_config(Path(__file__).resolve().parents[1] / "workflow" / "config" / f"{scale}.yaml")
-    runs = sorted((args.variant_dir / "runs").glob("*/seed*"), key=lambda p: (int(p.name[4:]), p.parent.name))
+    # the layout's run folder, re-rooted at the variant folder given (a worktree's results, say)
+    runs = [args.variant_dir / Path(Layout(scale).run_dir("v", m, s)).relative_to(Layout(scale).variant("v"))
+            for s in cfg.seeds for m in cfg.methods]
     runs = runs[: args.runs] if args.runs else runs
     rows = []
     for run in runs:
