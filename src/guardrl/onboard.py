@@ -4,9 +4,9 @@ The robot's computer needs NumPy and gymnasium (for :func:`guardrl.env.observe`)
 stable-baselines3: :func:`guardrl.deploy.export_numpy_policy` writes the SB3 actor's weights to
 an ``.npz`` file with the env and CBF parameters it was trained with, and :class:`NumpyActor`
 runs it. :class:`Controller` turns a pose (and its time stamp) into a twist at the env's
-control period, exactly as the env and :mod:`guardrl.sim2real` do: the observation is
+control period, exactly as the env and :mod:`guardrl.rollout` do: the observation is
 ``env.observe``, the action the actor's deterministic one, and with ``use_cbf`` the CBF filter
-(``cbf.filtered_action``) runs on board, the paper's "w/ CBF" deployment. It stops, latched,
+(``cbf_filter``'s :func:`guardrl.methods.guard`) runs on board, the paper's "w/ CBF" deployment. It stops, latched,
 with a zero twist and a reason (:data:`STOP_REASONS`) on a stale or missing pose, a non-finite
 value, leaving the arena, reaching the goal, a speed above the robot's limits, the time limit,
 or shutdown. A ROS node (:mod:`guardrl.ros1.policy_node`) is a thin adapter around it.

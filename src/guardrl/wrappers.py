@@ -97,7 +97,9 @@ class Guardrail(gym.Wrapper):
 class CBFFilter(Guardrail):
     """The CBF filter: inside the zone the QP's ``(v, omega)`` replaces the policy's.
 
-    The deployment filter ("w/ CBF") and the ``cbf_filter`` method's training wrapper.
+    The ``cbf_filter`` method's training wrapper, and the gymnasium face of the deployment
+    filter ("w/ CBF") that :mod:`guardrl.rollout` and the robot's controller apply through the
+    same :func:`guardrl.methods.guard`.
     """
 
     def __init__(self, env: gym.Env, solver: Solver = "closed_form") -> None:
