@@ -173,3 +173,16 @@ def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
     (tmp_path / "run.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
     with pytest.raises(RunConfigMismatch, match="omega_max"):
         check_run(tmp_path, now)
+
+
+def test_which_devices_a_backend_accepts_follows_its_framework(monkeypatch):
+    """The device rule reads the registry's framework, not the backend's name: a jax-framework
+    backend registered under another name refuses "mps" as the jax backend does."""
+    from guardrl import backends
+
+    for name in ("jax", "fakejax"):
+        monkeypatch.setitem(backends.BACKENDS, "fakejax",
+                            backends.BackendSpec("fakejax", "guardrl.backends.jax_sac:JaxSACLearner", None, 70, "jax"))
+        with pytest.raises(ConfigError, match=rf"train.device 'mps' is not one the {name} backend \(jax\) runs on"):
+            from_dict({"train": {"backend": name, "device": "mps"}})
+    assert from_dict({"train": {"backend": "vectorized", "device": "mps"}}).train.device == "mps"  # torch: checked at run time

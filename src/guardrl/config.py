@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 
-from guardrl.backends import backend_names
+from guardrl.backends import backend_names, backend_spec
 from guardrl.methods import METHODS, method_names
 from guardrl.plants import plant_names
 
@@ -197,8 +197,9 @@ class Config:
         for f, step in zip(self.values.fractions, self.value_steps()):
             if abs(f * t.total_steps - step) > 1e-6 or step % t.eval_every:
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
-        if t.backend == "jax" and not (t.device == "cpu" or t.device.startswith("cuda")):
-            raise ConfigError(f"train.device {t.device!r} is not one the jax backend runs on: use 'cpu' or 'cuda[:N]'")
+        if backend_spec(t.backend).framework == "jax" and not (t.device == "cpu" or t.device.startswith("cuda")):
+            raise ConfigError(f"train.device {t.device!r} is not one the {t.backend} backend (jax) runs on: use 'cpu' "
+                              "or 'cuda[:N]'")
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
         for name in self.variants:

@@ -37,6 +37,9 @@ class BackendSpec:
     """Seed-steps per second per core the SLURM runtime plans for: about half of what
     ``bench/training_throughput.py`` measured at SB3's [256, 256] networks, so a slower node
     still finishes (twice that on a retry)."""
+    framework: str = "torch"
+    """The array framework it computes with, "torch" or "jax": which ``train.device`` names it
+    accepts (torch: "cpu", "cuda[:N]", "mps"; jax: "cpu", "cuda[:N]") and how one is looked for."""
 
 
 #: The backends, by name; the config's default (``train.backend``) is the first.
@@ -46,7 +49,8 @@ BACKENDS: dict[str, BackendSpec] = {
         BackendSpec("sb3", "guardrl.backends.sb3:SB3Learner", max_seeds=1, planned_steps_per_s=40),  # ~75 measured
         BackendSpec("vectorized", "guardrl.backends.vectorized:VecSACLearner", max_seeds=None,
                     planned_steps_per_s=70),  # ~140 at 10 seeds
-        BackendSpec("jax", "guardrl.backends.jax_sac:JaxSACLearner", max_seeds=None, planned_steps_per_s=70),
+        BackendSpec("jax", "guardrl.backends.jax_sac:JaxSACLearner", max_seeds=None, planned_steps_per_s=70,
+                    framework="jax"),
     )
 }
 

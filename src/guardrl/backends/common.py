@@ -32,7 +32,9 @@ def require_device(backend: str, device: str) -> None:
     if device == "cpu":
         return
     index = int(device.split(":")[1]) if ":" in device else 0
-    if backend == "jax":
+    from guardrl.backends import backend_spec
+
+    if backend_spec(backend).framework == "jax":
         import jax
 
         try:
