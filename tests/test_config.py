@@ -160,13 +160,13 @@ def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
     """A run folder whose run.yaml has the limits under cbf (made before they moved) is accepted as
     this config's run, and one with another limit is still refused, naming it."""
     from guardrl.checkpoints import RunConfigMismatch, check_run
-    from guardrl.env import upgrade_sections as upgrade_run_config
+    from guardrl.env import upgrade_sections
 
     cfg = from_dict({})
     now = cfg.run_config("sac", 0)
     old = {**now, "env": {k: v for k, v in now["env"].items() if k not in ("v_des", "omega_max", "v_min")},
            "cbf": {**now["cbf"], "v_des": 0.2, "omega_max": 0.7, "v_min": 0.0}}
-    assert upgrade_run_config(old) == now and upgrade_run_config(now) == now
+    assert upgrade_sections(old) == now and upgrade_sections(now) == now
     (tmp_path / "run.yaml").write_text(yaml.safe_dump(old, sort_keys=False))
     assert check_run(tmp_path, now) is True
     old["cbf"]["omega_max"] = 0.5

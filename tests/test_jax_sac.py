@@ -28,7 +28,7 @@ from guardrl.backends.jax_sac import (  # noqa: E402
 )
 from guardrl.checkpoints import load_policy  # noqa: E402
 from guardrl.config import from_dict  # noqa: E402
-from guardrl.env import VecUnicycle, clipped_obs, make_env, start_fits, goal_fits, transition  # noqa: E402
+from guardrl.env import VecUnicycle, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.methods import METHODS, guard, spec  # noqa: E402
 
 TOL = dict(rtol=1e-9, atol=1e-12)

@@ -106,7 +106,7 @@ def test_stop_on_exit_ends_an_episode_that_leaves_the_arena():
 @pytest.fixture
 def ideal_plant():
     """A fake plant kind, registered for the test: the training unicycle itself."""
-    spec = plants.PlantSpec("ideal_unicycle", "ideal unicycle", lambda cfg, seed: Unicycle(cfg.env))
+    spec = plants.PlantSpec("ideal_unicycle", lambda cfg, seed: Unicycle(cfg.env))
     plants.register_plant(spec)
     yield spec
     del plants.PLANTS[spec.name]
@@ -128,3 +128,22 @@ def test_a_plant_added_to_the_registry_runs_the_real_trajectories(ideal_plant):
     for c in ("x", "y", "theta"):
         np.testing.assert_array_equal(merged[f"{c}_sim"], merged[f"{c}_real"])
     assert not np.allclose(limo[["x", "y"]].to_numpy()[: len(real)], real[["x", "y"]].to_numpy()[: len(limo)])
+
+
+@pytest.mark.parametrize("query_ended", [False, True])
+def test_query_ended_keeps_asking_every_robot(query_ended):
+    """With ``query_ended`` (the plant runs) the policy sees the whole group every step, ended
+    episodes included, as the published sim2real runs were made; without it, only the live ones."""
+    env_cfg, cbf = EnvConfig(), from_dict({}).cbf
+    # one start on the goal's doorstep (ends at once), one far from it
+    scenes = Scenes.of([(0.3, 0.3, np.pi / 4), (-0.6, -0.6, 0.0)], (0.5, 0.5), (-0.5, 0.5))
+    sizes = []
+
+    def act(obs):
+        sizes.append(len(obs))
+        return np.zeros(len(obs))
+
+    run = rollout(Unicycle(env_cfg), act, scenes, ["without_cbf"] * 2, env_cfg, cbf, max_steps=30,
+                  query_ended=query_ended)
+    assert int(run.length[0]) < int(run.length[1]) == 30
+    assert sizes == ([2] * 30 if query_ended else [2] * int(run.length[0]) + [1] * (30 - int(run.length[0])))

@@ -15,7 +15,7 @@ import torch
 from conftest import sb3_model, sb3_moments, sb3_stepper, sb3_update_batches
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
 from guardrl.config import from_dict
-from guardrl.env import VecUnicycle, make_env
+from guardrl.env import VecUnicycle
 from guardrl.methods import METHODS, guard, spec
 from guardrl.wrappers import make_training_env
 

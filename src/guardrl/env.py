@@ -14,8 +14,9 @@ from guardrl.cbf import CBFParams, barrier
 from guardrl.dynamics import unicycle_step
 from guardrl.xp import namespace
 
-__all__ = ["ENV_ID", "MAX_RESET_TRIES", "MOVED_TO_ENV", "upgrade_sections", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs", "draw_scenario",
-           "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition"]
+__all__ = ["ENV_ID", "MAX_RESET_TRIES", "MOVED_TO_ENV", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs",
+           "draw_scenario", "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition",
+           "upgrade_sections"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -26,7 +26,7 @@ from guardrl.config import Config, ConfigError
 from guardrl.identity import TRAINED_BY, mismatch, recorded
 from guardrl.rollout import MODES, Act, Rollout, Scenes, Unicycle, rollout
 
-__all__ = ["MODES", "COLUMNS", "episode_rows", "evaluate_policies", "evaluate_policy", "evaluate_run", "load_policy", "read_episodes", "read_run",
+__all__ = ["MODES", "COLUMNS", "episode_rows", "evaluate_policies", "evaluate_run", "load_policy", "read_episodes", "read_run",
            "scenarios"]
 
 logger = logging.getLogger(__name__)
@@ -123,12 +123,6 @@ def evaluate_policies(acts: list[Act], cfg: Config, modes: tuple[str, ...] = MOD
     rows = episode_rows(run, per_episode, len(cases), cfg.env.v_des)
     size = len(per_policy)
     return [rows[i * size:(i + 1) * size] for i in range(len(acts))]
-
-
-def evaluate_policy(act: Act, cfg: Config, modes: tuple[str, ...] = MODES, cases: Scenes | None = None
-                    ) -> list[dict[str, Any]]:
-    """:func:`evaluate_policies` of one policy: one dict per mode and episode."""
-    return evaluate_policies([act], cfg, modes, cases)[0]
 
 
 def deterministic_act(policy) -> Act:

@@ -25,8 +25,6 @@ class PlantSpec:
 
     name: str
     """Its name, as in configs (``plant: <name>``)."""
-    label: str
-    """Its name in figures and tables."""
     make: Callable[["Config", int], "World"]
     """The plant of a config (its parameters, e.g. ``cfg.robot``), its noise drawn from ``seed``."""
 
@@ -40,7 +38,7 @@ def _skid_steer(cfg: "Config", seed: int) -> "World":
 
 #: The plants, by name; the config's default is the first.
 PLANTS: dict[str, PlantSpec] = {
-    p.name: p for p in (PlantSpec("skid_steer", "skid-steer Limo", _skid_steer),)
+    p.name: p for p in (PlantSpec("skid_steer", _skid_steer),)
 }
 
 

@@ -34,6 +34,7 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from tqdm.auto import tqdm
 
 from guardrl.cbf import CBFParams, barrier_gradient
 from guardrl.env import EnvConfig, clipped_obs, draw_scenario, drive, events, reward
@@ -231,8 +232,6 @@ def rollout(world: World, act: Act | Mapping[Any, Act], scenes: Scenes, modes: S
     alive = np.ones(n, dtype=bool)
     steps = []
     poses = [world.pose.copy()]
-    from tqdm.auto import tqdm
-
     for t in tqdm(range(env.max_steps if max_steps is None else max_steps), desc=progress, disable=progress is None,
                   leave=False):
         if not alive.any():
