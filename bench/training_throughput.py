@@ -2,6 +2,8 @@
 
     python bench/training_throughput.py [--steps 600] [--seeds 10 40] [--vmap]
     python bench/training_throughput.py --device cuda --seeds 10 40 400     (a GPU node: jax only)
+    python bench/training_throughput.py --kernels [--rounds 2]      (the kernel pin's cost)
+    python bench/training_throughput.py --side-by-side [--rounds 2] (two jax jobs at once: threads)
 
 For SB3's SAC (one seed), the torch vectorized backend and the jax backend (each with
 --seeds seeds in one process), at [64, 64] and [256, 256] networks, on one thread (one core,
@@ -10,11 +12,26 @@ measured after warm-up (and, for jax, after compiling) with learning on (one gra
 env step, batch 256), each one's share of the arithmetic limit (matmul peak / FLOPs of one SAC
 update), and the ratios to SB3 and to the vectorized backend. Issue 17's targets: jax at
 [64, 64] at least 1.6x the vectorized backend with 10 seeds; at [256, 256], whichever is faster.
+
+``--kernels``: the cost of :mod:`guardrl.kernels`'s pin (every library held to AVX2 + FMA, XLA's
+library fusions off, MKL's COMPATIBLE branch). Each backend at the laptop scale's [64, 64] (10
+seeds for the stacked ones) is timed in a fresh process pinned and one with
+``GUARDRL_KERNELS=native`` (the libraries' own kernels: the pin is read when they load, so one
+process cannot time both), alternating, ``--rounds`` times; it prints each rate and pinned/native.
+
+``--side-by-side``: two jax jobs (10 seeds, [64, 64]) started together, as ``snakemake -c2`` runs
+them, with XLA's CPU pool of one thread per core (``PJRT_NPROC=<cores>``, XLA's default) and of
+one thread (``PJRT_NPROC=1``, the backend's); seed-steps/s per job, alternating ``--rounds`` times.
 """
 
 from __future__ import annotations
 
+import guardrl  # noqa: F401  (first: guardrl.kernels pins the libraries as they load)
+
 import argparse
+import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -94,6 +111,56 @@ def stacked_rate(backend: str, net_arch: list[int], steps: int, seeds: int, devi
     return steps * seeds / (time.perf_counter() - t0)
 
 
+def kernels_cost(rounds: int, steps: int) -> None:
+    """Pinned against native kernels, each backend in fresh processes, alternating (see the docstring)."""
+    cases = [("sb3", 1), ("vectorized", 10), ("jax", 10)]
+    print(f"the kernel pin's cost, [64, 64], {steps} timed steps, {rounds} rounds alternating "
+          "(seed-steps/s per job, one thread)")
+    print(f"{'backend':<16} {'native':>10} {'pinned':>10} {'pinned/native':>14}")
+    for backend, seeds in cases:
+        rates: dict[str, list[float]] = {"native": [], "pinned": []}
+        for _ in range(rounds):
+            for setting in ("native", "pinned"):
+                env = {k: v for k, v in os.environ.items() if k != "GUARDRL_KERNELS"}
+                if setting == "native":
+                    # the libraries' own choice: none of the pin's variables, as in a fresh shell
+                    from guardrl.kernels import PINNED_ENV
+                    env = {k: v for k, v in env.items() if k not in (*PINNED_ENV, "XLA_FLAGS")}
+                    env["GUARDRL_KERNELS"] = "native"
+                out = subprocess.run([sys.executable, __file__, "--one", backend, str(seeds), "--steps", str(steps)],
+                                     env=env, check=True, capture_output=True, text=True).stdout.split()
+                assert out[1] == str(setting == "pinned"), f"{setting} run reports pinned={out[1]}"
+                rates[setting].append(float(out[0]))
+        native, pinned = (sum(v) / len(v) for v in (rates["native"], rates["pinned"]))
+        label = f"{backend} ({seeds})"
+        print(f"{label:<16} {native:>10.0f} {pinned:>10.0f} {pinned / native:>14.2f}   "
+              f"(native {', '.join(f'{r:.0f}' for r in rates['native'])}; "
+              f"pinned {', '.join(f'{r:.0f}' for r in rates['pinned'])})")
+
+
+def side_by_side(rounds: int, steps: int) -> None:
+    """Two jax jobs at once, XLA's pool at one thread per core against one thread (see the docstring)."""
+    cores = os.cpu_count() or 1
+    print(f"two jax jobs side by side, 10 seeds each, [64, 64], {steps} timed steps, {rounds} rounds alternating")
+    print(f"{'XLA pool':<26} {'job 1':>8} {'job 2':>8} {'per job':>8}")
+    for _ in range(rounds):
+        for threads in (cores, 1):
+            env = {**os.environ, "PJRT_NPROC": str(threads)}
+            procs = [subprocess.Popen([sys.executable, __file__, "--one", "jax", "10", "--steps", str(steps)], env=env,
+                                      stdout=subprocess.PIPE, text=True) for _ in range(2)]
+            rates = [float(p.communicate()[0].split()[0]) for p in procs]
+            label = f"PJRT_NPROC={threads}" + (" (XLA's)" if threads == cores else " (backend's)")
+            print(f"{label:<26} {rates[0]:>8.0f} {rates[1]:>8.0f} {sum(rates) / 2:>8.0f}")
+
+
+def one(backend: str, seeds: int, steps: int) -> None:
+    """Print this process's rate for one backend at [64, 64], and whether its kernels are pinned."""
+    from guardrl.kernels import pinned_here
+
+    rate = sb3_rate([64, 64], steps) if backend == "sb3" else stacked_rate(backend, [64, 64], steps, seeds)
+    print(f"{rate:.1f} {pinned_here()}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=600, help="timed env steps per measurement")
@@ -102,7 +169,20 @@ def main() -> None:
                         help="'cuda': only the jax backend, on a GPU (e.g. --device cuda --seeds 10 40 400)")
     parser.add_argument("--vmap", action="store_true",
                         help="also time the jax loop with the seeds vmap-ped (the GPU layout) on this CPU")
+    parser.add_argument("--kernels", action="store_true", help="the kernel pin's cost: pinned against native")
+    parser.add_argument("--rounds", type=int, default=2, help="--kernels: alternating rounds")
+    parser.add_argument("--side-by-side", action="store_true", help="two jax jobs at once: XLA's pool size")
+    parser.add_argument("--one", nargs=2, metavar=("BACKEND", "SEEDS"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.one:
+        one(args.one[0], int(args.one[1]), args.steps)
+        return
+    if args.kernels:
+        kernels_cost(args.rounds, args.steps)
+        return
+    if args.side_by_side:
+        side_by_side(args.rounds, args.steps)
+        return
     if args.device != "cpu":
         print(f"jax on {args.device}: seed-steps/s, learning on")
         for arch in ([64, 64], [256, 256]):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import guardrl  # noqa: F401  (first: it holds the numerical libraries to one instruction set as they load)
+
 import subprocess
 import time
 from pathlib import Path
@@ -18,6 +20,18 @@ from guardrl.env import EnvConfig
 import torch  # noqa: E402
 
 torch.set_num_threads(1)
+
+
+def pytest_addoption(parser):
+    parser.addoption("--renew-golden", action="store_true",
+                     help="rewrite the golden bits (tests/data/golden.json, the stored evaluation rows) "
+                          "instead of checking them: only where a change of arithmetic is intended")
+
+
+@pytest.fixture
+def renew_golden(request) -> bool:
+    """Whether this run rewrites the golden bits instead of checking them (``--renew-golden``)."""
+    return bool(request.config.getoption("--renew-golden"))
 
 
 #: A run of a thousand steps with tiny networks: seconds to train, with snapshots and checkpoints.

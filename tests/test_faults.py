@@ -131,6 +131,7 @@ def killed_at_checkpoint(backend: str, tmp_path: Path) -> tuple[Path, list[str]]
     return out, cmd
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["truncate", pytest.param("garbage", marks=pytest.mark.slow),
                                     pytest.param("delete", marks=pytest.mark.slow)])
 def test_a_damaged_checkpoint_is_named_kept_aside_and_the_run_ends_the_same(reference, backend, damage, tmp_path):
@@ -185,6 +186,7 @@ def test_a_folder_with_training_output_but_no_run_yaml_is_refused(reference, bac
     assert not (out / "run.yaml").exists()
 
 
+@pytest.mark.slow
 def test_a_changed_scale_names_the_supersede_command_which_moves_runs_aside(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "workflow/config").mkdir(parents=True)
@@ -204,6 +206,7 @@ def test_a_changed_scale_names_the_supersede_command_which_moves_runs_aside(tmp_
     assert moved[0][1].name == "seed0.1"
 
 
+@pytest.mark.slow
 def test_the_refusals_hint_works_as_printed_from_anywhere_after_an_override(tmp_path, monkeypatch):
     """Issue 20, item 1: a training key changed by an override (not in the scale file) is refused
     with one command for all of the job's folders; run as printed from another directory, it moves
@@ -464,7 +467,8 @@ def finished(finished_reference, tmp_path):
     return cfg, run
 
 
-@pytest.mark.parametrize("damage", ["truncated", "zero-filled", "from another run"])
+@pytest.mark.parametrize("damage", ["truncated", pytest.param("zero-filled", marks=pytest.mark.slow),
+                                    pytest.param("from another run", marks=pytest.mark.slow)])
 def test_a_damaged_snapshot_of_a_finished_run_is_named_by_training_and_evaluation(finished, damage, tmp_path):
     from guardrl.checkpoints import DamagedRun
 
@@ -553,6 +557,7 @@ def test_a_deleted_done_json_loses_nothing_else(finished):
     verify_outputs(run)
 
 
+@pytest.mark.slow
 def test_a_checkpoint_from_outside_the_run_folder_is_never_loaded(tmp_path, monkeypatch, caplog):
     """Issue 20: SB3's model.zip unpickles, so a checkpoint is loaded only if its manifest is signed
     with the run folder's own key: one copied from another run, or a crafted one whose manifest

@@ -37,7 +37,7 @@ TOL = dict(rtol=1e-9, atol=1e-12)
 # -- the update: SB3's SAC.train, element by element ---------------------------------------
 
 
-@pytest.mark.parametrize("net_arch", [[64, 64], [256, 256]])
+@pytest.mark.parametrize("net_arch", [[64, 64], pytest.param([256, 256], marks=pytest.mark.slow)])
 @pytest.mark.parametrize("n", [1, 3])
 def test_updates_equal_sb3(net_arch, n, monkeypatch):
     """Seed 0 of a vmapped batch of n, fed SB3's initial weights, SB3's minibatches and its noise,

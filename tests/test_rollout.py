@@ -22,10 +22,13 @@ DATA = Path(__file__).parent / "data" / "eval_laptop"
 SNAPSHOTS = (("cbf_filter", 12000), ("cbf_filter", 120000), ("cbf_decay", 60000))
 
 
-def test_evaluation_reproduces_the_published_table():
+def test_evaluation_reproduces_the_published_table(renew_golden):
     """Three snapshots of the published laptop run, evaluated as one batch (every snapshot and both
-    modes), give the published evaluation table's rows character for character (the per-episode loop
-    made them; the QP sums and the returns included)."""
+    modes), give the published evaluation table's rows character for character (the QP sums and the
+    returns included): the evaluation's golden bits, on any x86-64-v3 CPU (guardrl.kernels).
+
+    Where a change of arithmetic is intended, ``--renew-golden`` rewrites the rows (test_golden.py's
+    docstring); once the published run is re-made, its snapshots and rows replace these."""
     import pandas as pd
 
     cfg = from_dict({"evaluation": {"episodes": 15}})  # the laptop scale's env, CBF and scenarios
@@ -34,6 +37,8 @@ def test_evaluation_reproduces_the_published_table():
             for (m, s), part in zip(SNAPSHOTS, evaluate_policies(acts, cfg, MODES, scenarios(cfg))) for row in part]
     buf = io.StringIO()
     pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(buf, index=False)
+    if renew_golden:
+        (DATA / "published_rows.csv").write_text(buf.getvalue())
     assert buf.getvalue() == (DATA / "published_rows.csv").read_text()
 
 

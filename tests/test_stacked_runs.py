@@ -108,7 +108,8 @@ def test_interrupted_then_uneven_checkpoints_resume_exactly(reference, cfg, name
         assert_same_runs(a, b, cfg)
 
 
-@pytest.mark.parametrize("name, sig", [("vectorized", 9), pytest.param("vectorized", 15, marks=pytest.mark.slow),
+@pytest.mark.parametrize("name, sig", [pytest.param("vectorized", 9, marks=pytest.mark.slow),
+                                       pytest.param("vectorized", 15, marks=pytest.mark.slow),
                                        pytest.param("jax", 9, marks=pytest.mark.slow)])  # jax: 2 processes compile
 def test_killed_job_resumes_to_the_same_snapshots(name, sig, tmp_path, tmp_path_factory):
     """SIGKILL (or SIGTERM) at the first checkpoint of a `guardrl train` process, then the same

@@ -29,7 +29,7 @@ def _moments_as_sb3(nets, moment: str) -> dict[str, torch.Tensor]:
     return {k: v for k, v in type(nets).sb3_state_dict(view, 0).items() if not k.startswith("critic_target")}
 
 
-@pytest.mark.parametrize("net_arch", [[64, 64], [256, 256]])
+@pytest.mark.parametrize("net_arch", [[64, 64], pytest.param([256, 256], marks=pytest.mark.slow)])
 @pytest.mark.parametrize("n", [1, 3])
 def test_updates_equal_sb3(net_arch, n, monkeypatch):
     """Seed 0 of a stacked learner, fed SB3's initial weights, SB3's minibatches and its noise,

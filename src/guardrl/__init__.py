@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
-import logging
+# First: hold every numerical library to one instruction set before any of them loads
+# (guardrl.kernels imports only the standard library).
+from guardrl.kernels import pin as _pin
 
-from gymnasium.envs.registration import register, registry
+_pin()
 
-from guardrl.cbf import CBFParams, barrier, safe_action
-from guardrl.env import ENV_ID, UnicycleObstacleEnv
+import logging  # noqa: E402
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
+
+from guardrl.cbf import CBFParams, barrier, safe_action  # noqa: E402
+from guardrl.env import ENV_ID, UnicycleObstacleEnv  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -126,7 +126,10 @@ def run_lock(out: Path, command: list[str] | None = None) -> Iterator[Path]:
 
 
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
-    """Package versions, interpreter, platform, git commit (and whether the tree had edits), the command."""
+    """Package versions, interpreter, platform, git commit (and whether the tree had edits), the command,
+    and the kernels this process computes with (:func:`guardrl.kernels.state`: pinned or why not, the CPU)."""
+    from guardrl import kernels
+
     versions = {}
     for name in _PACKAGES:
         try:
@@ -148,6 +151,7 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
         "git_commit": commit,
         "git_dirty": dirty,
         "packages": versions,
+        "kernels": kernels.state(),
     }
 
 
@@ -183,7 +187,10 @@ def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = 
     Raises :class:`RunConfigMismatch` naming each differing key (:func:`check_run`). The
     provenance of every start (a resume appends one) goes to ``provenance.json``.
     """
+    from guardrl.kernels import warn_if_unpinned
+
     out = Path(out)
+    warn_if_unpinned(f"training into {out}")
     if not check_run(out, run_config):
         out.mkdir(parents=True, exist_ok=True)
         _atomic_write_text(out / "run.yaml", yaml.safe_dump(run_config, sort_keys=False))

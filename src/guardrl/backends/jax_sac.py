@@ -24,8 +24,11 @@ its seed (not on the other seeds of its batch), and a checkpoint needs no genera
 Initial weights are SB3's (``SAC(seed=s)``'s ``SACPolicy``); networks train in float32 as SB3's
 do, the environment and the QP run in float64 as the NumPy env does (``jax_enable_x64``).
 
-On CPU one job uses one thread (the backend sets XLA's flags before JAX starts, unless the
-user set them); ``train.device: cuda`` runs the same program on a GPU.
+On CPU XLA's flags are :mod:`guardrl.kernels`'s (set when guardrl is imported, before JAX
+starts): LLVM's code capped at AVX2, no library fusions, one thread per dot; and one thread per
+job (``PJRT_NPROC=1`` unless set: XLA's pool otherwise has a thread per core, and two jobs on two
+cores ran four busy threads);
+``train.device: cuda`` runs the same program on a GPU.
 """
 
 from __future__ import annotations
@@ -37,8 +40,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-if "XLA_FLAGS" not in os.environ:  # one thread per job: set before XLA's CPU client starts
-    os.environ["XLA_FLAGS"] = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+# One thread per job: XLA's CPU client sizes its pool from PJRT_NPROC (else one thread per core),
+# read when the client starts. A job is given one core; its bits do not depend on the pool's size.
+os.environ.setdefault("PJRT_NPROC", "1")
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402

@@ -1,0 +1,105 @@
+"""guardrl.kernels: every library held to x86-64-v3 as it loads, set by the project, recorded, refused nowhere."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from guardrl import kernels
+
+V3 = frozenset({"avx", "avx2", "fma", "bmi1", "bmi2", "f16c", "movbe", "abm", "sse4_2"})
+needs_v3 = pytest.mark.skipif(not kernels.cpu_supports_isa(), reason="this CPU lacks x86-64-v3: nothing is pinned")
+
+
+def _python(code: str, **env: str) -> str:
+    """Run ``code`` in a fresh interpreter whose environment has none of the pin's variables (plus ``env``)."""
+    clean = {k: v for k, v in os.environ.items() if k not in (*kernels.PINNED_ENV, "XLA_FLAGS", "GUARDRL_KERNELS")}
+    return subprocess.run([sys.executable, "-c", code], env={**clean, **env}, capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_the_isa_check_reads_the_cpu_flags():
+    assert kernels.cpu_supports_isa(V3, "x86_64")
+    assert not kernels.cpu_supports_isa(V3 - {"avx2"}, "x86_64")
+    assert not kernels.cpu_supports_isa(V3 - {"fma"}, "x86_64")
+    assert not kernels.cpu_supports_isa(V3, "aarch64")
+
+
+def test_xla_flags_are_merged_with_the_users_and_the_pins_win():
+    merged = kernels.merged_xla_flags("--xla_dump_to=/tmp/d --xla_cpu_max_isa=AVX512 intra_op_parallelism_threads=1")
+    words = merged.split()
+    assert "--xla_dump_to=/tmp/d" in words  # the user's own flag is kept
+    assert "--xla_cpu_max_isa=AVX2" in words and "--xla_cpu_max_isa=AVX512" not in words
+    assert "intra_op_parallelism_threads=1" not in words  # not an XLA flag: dropped
+    assert set(kernels.XLA_PINNED_FLAGS) <= set(words)
+    assert kernels.merged_xla_flags(merged) == merged  # idempotent
+
+
+@needs_v3
+def test_this_process_is_pinned_and_numpy_and_torch_run_the_pinned_paths():
+    """The tests import guardrl first (conftest.py): NumPy dispatches nothing past X86_V3, ATen runs AVX2."""
+    import numpy._core._multiarray_umath as umath
+    import torch
+
+    s = kernels.state()
+    assert s["pinned"], s["reason"]
+    assert all(os.environ[k] == v for k, v in kernels.PINNED_ENV.items())
+    on = {k for k, v in umath.__cpu_features__.items() if v}
+    assert not on & {"X86_V4", "AVX512F", "AVX512_SKX", "AVX512_ICL", "AVX512_SPR"}
+    assert torch.backends.cpu.get_cpu_capability() == "AVX2"
+
+
+@needs_v3
+def test_a_fresh_process_is_pinned_by_importing_guardrl():
+    out = json.loads(_python("import guardrl, json; from guardrl import kernels; print(json.dumps(kernels.state()))"))
+    assert out["pinned"] and out["env"]["MKL_CBWR"] == "COMPATIBLE"
+    assert "--xla_cpu_max_isa=AVX2" in out["env"]["XLA_FLAGS"].split()
+
+
+def test_numpy_loaded_before_guardrl_is_reported_not_pinned():
+    out = json.loads(_python("import numpy, json, guardrl; from guardrl import kernels; "
+                             "print(json.dumps(kernels.state()))"))
+    assert not out["pinned"]
+    assert "numpy" in out["reason"] and "bits not promised" in out["reason"]
+
+
+def test_native_turns_the_pin_off_and_says_so():
+    out = json.loads(_python("import guardrl, json; from guardrl import kernels; print(json.dumps(kernels.state()))",
+                             GUARDRL_KERNELS="native"))
+    assert not out["pinned"] and "GUARDRL_KERNELS=native" in out["reason"]
+    assert out["env"]["MKL_CBWR"] is None
+
+
+@needs_v3
+def test_xla_runs_no_library_fusion_whose_kernels_pick_the_cpu():
+    """Pinned, every dot is XLA's own (capped by max_isa); native, YNNPACK takes them and picks its
+    kernels at run time (AVX-512 where there is one)."""
+    code = ("import guardrl, jax, jax.numpy as jnp\n"
+            "f = jax.jit(lambda x, w: jnp.tanh(x @ w).sum())\n"
+            "x = jnp.ones((256, 64), jnp.float32)\n"
+            "print('__ynn_fusion' in f.lower(x, x.T).compile().as_text())")
+    assert _python(code) == "False"
+    assert _python(code, GUARDRL_KERNELS="native") == "True"
+
+
+@needs_v3
+def test_torch_matmuls_take_mkls_branch_of_every_vendor():
+    """MKL_CBWR reaches torch's matmuls: COMPATIBLE's bits are not MKL's own choice on this CPU."""
+    code = ("import guardrl, hashlib, torch\n"
+            "torch.set_num_threads(1); g = torch.Generator().manual_seed(0)\n"
+            "x, w = torch.randn(256, 69, generator=g), torch.randn(64, 69, generator=g)\n"
+            "print(hashlib.sha256(torch.nn.functional.linear(x, w).numpy().tobytes()).hexdigest())")
+    assert _python(code) != _python(code, GUARDRL_KERNELS="native")
+
+
+def test_a_runs_provenance_records_the_kernels(tmp_path):
+    from guardrl.checkpoints import open_run
+
+    out = open_run(tmp_path / "run", {"train": {"seed": 0}})
+    (start,) = json.loads((out / "provenance.json").read_text())
+    assert start["kernels"] == kernels.state()
+    assert start["kernels"]["cpu"] and start["kernels"]["isa"] == kernels.ISA
