@@ -38,3 +38,24 @@ def test_slurm_profile_dry_run_at_paper_scale():
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "train" in res.stdout and "40" in res.stdout
+
+
+#: README "Budget sweep": CBF Decay and CBF Filter at the paper's T on the jax backend, through SLURM.
+PAPER_T_COMMAND = ["--profile", "workflow/profiles/slurm", "--config", "scale=budget",
+                   "variants={t5m: {train: {backend: jax, total_steps: 5000000, eval_every: 100000, "
+                   "checkpoint_every: 100000}}}", "--set-resources", "train_seeds0_9:runtime=1500",
+                   "--", "results/budget/t5m/tables/claims.md"]
+
+
+def test_the_paper_t_command_plans_two_training_jobs_of_ten_seeds_at_5e6():
+    res = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--nolock", *PAPER_T_COMMAND],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    trains = [block for block in res.stdout.split("\n\n") if "rule train_seeds0_9:" in block]
+    assert len(trains) == 2  # cbf_decay and cbf_filter, 10 seeds each
+    for block in trains:
+        assert "results/budget/t5m/runs/" in block and "seed9/done.json" in block
+        assert "runtime=1500" in block  # 25 h, not the planned rate's 198 h (README)
+    counts = {line.split()[0]: int(line.split()[1]) for line in res.stdout.split("Job stats:")[1].splitlines()[3:]
+              if len(line.split()) == 2 and line.split()[1].isdigit()}
+    assert counts["evaluate"] == 20 and counts["values"] == 20 and counts["total"] == 48

@@ -18,8 +18,8 @@ def test_a_runs_identity_is_what_decides_training():
     ident = run_identity(cfg, "cbf_decay", 4)
     assert set(ident) == {"method", "seed", *DECIDED_BY["train"]} and ident["seed"] == 4
     assert ident == cfg.run_config("cbf_decay", 4)
-    assert "seeds_per_job" not in ident["train"] and NOT_IN_IDENTITY["train"] == ("seeds_per_job",)
-    # how seeds are grouped into jobs changes no identity
+    assert "seeds_per_job" not in ident["train"] and NOT_IN_IDENTITY["train"] == ("seeds_per_job", "seed_axis")
+    # how seeds are grouped into jobs changes no identity (on the default seed_axis, map)
     assert run_identity(from_dict({"train": {"seeds_per_job": 5}}), "cbf_decay", 4) == ident
     with pytest.raises(ConfigError, match="ppo"):
         run_identity(cfg, "ppo", 0)

@@ -235,3 +235,65 @@ def test_vmap_over_seeds_equals_the_loop_up_to_rounding(jax_cfg):
         for key in a:
             np.testing.assert_allclose(a[key], b[key], rtol=1e-4, atol=1e-5, err_msg=key)
     assert int(runs["vmap"].carry.n_updates) == 10
+
+
+# -- train.seed_axis: vmap, opt-in on CPU --------------------------------------------------------------
+
+
+def _ten_updates(seed_axis: str) -> dict:
+    """Three seeds of cbf_filter in one job, 60 steps: 10 updates after learning_starts 50."""
+    return tiny("jax", sac={"learning_starts": 50}, values={"fractions": [1.0]},
+                train={"total_steps": 60, "eval_every": 60, "checkpoint_every": 60, "seeds_per_job": 3,
+                       "seed_axis": seed_axis}) | {"seeds": [0, 1, 2], "trajectories": {"seed": 0}}
+
+
+@pytest.mark.slow  # two programs to compile: ~35 s on an idle core
+def test_vmap_equals_map_to_float_rounding_over_ten_updates(tmp_path):
+    from guardrl.train import train_seeds
+
+    runs = {}
+    for axis in ("map", "vmap"):
+        outs = [tmp_path / axis / f"seed{s}" for s in range(3)]
+        train_seeds(from_dict(_ten_updates(axis)), "cbf_filter", [0, 1, 2], outs, progress=False)
+        runs[axis] = [torch.load(o / "snapshots" / "step_000000060.pt", weights_only=True)["state_dict"] for o in outs]
+    for m, v in zip(runs["map"], runs["vmap"]):
+        for key in m:
+            np.testing.assert_allclose(v[key].numpy(), m[key].numpy(), rtol=1e-4, atol=1e-6, err_msg=key)
+    first = runs["map"][0]["actor.latent_pi.0.weight"]
+    assert not torch.equal(first, runs["map"][1]["actor.latent_pi.0.weight"])  # the seeds differ
+
+
+def test_with_vmap_seeds_per_job_is_part_of_a_runs_identity():
+    from guardrl.identity import mismatch, run_identity
+
+    vmap, mapped = from_dict(_ten_updates("vmap")), from_dict(_ten_updates("map"))
+    assert run_identity(vmap, "sac", 0)["train"]["seeds_per_job"] == 3
+    assert run_identity(vmap, "sac", 0)["train"]["seed_axis"] == "vmap"
+    assert "seeds_per_job" not in run_identity(mapped, "sac", 0)["train"]
+    assert "seed_axis" not in run_identity(mapped, "sac", 0)["train"]  # runs recorded before the key: the same
+    regrouped = from_dict(_ten_updates("vmap") | {"train": {**_ten_updates("vmap")["train"], "seeds_per_job": 1}})
+    assert any("seeds_per_job" in d for d in mismatch(run_identity(vmap, "sac", 0), run_identity(regrouped, "sac", 0)))
+    mapped_regrouped = from_dict(_ten_updates("map") | {"train": {**_ten_updates("map")["train"], "seeds_per_job": 1}})
+    assert not mismatch(run_identity(mapped, "sac", 0), run_identity(mapped_regrouped, "sac", 0))
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"train": {"backend": "vectorized"}}, "for a jax backend"),
+    ({"seeds": [0, 1, 2, 3], "trajectories": {"seed": 0}}, "split into jobs of exactly"),
+])
+def test_vmap_is_refused_where_its_bits_would_be_ambiguous(change, named):
+    from guardrl.config import ConfigError
+
+    base = _ten_updates("vmap")
+    cfg = {**base, **{k: ({**base[k], **v} if isinstance(v, dict) and k in base else v) for k, v in change.items()}}
+    with pytest.raises(ConfigError, match=named):
+        from_dict(cfg)
+
+
+def test_a_vmap_job_of_another_size_is_refused_before_any_folder(tmp_path):
+    from guardrl.config import ConfigError
+    from guardrl.train import train_seeds
+
+    with pytest.raises(ConfigError, match="exactly train.seeds_per_job"):
+        train_seeds(from_dict(_ten_updates("vmap")), "sac", [0, 1], [tmp_path / "a", tmp_path / "b"], progress=False)
+    assert not (tmp_path / "a").exists()

@@ -102,7 +102,10 @@ class TrainConfig:
     backend: str = "sb3"
     """Training backend: "sb3" (SB3, one seed per job), "vectorized" (torch) or "jax" (compiled): N seeds per job."""
     seeds_per_job: int = 10
-    """With the vectorized and jax backends: seeds one job trains at once (does not change the numbers)."""
+    """With the vectorized and jax backends: seeds one job trains at once (no number changes, but see seed_axis)."""
+    seed_axis: str = "map"
+    """jax on CPU: "map" (the seeds as a loop: a seed's bits whatever its batch) or "vmap" (one wide
+    program, faster, but a seed's bits depend on seeds_per_job, which then joins the run's identity)."""
     device: str = "cpu"
     """Device of the learner ("cpu", or e.g. "cuda" where one exists; jax: "cpu" or "cuda[:N]")."""
 
@@ -185,6 +188,12 @@ class Config:
                 raise ConfigError(f"cbf.{key} ({getattr(self.cbf, key):g} m) must be shorter than the arena's diagonal "
                                   f"({diagonal:g} m, 2 sqrt(2) x env.arena_half_size): the CBF's zone would cover "
                                   "every state")
+        if t.seed_axis == "vmap" and backend_spec(t.backend).framework != "jax":
+            raise ConfigError(f"train.seed_axis vmap is for a jax backend; train.backend {t.backend!r} is "
+                              f"{backend_spec(t.backend).framework}")
+        if t.seed_axis == "vmap" and len(self.seeds) % t.seeds_per_job:
+            raise ConfigError(f"train.seed_axis vmap: the {len(self.seeds)} seeds must split into jobs of exactly "
+                              f"train.seeds_per_job ({t.seeds_per_job}): a seed's bits depend on its job's size")
         if t.total_steps % t.eval_every:
             raise ConfigError(f"train.total_steps ({t.total_steps}) must be a multiple of train.eval_every ({t.eval_every})")
         if t.checkpoint_every > t.total_steps:

@@ -19,8 +19,11 @@ if TYPE_CHECKING:
 
 __all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
 
-#: Keys that change no number (how seeds are grouped into jobs), so belong to no identity.
-NOT_IN_IDENTITY = {"train": ("seeds_per_job",)}
+#: Keys that change no number (how seeds are grouped into jobs), so belong to no identity: except
+#: with ``train.seed_axis: vmap``, where a seed's bits depend on how many seeds share its job, and
+#: ``seeds_per_job`` (with ``seed_axis``) joins the identity; ``seed_axis: map`` is left out, so a
+#: run recorded before the key existed is the same run.
+NOT_IN_IDENTITY = {"train": ("seeds_per_job", "seed_axis")}
 
 #: What decides a training run: the env, the CBF, SAC and the training schedule.
 TRAINED_BY = ("env", "cbf", "sac", "train")
@@ -44,6 +47,8 @@ DECIDED_BY: dict[str, tuple[str, ...]] = {
 def resolved(cfg: "Config") -> dict[str, Any]:
     """The config as a plain dict without :data:`NOT_IN_IDENTITY`."""
     out = cfg.to_dict()
+    if cfg.train.seed_axis == "vmap":
+        return out
     for section, keys in NOT_IN_IDENTITY.items():
         out[section] = {k: v for k, v in out[section].items() if k not in keys}
     return out

@@ -25,7 +25,7 @@ from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
 from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
                                  verify_outputs)
-from guardrl.config import Config, validate
+from guardrl.config import Config, ConfigError, validate
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
 
@@ -60,6 +60,10 @@ def train_seeds(cfg: Config, method: str, seeds: list[int], outs: list[str | Pat
     if len(seeds) != len(outs) or len(set(seeds)) != len(seeds):
         raise ValueError(f"need one run folder per distinct seed, got seeds {seeds} and {len(outs)} folders")
     validate({"seeds": list(seeds)}, source="the seeds")  # the config's rule for seeds, before any folder exists
+    if cfg.train.seed_axis == "vmap" and len(seeds) != cfg.train.seeds_per_job:
+        raise ConfigError(f"train.seed_axis vmap: a job trains exactly train.seeds_per_job ({cfg.train.seeds_per_job}) "
+                          f"seeds, got {len(seeds)}: a seed's bits depend on how many share its job, and its "
+                          "run.yaml records seeds_per_job")
     require_device(cfg.train.backend, cfg.train.device)
     with contextlib.ExitStack() as locks:
         for out in outs:

@@ -24,3 +24,7 @@ variants:
   t30k: {train: {total_steps: 30000, eval_every: 3000, checkpoint_every: 6000}}
   t60k: {train: {total_steps: 60000, eval_every: 6000, checkpoint_every: 12000}}
   t240k: {train: {total_steps: 240000, eval_every: 24000, checkpoint_every: 48000}}
+  # The paper's first-phase budget (issue 29): evaluated at the paper's cadence (every 100,000
+  # steps), a checkpoint at each of them (a checkpoint must fall on a snapshot step: about 15 min of
+  # a job at ~1,100 seed-steps/s), on the jax backend with the kernels pinned (guardrl.kernels).
+  t1m: {train: {backend: jax, total_steps: 1000000, eval_every: 100000, checkpoint_every: 100000}}

@@ -437,7 +437,8 @@ class JaxSACLearner:
         self.cfg, self.seeds, self.method = cfg, list(seeds), spec(method)
         self.n = len(self.seeds)
         self.device = _device(cfg.train.device)
-        self.seed_axis = "map" if self.device.platform == "cpu" else "vmap"
+        # CPU: the config's (a loop over seeds by default); GPU: always one vmap-ped program.
+        self.seed_axis = cfg.train.seed_axis if self.device.platform == "cpu" else "vmap"
         self.carry = jax.device_put(carry, self.device)
         self._template = None
 

@@ -74,6 +74,7 @@ properties:
       # The names of guardrl.backends.BACKENDS; guardrl.config.schema() adds them as an enum.
       backend: {type: string, description: "a backend of guardrl.backends.BACKENDS (sb3: one seed per job; vectorized, jax: seeds_per_job seeds per job)"}
       seeds_per_job: {$ref: "#/$defs/step_count"}
+      seed_axis: {enum: [map, vmap], description: "jax on CPU: the seeds as a loop (map) or one vmap-ped program"}
       device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?|mps)$"}
   evaluation:
     type: object
