@@ -208,9 +208,9 @@ def test_the_budget_sweep_trains_each_T_and_draws_the_sweep():
     rc, out = dry_run("figures/budget/budget_sweep.pdf", config=["scale=budget"], quiet=False)
     assert rc == 0, out
     jobs = job_counts(out)
-    assert jobs["train_seeds0_9"] == 8 and jobs["claims"] == 4 and jobs["budget_sweep_table"] == 1  # 4 T x 2 methods
-    assert jobs["evaluate"] == 80  # 4 T x 2 methods x 10 seeds
-    for variant, steps in (("t30k", 30000), ("base", 120000), ("t240k", 240000)):
+    assert jobs["train_seeds0_9"] == 10 and jobs["claims"] == 5 and jobs["budget_sweep_table"] == 1  # 5 T x 2 methods
+    assert jobs["evaluate"] == 100  # 5 T x 2 methods x 10 seeds
+    for variant, steps in (("t30k", 30000), ("base", 120000), ("t240k", 240000), ("t1m", 1000000)):
         assert f"results/budget/{variant}/tables/claims.csv" in out
     assert "fig_rew_ep_length" not in jobs and "claims_along_run" not in jobs
     rc, out = dry_run(config=["scale=laptop"])
