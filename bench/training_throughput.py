@@ -20,8 +20,9 @@ seeds for the stacked ones) is timed in a fresh process pinned and one with
 process cannot time both), alternating, ``--rounds`` times; it prints each rate and pinned/native.
 
 ``--side-by-side``: two jax jobs (10 seeds, [64, 64]) started together, as ``snakemake -c2`` runs
-them, with XLA's CPU pool of one thread per core (``PJRT_NPROC=<cores>``, XLA's default) and of
-one thread (``PJRT_NPROC=1``, the backend's); seed-steps/s per job, alternating ``--rounds`` times.
+them, with XLA's CPU pool of one thread per core (``PJRT_NPROC=<cores>``, XLA's default), of one
+thread (``PJRT_NPROC=1``, the backend's), and of one thread with the seeds ``vmap``-ped
+(``train.seed_axis: vmap``); seed-steps/s per job, alternating ``--rounds`` times.
 """
 
 from __future__ import annotations
@@ -139,25 +140,33 @@ def kernels_cost(rounds: int, steps: int) -> None:
 
 
 def side_by_side(rounds: int, steps: int) -> None:
-    """Two jax jobs at once, XLA's pool at one thread per core against one thread (see the docstring)."""
+    """Two jax jobs at once: XLA's pool at one thread per core, one thread, and one thread with the
+    seeds vmap-ped (``train.seed_axis: vmap``); see the docstring."""
     cores = os.cpu_count() or 1
     print(f"two jax jobs side by side, 10 seeds each, [64, 64], {steps} timed steps, {rounds} rounds alternating")
-    print(f"{'XLA pool':<26} {'job 1':>8} {'job 2':>8} {'per job':>8}")
+    print(f"{'setting':<40} {'job 1':>8} {'job 2':>8} {'per job':>8}")
+    settings = ((cores, "jax", "PJRT_NPROC=%d (XLA's), seeds mapped" % cores),
+                (1, "jax", "PJRT_NPROC=1 (backend's), seeds mapped"),
+                (1, "jax-vmap", "PJRT_NPROC=1, seeds vmap-ped"))
     for _ in range(rounds):
-        for threads in (cores, 1):
+        for threads, backend, label in settings:
             env = {**os.environ, "PJRT_NPROC": str(threads)}
-            procs = [subprocess.Popen([sys.executable, __file__, "--one", "jax", "10", "--steps", str(steps)], env=env,
+            procs = [subprocess.Popen([sys.executable, __file__, "--one", backend, "10", "--steps", str(steps)], env=env,
                                       stdout=subprocess.PIPE, text=True) for _ in range(2)]
             rates = [float(p.communicate()[0].split()[0]) for p in procs]
-            label = f"PJRT_NPROC={threads}" + (" (XLA's)" if threads == cores else " (backend's)")
-            print(f"{label:<26} {rates[0]:>8.0f} {rates[1]:>8.0f} {sum(rates) / 2:>8.0f}")
+            print(f"{label:<40} {rates[0]:>8.0f} {rates[1]:>8.0f} {sum(rates) / 2:>8.0f}")
 
 
 def one(backend: str, seeds: int, steps: int) -> None:
     """Print this process's rate for one backend at [64, 64], and whether its kernels are pinned."""
     from guardrl.kernels import pinned_here
 
-    rate = sb3_rate([64, 64], steps) if backend == "sb3" else stacked_rate(backend, [64, 64], steps, seeds)
+    if backend == "sb3":
+        rate = sb3_rate([64, 64], steps)
+    elif backend == "jax-vmap":
+        rate = stacked_rate("jax", [64, 64], steps, seeds, seed_axis="vmap")
+    else:
+        rate = stacked_rate(backend, [64, 64], steps, seeds)
     print(f"{rate:.1f} {pinned_here()}")
 
 

@@ -103,3 +103,25 @@ def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent()
     assert bench._from(pd.Series({10: 0.051, 15: 0.055, 20: 0.0445, 25: 0.041})) == 20
     assert bench._from(pd.Series({10: 0.04, 15: 0.06, 20: 0.03})) == 20  # a rise later resets it
     assert bench._from(pd.Series({10: 0.06, 20: 0.07})) == "none"
+
+
+def test_the_thread_probe_reads_this_process_threads_and_switches():
+    """bench/jax_threads.py's /proc readings: every thread's CPU ticks, and context switches that grow."""
+    import os
+    import threading
+    import time
+
+    jt = _load("jax_threads")
+    stop = threading.Event()
+    worker = threading.Thread(target=lambda: [sum(range(1000)) for _ in iter(lambda: stop.is_set(), True)])
+    worker.start()
+    try:
+        before, sw0 = jt._ticks(os.getpid()), jt._switches(os.getpid())
+        time.sleep(0.3)
+        after, sw1 = jt._ticks(os.getpid()), jt._switches(os.getpid())
+    finally:
+        stop.set()
+        worker.join()
+    assert len(after) >= 2 and os.getpid() in after  # the main thread's id is the pid
+    assert sum(after.values()) > sum(before.values())  # the busy worker's ticks
+    assert sw1 >= sw0 > 0
