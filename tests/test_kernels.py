@@ -60,11 +60,20 @@ def test_a_fresh_process_is_pinned_by_importing_guardrl():
     assert "--xla_cpu_max_isa=AVX2" in out["env"]["XLA_FLAGS"].split()
 
 
+@needs_v3
 def test_numpy_loaded_before_guardrl_is_reported_not_pinned():
     out = json.loads(_python("import numpy, json, guardrl; from guardrl import kernels; "
                              "print(json.dumps(kernels.state()))"))
     assert not out["pinned"]
     assert "numpy" in out["reason"] and "bits not promised" in out["reason"]
+
+
+def test_a_cpu_without_the_isa_is_told_bits_not_promised(monkeypatch):
+    monkeypatch.setattr(kernels, "_status", {})
+    monkeypatch.setattr(kernels, "cpu_supports_isa", lambda *a: False)
+    monkeypatch.delenv("GUARDRL_KERNELS", raising=False)
+    s = kernels.pin()
+    assert not s["pinned"] and "lacks" in s["reason"] and "bits not promised" in s["reason"]
 
 
 def test_native_turns_the_pin_off_and_says_so():
