@@ -61,6 +61,15 @@ def test_a_fresh_process_is_pinned_by_importing_guardrl():
 
 
 @needs_v3
+def test_a_users_numpy_disable_list_gives_way_to_the_pin():
+    """NumPy refuses NPY_DISABLE_CPU_FEATURES beside NPY_ENABLE_CPU_FEATURES: the pin drops the first."""
+    out = _python("import guardrl, numpy, os; from guardrl import kernels; "
+                  "print(kernels.state()['pinned'], os.environ.get('NPY_DISABLE_CPU_FEATURES'))",
+                  NPY_DISABLE_CPU_FEATURES="AVX512F AVX512CD")
+    assert out == "True None"
+
+
+@needs_v3
 def test_numpy_loaded_before_guardrl_is_reported_not_pinned():
     out = json.loads(_python("import numpy, json, guardrl; from guardrl import kernels; "
                              "print(json.dumps(kernels.state()))"))

@@ -140,6 +140,8 @@ def pin() -> dict[str, Any]:
     else:
         before = {k: os.environ.get(k) for k in (*PINNED_ENV, "XLA_FLAGS")}
         os.environ.update(PINNED_ENV)
+        # NumPy refuses to start with both of its variables set: the pin says what stays on.
+        os.environ.pop("NPY_DISABLE_CPU_FEATURES", None)
         os.environ["XLA_FLAGS"] = merged_xla_flags(os.environ.get("XLA_FLAGS", ""))
         # Loaded before the pin: its kernels were chosen already, unless the environment had the pin.
         stale = [m for m in early if any(before[k] != os.environ[k] for k in _READ_AT_LOAD[m])]
