@@ -40,6 +40,7 @@ from pathlib import Path
 import torch
 
 from guardrl.config import from_dict
+from guardrl.kernels import PINNED_ENV
 
 OBS, ACT = 4, 1
 
@@ -125,7 +126,6 @@ def kernels_cost(rounds: int, steps: int) -> None:
                 env = {k: v for k, v in os.environ.items() if k != "GUARDRL_KERNELS"}
                 if setting == "native":
                     # the libraries' own choice: none of the pin's variables, as in a fresh shell
-                    from guardrl.kernels import PINNED_ENV
                     env = {k: v for k, v in env.items() if k not in (*PINNED_ENV, "XLA_FLAGS")}
                     env["GUARDRL_KERNELS"] = "native"
                 out = subprocess.run([sys.executable, __file__, "--one", backend, str(seeds), "--steps", str(steps)],

@@ -50,7 +50,8 @@ import platform
 import sys
 from typing import Any
 
-__all__ = ["ISA", "PINNED_ENV", "XLA_PINNED_FLAGS", "cpu_supports_isa", "pin", "pinned_here", "state"]
+__all__ = ["ISA", "PINNED_ENV", "XLA_PINNED_FLAGS", "cpu_supports_isa", "merged_xla_flags", "pin", "pinned_here",
+           "state", "warn_if_unpinned"]
 
 log = logging.getLogger(__name__)
 
@@ -171,7 +172,7 @@ def state() -> dict[str, Any]:
 
 
 def warn_if_unpinned(what: str) -> None:
-    """Log, once per call site's ``what``, that its bits are not promised on another CPU."""
+    """Log a warning that ``what``'s bits are not promised on another CPU, where this process is not pinned."""
     s = pin()
     if not s["pinned"]:
         log.warning("%s: %s", what, s["reason"])
