@@ -11,9 +11,10 @@ import pytest
 from scipy import stats
 
 from guardrl.analysis.calibration import calibrate
-from guardrl.analysis.claims import (CLAIMS, MIN_SAMPLES, N_RESAMPLES, RANDOM_STATE, SHARE_MIN_SAMPLES, SIZES,
-                                     along_run_claims,
-                                     budget_sweep, claims, interval, judge, markdown, samples_needed, verdict)
+from guardrl.analysis.claims import (CLAIMS, EFFECT_CONFIDENCE, F8_MIN_STARTS, MAX_NEEDED, MIN_SAMPLES, N_RESAMPLES,
+                                     POWER, RANDOM_STATE, SHARE_MIN_SAMPLES, along_run_claims, budget_sweep, claims,
+                                     clustered_clopper_pearson, effective_starts, holm, interval, intervals, judge,
+                                     markdown, p_value, probability_of_improvement, samples_needed, verdict)
 from guardrl.plots import budget_sweep as budget_plot
 
 T, EVERY, SEEDS, EPISODES = 1000, 100, 10, 4
@@ -29,7 +30,7 @@ def tables(returns=None, reach=None, zone=None, recover=None, maps=None, agree=1
     ``mean + spread * Z[seed]`` (0 before the seed's ``reach[method][seed]`` fraction of T).
     ``zone`` likewise for the zone share; ``recover``: per-seed share of cbf_decay's w/o CBF
     episodes that collide and reach the goal; ``maps[(method, step, facing)]``: seeds x cells;
-    ``agree``: share of the 40 paired starts whose sim and real outcomes agree.
+    ``agree``: share of each method's 10 paired starts whose sim and real outcomes agree.
     """
     returns, reach, zone, recover, maps = returns or {}, reach or {}, zone or {}, recover, maps or {}
     rows = []
@@ -59,8 +60,8 @@ def tables(returns=None, reach=None, zone=None, recover=None, maps=None, agree=1
                                        "y": y.ravel(), "in_obstacle": inside, "value": grid[seed]}))
     values = pd.concat(vrows, ignore_index=True) if vrows else None
     trows = []
-    for i, (method, start) in enumerate((m, s) for m in METHODS for s in range(10)):
-        same = i < round(agree * 40)
+    for method, start in ((m, s) for m in METHODS for s in range(10)):
+        same = start < round(agree * 10)  # the same share in every policy: starts not clustered
         trows += [{"method": method, "start": start, "plant": "sim", "outcome": "goal"},
                   {"method": method, "start": start, "plant": "real", "outcome": "goal" if same else "hit"}]
     return episodes, values, pd.DataFrame(trows)
@@ -298,13 +299,108 @@ def test_seeds_needed_grows_as_the_effect_shrinks():
     rng = np.random.default_rng(5)
     noise = rng.normal(size=SEEDS)
     noise = (noise - noise.mean()) / noise.std(ddof=1)
-    big, small = (samples_needed("F2a", (5.0 + effect + 2.0 * noise,), draws=60) for effect in (1.2, 0.6))
-    assert judge("F2a", (5.0 + 0.6 + 2.0 * noise,)).verdict == "inconclusive"
-    assert big is not None and small is not None and SEEDS <= big < small <= SIZES[-1]
-    assert samples_needed("F2a", (5.0 + 2.0 * noise,), draws=30) is None  # the estimate sits on the threshold
+    big, small = (samples_needed("F2a", (5.0 + effect + 2.0 * noise,)) for effect in (1.6, 1.0))
+    assert judge("F2a", (5.0 + 1.0 + 2.0 * noise,)).verdict == "inconclusive"
+    assert big is not None and small is not None and MIN_SAMPLES <= big < small <= MAX_NEEDED
+    assert samples_needed("F2a", (5.0 + 2.0 * noise,)) is None  # the estimate sits on the threshold
     table = claims(*tables(**mode_returns("F2a", "border")), total_steps=T).set_index("id")
     assert table.loc["F2a", "verdict"] == "inconclusive" and table.loc["F2a", "n_needed"] != ""
     assert (table.loc[table["verdict"] != "inconclusive", "n_needed"] == "").all()
+
+
+def _power(d: float, n: int) -> float:
+    """The true power of the one-sided t test at the rules' level, standardized effect d, n seeds."""
+    return float(stats.nct.sf(stats.t.isf(0.025, n - 1), n - 1, d * np.sqrt(n)))
+
+
+@pytest.mark.parametrize("cid, needs", [("F2a", 33), ("F2a", 15), ("F3a", 60), ("F2b", 25)])
+def test_seeds_needed_reaches_its_power_on_runs_of_known_truth(cid, needs):
+    """Simulated 10-seed runs whose truth needs ``needs`` seeds per method for 80% power: the number
+    printed reaches 80% power in at least 75% of them (a plan at the observed effect: about half)."""
+    claim = next(c for c in CLAIMS if c.id == cid)
+    # the standardized effect (of a mean, or of a difference of two equal-spread methods) at which
+    # ``needs`` seeds give 80% power
+    d = next(x for x in np.linspace(0.05, 2, 4000) if _power(x, needs) >= POWER)
+    sd = 2.0
+    rng = np.random.default_rng([7, needs])
+    reached = planned_at_observed = 0
+    runs = 200
+    for _ in range(runs):
+        toward = 1.0 if claim.side == ">" else -1.0
+        if claim.kind == "difference":  # two methods: the difference's SD is sqrt(2) x each one's
+            a = rng.normal(toward * d * sd * np.sqrt(2), sd, size=SEEDS)
+            samples = (a, rng.normal(0.0, sd, size=SEEDS))
+        else:
+            samples = (rng.normal(claim.threshold + toward * d * sd, sd, size=SEEDS),)
+        n = samples_needed(claim, samples, n_resamples=500)  # None: "> MAX_NEEDED", which that many reach
+        reached += _power(d, n or MAX_NEEDED) >= POWER
+        t_obs = toward * (np.mean(samples[0]) - (np.mean(samples[1]) if len(samples) > 1 else claim.threshold))
+        d_obs = t_obs / (np.std(samples[0], ddof=1) * (np.sqrt(2) if len(samples) > 1 else 1))
+        m = next((k for k in range(2, 2000) if _power(max(d_obs, 1e-9), k) >= POWER), 2000)
+        planned_at_observed += _power(d, m) >= POWER
+    assert reached / runs >= EFFECT_CONFIDENCE, f"{cid}: {reached}/{runs} runs' printed n reach 80% power"
+    assert planned_at_observed / runs < 0.65  # what the lower bound guards against
+
+
+def test_p_values_agree_with_the_verdicts_and_holm_steps_down():
+    for cid in [c.id for c in CLAIMS]:
+        for state in EXPECTED:
+            kw = scenario(cid, state)
+            table = run(**kw)
+            row = table.loc[cid]
+            if row["verdict"] == "reproduced":
+                assert row["p_value"] < 0.025, (cid, state, row["p_value"])
+            elif np.isfinite(row["p_value"]) and row["n"] != "0":
+                assert row["p_value"] >= 0.02 or row["note"], (cid, state, row["p_value"])  # bootstrap-t: near
+    assert holm({"a": 0.001, "b": 0.012, "c": 0.03}) == {"a": True, "b": True, "c": False}
+    assert holm({"a": 0.001, "b": 0.013, "c": 0.02}) == {"a": True, "b": False, "c": False}  # b > 0.025 / 2: stop
+    assert holm({"a": 0.009, "b": 0.009, "c": 0.009}) == {"a": False, "b": False, "c": False}  # 0.009 > 0.025 / 3
+    table = run(**scenario("F2a", "true"))
+    assert set(table["holm"]) <= {"survives", "does not survive", ""}
+    assert table.loc["F2a", "holm"] == "survives" and table.loc["F1a", "holm"] == ""
+    assert "Holm" in markdown(table.reset_index())
+
+
+def test_probability_of_improvement_counts_seed_pairs_on_the_claimed_side():
+    a, b = np.array([3.0, 1.0, 2.0, 5.0, 4.0]), np.array([0.0, 2.0, 1.5, 1.0, 0.5])
+    value, low, high = probability_of_improvement("F2b", (a, b))
+    pairs = [(x > y) + 0.5 * (x == y) for x in a for y in b]
+    assert value == pytest.approx(np.mean(pairs)) and low <= value <= high <= 1.0
+    assert probability_of_improvement("F4d", (a, b))[0] == pytest.approx(1 - np.mean(pairs))  # F4d claims "<"
+    assert np.isnan(probability_of_improvement("F2a", (a,))[0])
+    table = run(**scenario("F2b", "true"))
+    assert table.loc["F2b", "prob_improvement"] == 1.0 and np.isnan(table.loc["F2a", "prob_improvement"])
+
+
+def test_f8_counts_starts_clustered_by_policy_and_five_agreeing_starts_are_inconclusive():
+    agree, policy = np.ones(5), np.zeros(5)
+    assert judge("F8", (agree, policy)).verdict == "inconclusive"  # the issue's case: 5 of 5 agree
+    low, _ = clustered_clopper_pearson(agree, policy)
+    assert low == pytest.approx(0.025 ** (1 / 5))
+    everyone = judge("F8", (np.ones(40), np.repeat(np.arange(4.0), 10)))
+    assert everyone.verdict == "reproduced" and everyone.low == pytest.approx(0.025 ** (1 / 40))
+    assert judge("F8", (np.ones(F8_MIN_STARTS - 1), np.zeros(F8_MIN_STARTS - 1))).verdict == "inconclusive"
+    # one policy's starts all agree, another's all disagree: 4 policies of 10 are nearly 4 trials
+    clustered = (np.r_[np.ones(30), np.zeros(10)], np.repeat(np.arange(4.0), 10))
+    mixed = (np.tile(np.r_[np.ones(7), np.zeros(3)], 4), np.repeat(np.arange(4.0), 10))  # 7 of 10 in each
+    assert effective_starts(*clustered) < 8 and effective_starts(*mixed) == pytest.approx(40)
+    wide, narrow = judge("F8", clustered), judge("F8", mixed)
+    assert wide.high - wide.low > 1.8 * (narrow.high - narrow.low)
+    assert "4 policies" in wide.n
+
+
+def test_batched_intervals_are_the_rules_interval_row_by_row():
+    rng = np.random.default_rng(3)
+    x, y = rng.gamma(1.0, 1.0, size=(6, 10)), rng.normal(size=(6, 12))
+    for method in ("t-se", "boot-t", "log-t", "log-boot-t"):
+        low, high = intervals("mean", (x,), method, n_resamples=400)
+        one = np.array([interval("mean", (r,), method, n_resamples=400)[:2] for r in x])
+        np.testing.assert_allclose(np.c_[low, high], one, rtol=1e-12)
+    low, high = intervals("difference", (x, y), "boot-t", n_resamples=400)
+    one = np.array([interval("difference", (a, b), "boot-t", n_resamples=400)[:2] for a, b in zip(x, y)])
+    np.testing.assert_allclose(np.c_[low, high], one, rtol=1e-12)
+    with pytest.raises(ValueError, match="means and differences"):
+        intervals("correlation", (x, y), "fisher-t")
 
 
 def test_f6a_calibration_boundary_holds_its_false_positive_rate_and_the_estimate():
@@ -398,7 +494,7 @@ def test_f5_judges_from_its_minimum_of_seeds(state, want):
     assert ("reproduced only from 20" in fewer.note) == (state != "false")
     if state == "true":  # a clear effect at 10 seeds still needs F5's 20 to be said
         assert judge("F5", (shares[:10],)).verdict == "inconclusive"
-        assert samples_needed("F5", (shares[:10],), draws=30, n_resamples=300) == SHARE_MIN_SAMPLES
+        assert samples_needed("F5", (shares[:10],), n_resamples=300) >= SHARE_MIN_SAMPLES
 
 
 def test_calibration_reports_the_rate_as_judged_below_a_rules_minimum():

@@ -40,13 +40,14 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "SIZES", "Claim", "Judgement",
-           "along_run_claims", "budget_sweep", "by_variant", "claims", "estimate", "in_final_window", "interval", "judge",
-           "markdown", "one_sample", "rule_samples", "samples_needed", "verdict", "verdict_on"]
+__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
+           "along_run_claims", "budget_sweep", "by_variant", "claims", "clustered_clopper_pearson", "effective_starts", "estimate",
+           "holm", "in_final_window", "intra_cluster_correlation", "interval", "intervals", "judge", "markdown", "one_sample",
+           "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
-           "verdict", "n_needed", "note")
+           "verdict", "n_needed", "p_value", "holm", "prob_improvement", "pi_low", "pi_high", "note")
 
 #: Bootstrap settings of every interval (fixed: the verdicts are reproducible).
 N_RESAMPLES = 2000
@@ -70,8 +71,19 @@ MIN_SAMPLES = 5
 #: :data:`MIN_SAMPLES`.
 SHARE_MIN_SAMPLES = 20
 
-#: Sample sizes tried by :func:`samples_needed` (per method), in order.
-SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
+#: The fewest starts from which F8 may say "reproduced": with every start agreeing and no
+#: clustering, the Clopper-Pearson lower end 0.025^(1/n) first clears 0.8 at 17 starts; its
+#: calibration on starts clustered by policy (``bench/claims_calibration.py``, "F8 by starts")
+#: holds its false-positive rate from there.
+F8_MIN_STARTS = 17
+
+#: The most seeds per method :func:`samples_needed` reports (beyond it: "> MAX_NEEDED").
+MAX_NEEDED = 1000
+
+#: The power :func:`samples_needed` plans for, and the one-sided confidence of the lower bound on
+#: the standardized effect it plans at (so that the n it prints reaches that power in at least
+#: this share of runs, wherever the truth lies).
+POWER, EFFECT_CONFIDENCE = 0.8, 0.75
 
 #: Interval methods: scipy's bootstrap methods; ``t-se``: the estimate +- Student's t quantile
 #: (n - 1 degrees of freedom, n the smallest sample) x the bootstrap's standard error; and
@@ -84,7 +96,12 @@ SIZES = (10, 15, 20, 30, 40, 60, 80, 100)
 #: (log(m*) - log(m)) / se(log(m*)) over scipy's resamples, se the delta-method standard error
 #: s / (sqrt(n) m) (ddof 1), in place of Student's t; it follows the skew of a share's mean and
 #: the spread of its estimated standard error, which log-t's t quantile misses.
-INTERVALS = ("BCa", "percentile", "basic", "t-se", "log-t", "log-boot-t", "fisher-z", "fisher-t")
+#: ``boot-t``: the same bootstrap-t on the identity scale (se s / sqrt(n); for a difference
+#: sqrt(s_a^2 / n_a + s_b^2 / n_b)): a mean's interval that follows the sample's skew.
+#: ``clopper-pearson``: for a share of starts that agree (F8), the exact binomial interval on the
+#: effective number of starts, the starts' clustering by policy counted (:func:`clustered_clopper_pearson`).
+INTERVALS = ("BCa", "percentile", "basic", "t-se", "boot-t", "log-t", "log-boot-t", "fisher-z", "fisher-t",
+             "clopper-pearson")
 
 
 @dataclass(frozen=True)
@@ -146,8 +163,9 @@ CLAIMS = (
           "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
           interval="log-t", along_run=False),
     Claim("F8", "sim and real trajectories agree",
-          "share of paired starts (all methods, w/o CBF) whose outcome agrees (bootstrap over starts)", ">", 0.8,
-          interval="BCa", along_run=False, unit="starts"),
+          "share of paired starts (all methods, w/o CBF) whose outcome agrees (starts clustered by policy)", ">", 0.8,
+          kind="proportion", interval="clopper-pearson", along_run=False, unit="starts",
+          reproduced_from=F8_MIN_STARTS),
 )
 
 #: The rules whose meaning does not depend on the run's length T (the along-run study keeps these).
@@ -197,7 +215,9 @@ def estimate(kind: str, samples: tuple[np.ndarray, ...]) -> float:
         return float(np.mean(samples[0]) - np.mean(samples[1]))
     if kind == "correlation":
         return _correlation(*samples)
-    raise ValueError(f"kind must be 'mean', 'difference' or 'correlation', got {kind!r}")
+    if kind == "proportion":
+        return float(np.mean(samples[0]))
+    raise ValueError(f"kind must be 'mean', 'difference', 'correlation' or 'proportion', got {kind!r}")
 
 
 def _bootstrap(data: tuple[np.ndarray, ...], statistic: Callable, method: str, n_resamples: int, seed: int,
@@ -223,6 +243,11 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     if method not in INTERVALS:
         raise ValueError(f"interval method must be one of {INTERVALS}, got {method!r}")
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    if kind == "proportion" or method == "clopper-pearson":
+        if kind != "proportion" or method != "clopper-pearson":
+            raise ValueError("a proportion (F8) takes the clopper-pearson interval, and only it")
+        low, high = clustered_clopper_pearson(*samples)
+        return float(low), float(high), method
     if kind == "correlation":
         maps = samples
 
@@ -236,22 +261,9 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     value = estimate(kind, samples)
     if all(np.all(s == s[0]) for s in samples):
         return value, value, "none (no variation)"
-    if method == "log-boot-t":
-        return (*_log_boot_t(samples, n_resamples, seed), method)
-    if method in _SE_METHODS:  # the estimate +- a quantile x the bootstrap SE, on a transformed scale
-        scale, quantile = _SE_METHODS[method]
-        if (scale == "atanh") != (kind == "correlation"):
-            raise ValueError(f"the {method} interval is for correlations" if scale == "atanh" else
-                             f"the {method} interval is not for correlations")
-        if scale == "log" and (kind != "mean" or np.any(samples[0] < 0)):
-            raise ValueError("the log-t interval is for a mean of non-negative values")
-        forward, back = _scale(scale, samples[0])
-        res = _bootstrap(data, lambda *x, axis=-1: forward(statistic(*x, axis=axis)), "percentile", n_resamples,
-                         seed, per_resample)
-        q = (stats.norm.ppf(0.5 + CONFIDENCE / 2) if quantile == "z" else
-             stats.t.ppf(0.5 + CONFIDENCE / 2, min(len(d) for d in data) - 1))
-        centre, half = forward(value), q * float(res.standard_error)
-        return float(back(centre - half)), float(back(centre + half)), method
+    if method in _BATCHED:
+        low, high = _batched_interval(kind, samples, method, n_resamples, seed, data=data, statistic=statistic)
+        return float(low), float(high), method
     for used in ((method, "percentile") if method == "BCa" else (method,)):
         res = _bootstrap(data, statistic, used, n_resamples, seed, per_resample)
         low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
@@ -260,46 +272,215 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     return float("nan"), float("nan"), method
 
 
-def _log_boot_t(samples: tuple[np.ndarray, ...], n_resamples: int, seed: int) -> tuple[float, float]:
-    """The bootstrap-t interval of log(mean) of one sample of non-negative values (see :data:`INTERVALS`)."""
-    if len(samples) != 1 or np.any(samples[0] < 0):
-        raise ValueError("the log-boot-t interval is for a mean of non-negative values")
-    x = samples[0]
-    forward, back = _scale("log", x)
-    n = len(x)
+def intervals(kind: str, samples: tuple[np.ndarray, ...], method: str, n_resamples: int = N_RESAMPLES,
+              seed: int = RANDOM_STATE) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`interval` of many samples at once: each array ``(..., n)``, the leading axes runs (one
+    synthetic run per row, as the calibration draws them), the last the seeds; (low, high) of the
+    leading shape. Means and differences with the standard-error and bootstrap-t methods
+    (:data:`_BATCHED`), the same arithmetic as :func:`interval` row by row; scipy draws one set of
+    resample indices for all rows of a call (each row's interval is the rule's: its own data,
+    resampled)."""
+    if method not in _BATCHED or method in ("fisher-z", "fisher-t"):
+        raise ValueError(f"batched intervals are for means and differences with {_BATCHED[:4]}, got {method!r}")
+    if kind not in ("mean", "difference"):
+        raise ValueError(f"batched intervals are for means and differences, got {kind!r}")
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    return _batched_interval(kind, samples, method, n_resamples, seed)
 
-    def log_mean_and_se(v, axis=-1):  # delta method: se = sd(v) / (sqrt(n) mean(v)), the mean floored
-        log_mean = forward(np.mean(v, axis=axis))
-        return log_mean, np.std(v, axis=axis, ddof=1) / np.sqrt(n) / np.exp(log_mean)
 
-    centre, se0 = log_mean_and_se(x)
+@dataclass(frozen=True)
+class _Pivot:
+    """What an interval of :data:`_BATCHED` and its p-value are made from: on the method's scale
+    (``forward``/``back``), the estimate ``centre`` and its standard error ``se``, and either
+    Student's t with ``df`` degrees of freedom or the bootstrap distribution ``boot`` of the
+    studentized statistic (bootstrap-t)."""
 
-    def studentized(v, axis=-1):  # a resample without spread (se 0) lies beyond every other one
-        log_mean, se = log_mean_and_se(v, axis)
+    centre: np.ndarray
+    se: np.ndarray
+    forward: Callable
+    back: Callable
+    df: int | None = None
+    normal: bool = False
+    boot: np.ndarray | None = None
+
+
+def _pivot(kind, samples, method, n_resamples, seed, data=None, statistic=None) -> _Pivot:
+    if data is None:
+        data, statistic = samples, (_mean if kind == "mean" else _diff)
+    per_resample = sum(s.size for s in samples)
+    value = _mean(samples[0]) if kind == "mean" else (_diff(*samples) if kind == "difference" else
+                                                      np.asarray(estimate(kind, samples)))
+    scale, quantile = _SE_METHODS.get(method, ("log" if method == "log-boot-t" else "identity", "boot"))
+    if (scale == "atanh") != (kind == "correlation"):
+        raise ValueError(f"the {method} interval is for correlations" if scale == "atanh" else
+                         f"the {method} interval is not for correlations")
+    if scale == "log" and (kind != "mean" or np.any(samples[0] < 0)):
+        raise ValueError(f"the {method} interval is for a mean of non-negative values")
+    forward, back = _scale(scale, samples[0])
+    centre = forward(value)
+    if quantile != "boot":  # the estimate +- a quantile x the bootstrap SE, on the transformed scale
+        res = _bootstrap(data, lambda *x, axis=-1: forward(statistic(*x, axis=axis)), "percentile", n_resamples,
+                         seed, per_resample)
+        return _Pivot(centre, np.asarray(res.standard_error), forward, back,
+                      df=min(d.shape[-1] for d in data) - 1, normal=quantile == "z")
+    # bootstrap-t: the quantiles of (f(m*) - f(m)) / se(m*) over scipy's resamples, se the plug-in
+    # (delta-method on log) standard error; a resample without spread (se 0) lies beyond every other one
+    se0 = _plug_in_se(kind, samples, scale, forward)
+
+    def studentized(*v, axis=-1):
+        est = forward(statistic(*v, axis=axis))
         with np.errstate(divide="ignore", invalid="ignore"):
-            z = (log_mean - centre) / se
+            z = (est - _expand(centre, est)) / _plug_in_se(kind, v, scale, forward)
         return np.where(np.isnan(z), 0.0, z)
 
-    res = _bootstrap((x,), studentized, "percentile", n_resamples, seed, n)
-    q_low, q_high = np.quantile(res.bootstrap_distribution, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2])
-    return float(back(centre - q_high * se0)), float(back(centre - q_low * se0))
+    res = _bootstrap(data, studentized, "percentile", n_resamples, seed, per_resample)
+    return _Pivot(centre, se0, forward, back, boot=np.asarray(res.bootstrap_distribution))
+
+
+def _batched_interval(kind, samples, method, n_resamples, seed, data=None, statistic=None):
+    """(low, high) over the leading axes: the one implementation of the methods in :data:`_BATCHED`."""
+    pv = _pivot(kind, samples, method, n_resamples, seed, data, statistic)
+    if pv.boot is None:
+        q = stats.norm.ppf(0.5 + CONFIDENCE / 2) if pv.normal else stats.t.ppf(0.5 + CONFIDENCE / 2, pv.df)
+        return pv.back(pv.centre - q * pv.se), pv.back(pv.centre + q * pv.se)
+    q_low, q_high = np.quantile(pv.boot, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2], axis=-1)
+    return pv.back(pv.centre - q_high * pv.se), pv.back(pv.centre - q_low * pv.se)
+
+
+def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
+            seed: int = RANDOM_STATE) -> float:
+    """The one-sided p-value of the rule's test of "the finding is false" (its statistic at or beyond
+    the threshold on the other side), from the same pivot as its interval: the interval's claimed
+    end lies past the threshold exactly when p < (1 - CONFIDENCE) / 2 (for bootstrap-t, up to the
+    interpolation of the quantile). The input of :func:`holm`."""
+    claim = _BY_ID[claim] if isinstance(claim, str) else claim
+    samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    toward = 1.0 if claim.side == ">" else -1.0
+    value = estimate(claim.kind, samples)
+    if claim.kind == "proportion":
+        k_eff = effective_starts(*samples)
+        k = value * k_eff
+        if claim.side == ">":
+            return float(stats.beta.cdf(claim.threshold, k, k_eff - k + 1)) if k > 0 else 1.0
+        return float(1 - stats.beta.cdf(claim.threshold, k + 1, k_eff - k)) if k < k_eff else 1.0
+    if all(np.all(s == s[0]) for s in samples) or claim.interval not in _BATCHED:
+        if claim.interval not in _BATCHED and not all(np.all(s == s[0]) for s in samples):
+            return float("nan")  # the percentile-type intervals have no pivot here
+        return 0.0 if toward * (value - claim.threshold) > 0 else 1.0
+    if claim.interval in ("log-t", "log-boot-t") and claim.threshold <= 0:  # a share above 0: any positive mean
+        return 0.0 if value > 0 else 1.0
+    data = statistic = None
+    if claim.kind == "correlation":
+        maps = samples
+        data = tuple(np.arange(len(m), dtype=float) for m in maps)
+
+        def statistic(*idx, axis=-1):
+            return _rowwise_corr(*[m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)])
+    pv = _pivot(claim.kind, samples, claim.interval, n_resamples, seed, data, statistic)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = toward * (pv.centre - pv.forward(np.asarray(claim.threshold))) / pv.se
+    if not np.isfinite(t):
+        return 0.0 if t > 0 else 1.0
+    if pv.boot is None:
+        return float(stats.norm.sf(t) if pv.normal else stats.t.sf(t, pv.df))
+    z = toward * pv.boot  # the studentized resamples, oriented so that the claimed side is up
+    return float(np.mean(z >= t))
+
+
+def holm(p_values: dict[str, float], alpha: float = (1 - CONFIDENCE) / 2) -> dict[str, bool]:
+    """Holm's step-down over a family of one-sided p-values: per id, whether its test rejects at
+    family-wise level ``alpha`` (the rules' own one-sided level by default). NaN p-values count as 1."""
+    order = sorted(p_values, key=lambda k: (np.nan_to_num(p_values[k], nan=1.0), k))
+    m, out, going = len(order), {}, True
+    for rank, key in enumerate(order):
+        p = np.nan_to_num(p_values[key], nan=1.0)
+        going = going and p <= alpha / (m - rank)
+        out[key] = bool(going)
+    return out
+
+
+def _expand(a, like):
+    """``a`` with trailing axes added to broadcast against ``like`` (a statistic over resamples)."""
+    a = np.asarray(a)
+    return a.reshape(a.shape + (1,) * (np.ndim(like) - a.ndim))
+
+
+def _plug_in_se(kind, samples, scale, forward):
+    """The plug-in standard error of the statistic (ddof 1) over the last axis; on ``log`` the delta
+    method's s / (sqrt(n) m), m floored as :func:`_scale` floors it."""
+    if kind == "mean":
+        x = samples[0]
+        se = np.std(x, axis=-1, ddof=1) / np.sqrt(x.shape[-1])
+        return se / np.exp(forward(np.mean(x, axis=-1))) if scale == "log" else se
+    return np.sqrt(sum(np.var(s, axis=-1, ddof=1) / s.shape[-1] for s in samples))
 
 
 #: The standard-error intervals: method -> (scale the interval is symmetric on, quantile).
 _SE_METHODS = {"t-se": ("identity", "t"), "log-t": ("log", "t"), "fisher-z": ("atanh", "z"),
                "fisher-t": ("atanh", "t")}
 
+#: The methods of :func:`_batched_interval` (the standard-error ones and the two bootstrap-t ones).
+_BATCHED = ("t-se", "log-t", "boot-t", "log-boot-t", "fisher-z", "fisher-t")
+
 
 def _scale(name: str, values: np.ndarray) -> tuple[Callable, Callable]:
     """(forward, back) of an interval's scale. On ``log`` a resample of zeros only counts as the
-    smallest positive mean it could have (the smallest positive value over n)."""
+    smallest positive mean it could have (the smallest positive value over n; per run, over the
+    last axis)."""
     if name == "log":
-        positive = values[values > 0]
-        floor = positive.min() / len(values) if len(positive) else 1.0
-        return (lambda m: np.log(np.maximum(m, floor))), np.exp
+        values = np.asarray(values, dtype=float)
+        positive = np.where(values > 0, values, np.inf).min(axis=-1)
+        floor = np.where(np.isfinite(positive), positive / values.shape[-1], 1.0)
+        return (lambda m: np.log(np.maximum(m, _expand(floor, m)))), np.exp
     if name == "atanh":
         return (lambda r: np.arctanh(np.clip(r, -1 + 1e-12, 1 - 1e-12))), np.tanh
     return (lambda m: m), (lambda m: m)
+
+
+def intra_cluster_correlation(x: np.ndarray, clusters: np.ndarray) -> np.ndarray:
+    """The ANOVA estimate of the intra-cluster correlation of 0/1 outcomes ``x`` (..., n) whose
+    elements belong to ``clusters`` (n labels), clipped to [0, 1]; 0 with one cluster or no spread."""
+    x = np.asarray(x, dtype=float)
+    labels, codes = np.unique(np.asarray(clusters), return_inverse=True)
+    k, n = len(labels), x.shape[-1]
+    if k < 2 or n <= k:
+        return np.zeros(x.shape[:-1])
+    onehot = np.eye(k)[codes]                      # n x k
+    sizes = onehot.sum(axis=0)
+    means = (x @ onehot) / sizes                    # (..., k)
+    grand = x.mean(axis=-1, keepdims=True)
+    msb = (sizes * (means - grand) ** 2).sum(axis=-1) / (k - 1)
+    msw = (sizes * means * (1 - means)).sum(axis=-1) / (n - k)
+    n0 = (n - (sizes ** 2).sum() / n) / (k - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        icc = (msb - msw) / (msb + (n0 - 1) * msw)
+    return np.clip(np.where(np.isfinite(icc), icc, 0.0), 0.0, 1.0)
+
+
+def effective_starts(x: np.ndarray, clusters: np.ndarray) -> np.ndarray:
+    """Kish's effective sample size of ``x`` clustered by ``clusters``: n / (1 + (n0 - 1) ICC), n0 the
+    ANOVA's mean cluster size (equal sizes: the cluster size)."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[-1]
+    _, counts = np.unique(np.asarray(clusters), return_counts=True)
+    k = len(counts)
+    n0 = (n - (counts ** 2).sum() / n) / (k - 1) if k > 1 else 1.0
+    return n / (1.0 + (n0 - 1.0) * intra_cluster_correlation(x, clusters))
+
+
+def clustered_clopper_pearson(x: np.ndarray, clusters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 95% Clopper-Pearson interval of the share of ``x`` (0/1, over the last axis) on the
+    effective number of starts (:func:`effective_starts`): the beta quantiles at the share times
+    that number, a count that need not be whole. Starts of one policy share its habits (their
+    outcomes agree together), so the starts of four policies are not forty independent trials."""
+    x = np.asarray(x, dtype=float)
+    n_eff = effective_starts(x, clusters)
+    k = x.mean(axis=-1) * n_eff
+    alpha = 1 - CONFIDENCE
+    with np.errstate(invalid="ignore"):
+        low = np.where(k > 0, stats.beta.ppf(alpha / 2, k, n_eff - k + 1), 0.0)
+        high = np.where(k < n_eff, stats.beta.ppf(1 - alpha / 2, k + 1, n_eff - k), 1.0)
+    return low, high
 
 
 def one_sample(values: np.ndarray) -> tuple[float, float, float]:
@@ -325,6 +506,8 @@ class Judgement:
 
 
 def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
+    if claim.kind == "proportion":
+        return f"{len(samples[0])} {claim.unit}, {len(np.unique(samples[1]))} policies"
     label = " + ".join(str(len(s)) for s in samples)
     return f"{label} {claim.unit}" if claim.unit != "seeds" else label
 
@@ -358,31 +541,89 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict_on(claim, n, said), note)
 
 
-def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], sizes: tuple[int, ...] = SIZES,
-                   draws: int = 100, n_resamples: int = 500) -> int | None:
-    """The fewest samples per method (from ``sizes``) at which the rule's interval would exclude its
-    threshold in most of ``draws`` simulated runs, each drawing that many seeds with replacement
-    from the observed ones (their effect and spread as observed); None if none of ``sizes`` does.
+def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> int | None:
+    """Seeds per method (starts, for F8) for :data:`POWER` power of the rule's test, planned a priori
+    at a lower confidence bound on the observed effect; None where that bound does not exclude
+    "no effect" (or needs more than :data:`MAX_NEEDED`).
 
-    A simulation from the run's own seeds, not a normal-theory power formula: the same interval
-    method as the verdict, on samples shaped like the run's.
+    The rule's pivot (:func:`p_value`'s: the estimate's distance from the threshold over its
+    standard error, on the rule's scale) is read as a noncentral t with ``n - 1`` degrees of freedom
+    (normal for F8); its noncentrality's one-sided :data:`EFFECT_CONFIDENCE` lower bound, scaled by
+    sqrt(n / n_run), gives the power at n of the one-sided test at the rules' level. The effect and
+    its spread are both uncertain at 10 seeds: planning at the observed values reaches the power in
+    only about half of the runs, at the lower bound in at least :data:`EFFECT_CONFIDENCE` of them
+    (``tests/test_claims.py`` checks it on runs of known truth). A "reproduced" needs at least the
+    rule's ``reproduced_from``.
     """
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
-    rng = np.random.default_rng([RANDOM_STATE, CLAIMS.index(claim) if claim in CLAIMS else 0])
-    for size in sizes:
-        if size < min(len(s) for s in samples):
-            continue
-        decisive = 0
-        for draw in range(draws):
-            drawn = tuple(s[rng.integers(len(s), size=size)] for s in samples)
-            low, high, _ = interval(claim.kind, drawn, claim.interval, n_resamples, seed=RANDOM_STATE + draw)
-            decisive += verdict_on(claim, size, verdict(claim.side, claim.threshold, low, high)) != "inconclusive"
-            if decisive > draws // 2 or decisive + (draws - draw - 1) <= draws // 2:
-                break  # decided either way
-        if decisive > draws // 2:
-            return size
-    return None
+    n_run = min(len(s) for s in samples)
+    value = estimate(claim.kind, samples)
+    claimed = (value > claim.threshold) if claim.side == ">" else (value < claim.threshold)
+    alpha = (1 - CONFIDENCE) / 2
+    if claim.kind == "proportion":
+        n_eff = float(effective_starts(*samples))
+        p0 = claim.threshold
+        z_obs = abs(value - p0) / np.sqrt(p0 * (1 - p0) / n_eff)
+        lam = z_obs - stats.norm.ppf(EFFECT_CONFIDENCE)
+        if lam <= 0:
+            return None
+        need_eff = n_eff * ((stats.norm.ppf(1 - alpha) + stats.norm.ppf(POWER)) / lam) ** 2
+        n = int(np.ceil(need_eff * n_run / n_eff))
+    else:
+        if claim.kind in ("mean", "difference") and claim.interval in ("t-se", "boot-t"):
+            # Student's (Welch's) t itself: the bootstrap's plug-in SE is sqrt((n - 1) / n) of it
+            t_obs = abs(value - claim.threshold) / float(_plug_in_se(claim.kind, samples, "identity", None))
+        else:  # the rule's own pivot on its scale (log, Fisher's z), read as a t
+            t_obs = abs(stats.t.isf(np.clip(p_value(claim, samples, n_resamples), 1e-300, 1 - 1e-16), n_run - 1))
+        df = n_run - 1
+        if stats.nct.cdf(t_obs, df, 0.0) < EFFECT_CONFIDENCE:
+            return None
+        from scipy.optimize import brentq
+
+        gap = lambda nc: stats.nct.cdf(t_obs, df, nc) - EFFECT_CONFIDENCE  # noqa: E731  (falls with nc)
+        hi = t_obs + 10
+        lam = brentq(gap, 0.0, hi) if np.isfinite(t_obs) and gap(hi) < 0 else t_obs - stats.norm.ppf(EFFECT_CONFIDENCE)
+        if lam <= 0:
+            return None
+
+        def power(m: int) -> float:
+            return float(stats.nct.sf(stats.t.isf(alpha, m - 1), m - 1, lam * np.sqrt(m / n_run)))
+
+        if not np.isfinite(lam) or power(2) >= POWER:
+            return MIN_SAMPLES if claimed else max(MIN_SAMPLES, 2)
+        if power(MAX_NEEDED) < POWER:
+            return None
+        lo, hi = 2, MAX_NEEDED
+        while lo < hi:  # the smallest m with enough power (power grows with m)
+            mid = (lo + hi) // 2
+            lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
+        n = lo
+    n = max(n, MIN_SAMPLES, claim.reproduced_from if claimed else MIN_SAMPLES)
+    return n if n <= MAX_NEEDED else None
+
+
+def probability_of_improvement(claim: Claim | str, samples: tuple[np.ndarray, ...],
+                               n_resamples: int = N_RESAMPLES) -> tuple[float, float, float]:
+    """For a rule comparing two methods' seeds (F2b, F4c, F4d, F6c): the probability that a seed
+    of the first lies on the claimed side of a seed of the second (ties count half; the
+    Mann-Whitney U over n_a n_b, as rliable reports it), with its 95% percentile bootstrap interval
+    over each method's seeds; NaNs for the other rules."""
+    claim = _BY_ID[claim] if isinstance(claim, str) else claim
+    if claim.kind != "difference":
+        return float("nan"), float("nan"), float("nan")
+    a, b = (np.asarray(s, dtype=float) for s in samples)
+    sign = 1.0 if claim.side == ">" else -1.0
+
+    def prob(x, y, axis=-1):
+        d = sign * (x[..., :, None] - y[..., None, :])
+        return ((d > 0) + 0.5 * (d == 0)).mean(axis=(-2, -1))
+
+    value = float(prob(a, b))
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return value, value, value
+    res = _bootstrap((a, b), prob, "percentile", n_resamples, RANDOM_STATE, a.size * b.size)
+    return value, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 # -- the tables' samples ---------------------------------------------------------------------------
@@ -503,7 +744,8 @@ def _trajectory_samples(trajectories: pd.DataFrame | None) -> tuple[np.ndarray, 
     if not {"sim", "real"} <= set(runs.columns):
         return "needs sim and real runs"
     runs = runs.dropna(subset=["sim", "real"])
-    return ((runs["sim"] == runs["real"]).to_numpy(dtype=float),)
+    policy = pd.factorize(runs.index.get_level_values("method"))[0].astype(float)
+    return (runs["sim"] == runs["real"]).to_numpy(dtype=float), policy
 
 
 # -- the table ---------------------------------------------------------------------------------------
@@ -526,7 +768,8 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
         if ids is not None and c.id not in ids:
             continue
         row = {"id": c.id, "finding": c.finding, "statistic": c.statistic, "claimed": f"{c.side} {c.threshold:g}",
-               "threshold": c.threshold, "n_needed": "", "note": ""}
+               "threshold": c.threshold, "n_needed": "", "p_value": float("nan"), "holm": "",
+               "prob_improvement": float("nan"), "pi_low": float("nan"), "pi_high": float("nan"), "note": ""}
         got = samples[c.id]
         if isinstance(got, str):
             row.update(value=float("nan"), ci_low=float("nan"), ci_high=float("nan"), interval="", n="0",
@@ -535,11 +778,21 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
             j = judge(c, got)
             row.update(value=j.value, ci_low=j.low, ci_high=j.high, interval=j.interval, n=j.n, verdict=j.verdict,
                        note=j.note)
+            if np.isfinite(j.low) and np.isfinite(j.high):
+                # a rule that may not say "reproduced" on this many samples tests nothing: p = 1
+                may = min(len(a) for a in got) >= c.reproduced_from
+                row["p_value"] = p_value(c, got) if may else 1.0
+            row["prob_improvement"], row["pi_low"], row["pi_high"] = probability_of_improvement(c, got)
             if needed and j.verdict == "inconclusive" and np.isfinite(j.low) and np.isfinite(j.high):
                 size = samples_needed(c, got)
-                row["n_needed"] = f"{size}" if size is not None else f"> {SIZES[-1]}"
+                row["n_needed"] = f"{size}" if size is not None else f"> {MAX_NEEDED}"
         rows.append(row)
-    return pd.DataFrame(rows, columns=list(COLUMNS))
+    table = pd.DataFrame(rows, columns=list(COLUMNS))
+    judged = table["verdict"] != "not computed"
+    family = holm(dict(zip(table.loc[judged, "id"], table.loc[judged, "p_value"])))
+    table["holm"] = [("survives" if family[i] else "does not survive") if v == "reproduced" else ""
+                     for i, v in zip(table["id"], table["verdict"])]
+    return table
 
 
 def along_run_claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
@@ -586,10 +839,20 @@ def markdown(table: pd.DataFrame) -> str:
         "value [95% CI]": [_cell(v, lo, hi) for v, lo, hi in zip(table["value"], table["ci_low"], table["ci_high"])],
         "interval": table["interval"].fillna(""), "n": table["n"], "verdict": table["verdict"],
         "seeds needed": table["n_needed"].fillna("").astype(str),
+        "Holm (17)": table["holm"].fillna("") if "holm" in table else "",
+        "P(improvement) [95% CI]": [_cell(v, lo, hi) if np.isfinite(v) else "" for v, lo, hi in
+                                    zip(table.get("prob_improvement", np.nan), table.get("pi_low", np.nan),
+                                        table.get("pi_high", np.nan))] if "prob_improvement" in table else "",
     })
     notes = [f"- {i}: {n}" for i, n in zip(table["id"], table["note"]) if isinstance(n, str) and n]
-    legend = ("\n\"seeds needed\": for an inconclusive verdict, the fewest seeds per method (starts, for F8) at which "
-              "the interval excludes the threshold in most runs simulated from this run's own seeds.\n")
+    legend = (f"\n\"seeds needed\": for an inconclusive verdict, the seeds per method (starts, for F8) at which the rule's "
+              f"test has {POWER:.0%} power, planned a priori at the {EFFECT_CONFIDENCE:.0%} lower confidence bound of the "
+              f"observed standardized effect (noncentral t; such a plan reaches that power in at least "
+              f"{EFFECT_CONFIDENCE:.0%} of runs); \"> {MAX_NEEDED}\" where the bound does not exclude no effect. "
+              "\"Holm\": whether a \"reproduced\" survives Holm's correction over the rules judged in this table (one-sided "
+              "p-values at the rules' 2.5% level); the verdicts themselves are SPEC section 6's, uncorrected. "
+              "\"P(improvement)\": for a rule comparing two methods, the chance that a seed of the first lies on the "
+              "claimed side of a seed of the second, with its bootstrap interval.\n")
     return shown.to_markdown(index=False) + "\n" + legend + ("\n" + "\n".join(notes) + "\n" if notes else "")
 
 
