@@ -357,7 +357,7 @@ def test_p_values_agree_with_the_verdicts_and_holm_steps_down():
     assert holm({"a": 0.009, "b": 0.009, "c": 0.009}) == {"a": False, "b": False, "c": False}  # 0.009 > 0.025 / 3
     table = run(**scenario("F2a", "true"))
     assert set(table["holm"]) <= {"survives", "does not survive", ""}
-    assert table.loc["F2a", "holm"] == "survives" and table.loc["F1a", "holm"] == ""
+    assert table.loc["F2a", "holm"] == "survives" and table.loc["F4a", "holm"] == ""
     assert "Holm" in markdown(table.reset_index())
 
 
