@@ -13,7 +13,7 @@ from scipy import stats
 from guardrl.analysis.calibration import calibrate
 from guardrl.analysis.claims import (CLAIMS, EFFECT_CONFIDENCE, F8_MIN_STARTS, MAX_NEEDED, MIN_SAMPLES, N_RESAMPLES,
                                      POWER, RANDOM_STATE, SHARE_MIN_SAMPLES, along_run_claims, budget_sweep, claims,
-                                     clustered_clopper_pearson, effective_starts, holm, interval, intervals, judge,
+                                     clopper_pearson, holm, interval, intervals, judge,
                                      markdown, p_value, probability_of_improvement, samples_needed, verdict)
 from guardrl.plots import budget_sweep as budget_plot
 
@@ -372,21 +372,21 @@ def test_probability_of_improvement_counts_seed_pairs_on_the_claimed_side():
     assert table.loc["F2b", "prob_improvement"] == 1.0 and np.isnan(table.loc["F2a", "prob_improvement"])
 
 
-def test_f8_counts_starts_clustered_by_policy_and_five_agreeing_starts_are_inconclusive():
+def test_f8_is_exact_binomial_and_five_agreeing_starts_are_inconclusive():
     agree, policy = np.ones(5), np.zeros(5)
     assert judge("F8", (agree, policy)).verdict == "inconclusive"  # the case: 5 of 5 agree
-    low, _ = clustered_clopper_pearson(agree, policy)
-    assert low == pytest.approx(0.025 ** (1 / 5))
+    low, high = clopper_pearson(agree)
+    assert low == pytest.approx(0.025 ** (1 / 5)) and high == 1.0
     everyone = judge("F8", (np.ones(40), np.repeat(np.arange(4.0), 10)))
     assert everyone.verdict == "reproduced" and everyone.low == pytest.approx(0.025 ** (1 / 40))
-    assert judge("F8", (np.ones(F8_MIN_STARTS - 1), np.zeros(F8_MIN_STARTS - 1))).verdict == "inconclusive"
-    # one policy's starts all agree, another's all disagree: 4 policies of 10 are nearly 4 trials
-    clustered = (np.r_[np.ones(30), np.zeros(10)], np.repeat(np.arange(4.0), 10))
-    mixed = (np.tile(np.r_[np.ones(7), np.zeros(3)], 4), np.repeat(np.arange(4.0), 10))  # 7 of 10 in each
-    assert effective_starts(*clustered) < 8 and effective_starts(*mixed) == pytest.approx(40)
-    wide, narrow = judge("F8", clustered), judge("F8", mixed)
-    assert wide.high - wide.low > 1.8 * (narrow.high - narrow.low)
-    assert "4 policies" in wide.n
+    assert "40 starts, 4 policies" == everyone.n
+    short = np.ones(F8_MIN_STARTS - 1)
+    assert judge("F8", (short, np.zeros(len(short)))).verdict == "inconclusive"
+    assert clopper_pearson(short)[0] <= 0.8 < clopper_pearson(np.ones(F8_MIN_STARTS))[0]  # why 17
+    k, n = 30, 40
+    low, high = clopper_pearson(np.r_[np.ones(k), np.zeros(n - k)])
+    assert stats.binom.sf(k - 1, n, low) == pytest.approx(0.025) and stats.binom.cdf(k, n, high) == pytest.approx(0.025)
+    assert p_value("F8", (np.r_[np.ones(k), np.zeros(n - k)], np.zeros(n))) == pytest.approx(stats.binom.sf(k - 1, n, 0.8))
 
 
 def test_batched_intervals_are_the_rules_interval_row_by_row():

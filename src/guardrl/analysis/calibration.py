@@ -39,9 +39,12 @@ from typing import Callable
 
 import numpy as np
 
-from guardrl.analysis.claims import CLAIMS, Claim, estimate, interval, verdict, verdict_on
+from scipy import stats
 
-__all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "map_noise", "population", "states"]
+from guardrl.analysis.claims import CLAIMS, Claim, clopper_pearson, estimate, interval, intervals, verdict_on, verdicts
+
+__all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "cv_range", "map_noise", "population",
+           "states", "upper_bound"]
 
 #: Rules whose per-seed values are shares (>= 0): their populations are scaled, not shifted.
 SCALED = ("F5", "F7")
@@ -67,8 +70,50 @@ class Population:
     n: int
 
 
-def _resample(values: np.ndarray) -> Callable[[np.random.Generator, int], np.ndarray]:
-    return lambda rng, n: values[rng.integers(len(values), size=n)]
+def _resample(values: np.ndarray) -> Callable[[np.random.Generator, int | tuple[int, ...]], np.ndarray]:
+    return lambda rng, size: values[rng.integers(len(values), size=size)]
+
+
+def upper_bound(count: int, reps: int, confidence: float = 0.95) -> float:
+    """The one-sided Clopper-Pearson upper confidence bound of a rate seen ``count`` times in ``reps``."""
+    return 1.0 if count >= reps else float(stats.beta.ppf(confidence, count + 1, reps - count))
+
+
+def cv_range(values: np.ndarray, reps: int = 4000, seed: int = 0) -> tuple[float, float, float]:
+    """(2.5%, 50%, 97.5%) of a share's coefficient of variation over bootstrap resamples of its seeds:
+    the range of skews the calibration tries for a share (F5, F7), not the run's point value."""
+    v = np.asarray(values, dtype=float)
+    boot = v[np.random.default_rng(seed).integers(len(v), size=(reps, len(v)))]
+    mean = boot.mean(axis=1)
+    cv = np.where(mean > 0, boot.std(axis=1, ddof=1) / np.where(mean > 0, mean, 1), 0.0)
+    return tuple(float(q) for q in np.quantile(cv, [0.025, 0.5, 0.975]))
+
+
+def _policies(agree: np.ndarray, policy: np.ndarray, truth: float, spread: bool) -> Sampler:
+    """F8's starts: each policy agrees at its own fixed rate, its starts independently (F8's scope:
+    these trained policies). ``spread``: the run's per-policy rates moved together (clipped to
+    [0, 1]) until their mean is ``truth``; else every policy at ``truth``. n starts are shared
+    among the policies as the run shares them."""
+    labels, codes0, counts = np.unique(np.asarray(policy), return_inverse=True, return_counts=True)
+    rates = np.array([np.mean(np.asarray(agree)[codes0 == j]) for j in range(len(labels))])
+    if spread:
+        lo, hi = -1.0, 1.0
+        for _ in range(60):  # the shift whose clipped rates average truth
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if np.clip(rates + mid, 0, 1).mean() < truth else (lo, mid)
+        rates = np.clip(rates + 0.5 * (lo + hi), 0, 1)
+    else:
+        rates = np.full(len(labels), truth)
+
+    def draw(rng, size):
+        reps, n = (1, size) if np.isscalar(size) else size
+        sizes = np.floor(counts / counts.sum() * n).astype(int)
+        sizes[: n - sizes.sum()] += 1
+        codes = np.repeat(np.arange(len(labels)), sizes)
+        agree_ = (rng.random((reps, n)) < rates[codes]).astype(float)
+        return (agree_[0] if np.isscalar(size) else agree_), codes.astype(float)
+
+    return draw
 
 
 def _map_population(claim: Claim, maps: tuple[np.ndarray, np.ndarray], rho: float, noise: float = 1.0) -> Sampler:
@@ -108,10 +153,12 @@ def map_noise(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
 
 
 def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: int | None = None,
-               noise: float = 1.0, shape: str = "smooth") -> Population:
+               noise: float = 1.0, shape: str = "smooth", cv: float | None = None) -> Population:
     """Synthetic runs of ``claim`` shaped like the run ``samples`` came from, with the statistic's truth at
     ``truth`` (for F6a: E[r_n] at ``n`` seeds, the run's own number by default, with the run's
-    per-seed map noise times ``noise``)."""
+    per-seed map noise times ``noise``). ``cv``: a share's smooth population with this coefficient
+    of variation instead of the run's. F8 (``shape``): ``smooth`` keeps the run's per-policy
+    rates (moved to ``truth``), ``empirical`` puts every policy at ``truth``."""
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     n = n or min(len(s) for s in samples)
     if claim.kind == "correlation":
@@ -121,8 +168,8 @@ def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: i
             below = _expected_r(_map_population(claim, samples, mid, noise), n) < truth
             lo, hi = (mid, hi) if below else (lo, mid)
         return Population(claim, truth, _map_population(claim, samples, 0.5 * (lo + hi), noise), n)
-    if claim.id == "F8":
-        return Population(claim, truth, lambda rng, k: ((rng.random(k) < truth).astype(float),), n)
+    if claim.kind == "proportion":  # smooth: the run's per-policy rates; empirical: one rate for all
+        return Population(claim, truth, _policies(samples[0], samples[1], truth, shape == "smooth"), n)
     if shape not in SHAPES:
         raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
     if claim.kind == "mean":
@@ -130,7 +177,7 @@ def population(claim: Claim, samples: tuple[np.ndarray, ...], truth: float, n: i
         if shape == "empirical":
             pick = _resample(_centred(claim, v, truth))
         else:
-            pick = _smooth(claim, v, truth)
+            pick = _smooth(claim, v, truth, cv)
         return Population(claim, truth, lambda rng, k: (pick(rng, k),), n)
     a, b = samples
     if shape == "empirical":
@@ -146,12 +193,13 @@ def _centred(claim: Claim, v: np.ndarray, truth: float) -> np.ndarray:
     return v - v.mean() + truth
 
 
-def _smooth(claim: Claim, v: np.ndarray, mean: float) -> Callable[[np.random.Generator, int], np.ndarray]:
+def _smooth(claim: Claim, v: np.ndarray, mean: float, cv: float | None = None) -> Callable:
     """A continuous population with the run's per-seed spread: normal with its SD (ddof 1); for a
-    share (>= 0), gamma with its coefficient of variation."""
+    share (>= 0), gamma with its coefficient of variation (or ``cv``)."""
     sd = float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
     if claim.id in SCALED:
-        cv = sd / v.mean() if v.mean() > 0 else 0.0
+        if cv is None:
+            cv = sd / v.mean() if v.mean() > 0 else 0.0
         if cv == 0 or mean <= 0:
             return lambda rng, k: np.full(k, mean)
         shape_k = 1.0 / cv ** 2
@@ -165,7 +213,7 @@ def _standard_error(claim: Claim, samples: tuple[np.ndarray, ...], noise: float 
         rng = np.random.default_rng(1)
         n = min(len(s) for s in samples)
         return float(np.std([estimate("correlation", draw(rng, n)) for _ in range(400)]))
-    if claim.id == "F8":
+    if claim.kind == "proportion":
         return float(np.sqrt(claim.threshold * (1 - claim.threshold) / len(samples[0])))
     if claim.id in SCALED:
         v = samples[0]
@@ -200,14 +248,17 @@ def states(claim: Claim, samples: tuple[np.ndarray, ...], noise: float = 1.0) ->
 
 def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n: int | None = None,
               method: str | None = None, state_names: tuple[str, ...] = STATES, seed: int = 0,
-              shape: str = "smooth") -> list[dict]:
+              shape: str = "smooth", cv: float | None = None, chunk: int = 500) -> list[dict]:
     """Per state: how often each verdict comes out over ``reps`` synthetic runs of ``n`` samples per
     method (the run's own n by default), and how often the interval covers the truth.
 
     ``method``: the interval method (the rule's own by default). The verdict is the rule's
     interval against its threshold, without the minimum-sample rule (so that n below it can be
     measured); ``judged_reproduced`` is the rate of "reproduced" as ``claims.judge`` gives
-    it (:func:`guardrl.analysis.claims.verdict_on`: none below the rule's ``reproduced_from``).
+    it (:func:`guardrl.analysis.claims.verdict_on`: none below the rule's ``reproduced_from``),
+    ``judged_ucb`` its one-sided 95% upper confidence bound (:func:`upper_bound`), what a rule is
+    held to. Means, differences and F8 draw ``chunk`` runs at once and take their intervals in one
+    batch (:func:`guardrl.analysis.claims.intervals`); F6a's maps one run at a time.
     """
     method = method or claim.interval
     rows = []
@@ -218,24 +269,37 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
         if truth is None:
             rows.append({"id": claim.id, "state": state, "truth": np.nan, "n": n, "method": method, "noise": noise})
             continue
-        pop = population(claim, samples, truth, n, noise, shape)
+        pop = population(claim, samples, truth, n, noise, shape, cv)
         size = pop.n
-        rng = np.random.default_rng([seed, CLAIMS.index(claim), STATES.index(state), size, SHAPES.index(shape)])
-        counts = {"reproduced": 0, "not reproduced": 0, "inconclusive": 0, "not computed": 0}
-        judged = 0
-        covered = inside = 0
-        for rep in range(reps):
-            drawn = pop.draw(rng, size)
-            low, high, _ = interval(claim.kind, drawn, method, seed=rep)
-            said = verdict(claim.side, claim.threshold, low, high)
-            counts[said] += 1
-            judged += verdict_on(claim, size, said) == "reproduced"
-            covered += low <= truth <= high
-            inside += low <= estimate(claim.kind, drawn) <= high
+        rng = np.random.default_rng([seed, CLAIMS.index(claim) if claim in CLAIMS else 99, STATES.index(state), size,
+                                     SHAPES.index(shape), int(round(1e4 * (cv or 0)))])
+        lows, highs, values = [], [], []
+        if claim.kind == "correlation":
+            for rep in range(reps):
+                drawn = pop.draw(rng, size)
+                low, high, _ = interval(claim.kind, drawn, method, seed=rep)
+                lows.append(low), highs.append(high), values.append(estimate(claim.kind, drawn))
+        else:
+            for start in range(0, reps, chunk):
+                drawn = pop.draw(rng, (min(chunk, reps - start), size))
+                if claim.kind == "proportion":
+                    low, high = clopper_pearson(drawn[0])
+                else:
+                    low, high = intervals(claim.kind, drawn, method, seed=start)
+                lows.append(low), highs.append(high)
+                values.append(np.mean(drawn[0], axis=-1) - (np.mean(drawn[1], axis=-1) if claim.kind == "difference"
+                                                            else 0.0))
+        low, high, value = (np.concatenate([np.atleast_1d(x) for x in part]) for part in (lows, highs, values))
+        said = verdicts(claim.side, claim.threshold, low, high)
+        # as judged: below the rule's minimum (or MIN_SAMPLES) no interval's "reproduced" is said
+        judged = int((said == "reproduced").sum()) if verdict_on(claim, size, "reproduced") == "reproduced" else 0
+        count = {v: float((said == v).mean()) for v in ("reproduced", "not reproduced", "inconclusive")}
         rows.append({"id": claim.id, "state": state, "truth": truth, "n": size, "method": method, "noise": noise,
-                     "shape": shape, "reproduced_from": claim.reproduced_from, "reproduced": counts["reproduced"] / reps,
-                     "judged_reproduced": judged / reps,
-                     "not_reproduced": counts["not reproduced"] / reps,
-                     "inconclusive": counts["inconclusive"] / reps, "coverage": covered / reps,
-                     "estimate_inside": inside / reps})
+                     "shape": shape if cv is None else f"cv={cv:.3g}", "reps": reps,
+                     "reproduced_from": claim.reproduced_from, "reproduced": count["reproduced"],
+                     "judged_reproduced": judged / reps, "judged_ucb": upper_bound(judged, reps),
+                     "not_reproduced": count["not reproduced"], "inconclusive": count["inconclusive"],
+                     "coverage": float(((low <= truth) & (truth <= high)).mean()),
+                     "estimate_inside": float(((low <= value) & (value <= high)).mean())})
     return rows
+

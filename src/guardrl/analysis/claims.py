@@ -41,9 +41,9 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
-           "along_run_claims", "budget_sweep", "by_variant", "claims", "clustered_clopper_pearson", "effective_starts", "estimate",
-           "holm", "in_final_window", "intra_cluster_correlation", "interval", "intervals", "judge", "markdown", "one_sample",
-           "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on"]
+           "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate",
+           "holm", "in_final_window", "interval", "intervals", "judge", "markdown", "one_sample",
+           "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
@@ -71,10 +71,10 @@ MIN_SAMPLES = 5
 #: :data:`MIN_SAMPLES`.
 SHARE_MIN_SAMPLES = 20
 
-#: The fewest starts from which F8 may say "reproduced": with every start agreeing and no
-#: clustering, the Clopper-Pearson lower end 0.025^(1/n) first clears 0.8 at 17 starts; its
-#: calibration on starts clustered by policy (``bench/claims_calibration.py``, "F8 by starts")
-#: holds its false-positive rate from there.
+#: The fewest starts from which F8 may say "reproduced": with every start agreeing, the
+#: Clopper-Pearson lower end 0.025^(1/n) first clears 0.8 at 17 starts (below it no run can say
+#: "reproduced"; 5 starts that agree give [0.48, 1]); the calibration's "F8 by starts" holds the
+#: rate from there.
 F8_MIN_STARTS = 17
 
 #: The most seeds per method :func:`samples_needed` reports (beyond it: "> MAX_NEEDED").
@@ -98,8 +98,8 @@ POWER, EFFECT_CONFIDENCE = 0.8, 0.75
 #: the spread of its estimated standard error, which log-t's t quantile misses.
 #: ``boot-t``: the same bootstrap-t on the identity scale (se s / sqrt(n); for a difference
 #: sqrt(s_a^2 / n_a + s_b^2 / n_b)): a mean's interval that follows the sample's skew.
-#: ``clopper-pearson``: for a share of starts that agree (F8), the exact binomial interval on the
-#: effective number of starts, the starts' clustering by policy counted (:func:`clustered_clopper_pearson`).
+#: ``clopper-pearson``: for a share of starts that agree (F8), the exact binomial interval
+#: (:func:`clopper_pearson`; its scope: the trained policies at hand).
 INTERVALS = ("BCa", "percentile", "basic", "t-se", "boot-t", "log-t", "log-boot-t", "fisher-z", "fisher-t",
              "clopper-pearson")
 
@@ -163,7 +163,7 @@ CLAIMS = (
           "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
           interval="log-t", along_run=False),
     Claim("F8", "sim and real trajectories agree",
-          "share of paired starts (all methods, w/o CBF) whose outcome agrees (starts clustered by policy)", ">", 0.8,
+          "share of paired starts (all methods, w/o CBF) whose outcome agrees (these trained policies)", ">", 0.8,
           kind="proportion", interval="clopper-pearson", along_run=False, unit="starts",
           reproduced_from=F8_MIN_STARTS),
 )
@@ -173,15 +173,22 @@ ALONG_RUN = tuple(c.id for c in CLAIMS if c.along_run)
 _BY_ID = {c.id: c for c in CLAIMS}
 
 
+def verdicts(side: str, threshold: float, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """The pre-stated verdict of each interval (arrays of ends) against a claim's side and threshold."""
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    if side == ">":
+        yes, no = low > threshold, high <= threshold
+    elif side == "<":
+        yes, no = high < threshold, low >= threshold
+    else:
+        raise ValueError(f"side must be '<' or '>', got {side!r}")
+    out = np.where(yes, "reproduced", np.where(no, "not reproduced", "inconclusive")).astype(object)
+    return np.where(np.isfinite(low) & np.isfinite(high), out, "not computed")
+
+
 def verdict(side: str, threshold: float, low: float, high: float) -> str:
     """The pre-stated verdict of an interval against a claim's side and threshold."""
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return "not computed"
-    if side == ">":
-        return "reproduced" if low > threshold else ("not reproduced" if high <= threshold else "inconclusive")
-    if side == "<":
-        return "reproduced" if high < threshold else ("not reproduced" if low >= threshold else "inconclusive")
-    raise ValueError(f"side must be '<' or '>', got {side!r}")
+    return str(verdicts(side, threshold, low, high))
 
 
 # -- the statistics, as functions of the samples -----------------------------------------------
@@ -246,7 +253,7 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
     if kind == "proportion" or method == "clopper-pearson":
         if kind != "proportion" or method != "clopper-pearson":
             raise ValueError("a proportion (F8) takes the clopper-pearson interval, and only it")
-        low, high = clustered_clopper_pearson(*samples)
+        low, high = clopper_pearson(samples[0])
         return float(low), float(high), method
     if kind == "correlation":
         maps = samples
@@ -342,9 +349,15 @@ def _batched_interval(kind, samples, method, n_resamples, seed, data=None, stati
     pv = _pivot(kind, samples, method, n_resamples, seed, data, statistic)
     if pv.boot is None:
         q = stats.norm.ppf(0.5 + CONFIDENCE / 2) if pv.normal else stats.t.ppf(0.5 + CONFIDENCE / 2, pv.df)
-        return pv.back(pv.centre - q * pv.se), pv.back(pv.centre + q * pv.se)
-    q_low, q_high = np.quantile(pv.boot, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2], axis=-1)
-    return pv.back(pv.centre - q_high * pv.se), pv.back(pv.centre - q_low * pv.se)
+        low, high = pv.back(pv.centre - q * pv.se), pv.back(pv.centre + q * pv.se)
+    else:
+        q_low, q_high = np.quantile(pv.boot, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2], axis=-1)
+        low, high = pv.back(pv.centre - q_high * pv.se), pv.back(pv.centre - q_low * pv.se)
+    if kind in ("mean", "difference"):  # a run without variation: the zero-width interval at its estimate
+        flat = np.logical_and.reduce([np.all(s == s[..., :1], axis=-1) for s in samples])
+        value = _mean(samples[0]) - (_mean(samples[1]) if kind == "difference" else 0.0)
+        low, high = np.where(flat, value, low), np.where(flat, value, high)
+    return low, high
 
 
 def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
@@ -357,12 +370,12 @@ def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: 
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
     toward = 1.0 if claim.side == ">" else -1.0
     value = estimate(claim.kind, samples)
-    if claim.kind == "proportion":
-        k_eff = effective_starts(*samples)
-        k = value * k_eff
+    if claim.kind == "proportion":  # the exact binomial tail at the threshold (Clopper-Pearson's dual)
+        n = len(samples[0])
+        k = float(np.sum(samples[0]))
         if claim.side == ">":
-            return float(stats.beta.cdf(claim.threshold, k, k_eff - k + 1)) if k > 0 else 1.0
-        return float(1 - stats.beta.cdf(claim.threshold, k + 1, k_eff - k)) if k < k_eff else 1.0
+            return float(stats.binom.sf(k - 1, n, claim.threshold))
+        return float(stats.binom.cdf(k, n, claim.threshold))
     if all(np.all(s == s[0]) for s in samples) or claim.interval not in _BATCHED:
         if claim.interval not in _BATCHED and not all(np.all(s == s[0]) for s in samples):
             return float("nan")  # the percentile-type intervals have no pivot here
@@ -437,49 +450,23 @@ def _scale(name: str, values: np.ndarray) -> tuple[Callable, Callable]:
     return (lambda m: m), (lambda m: m)
 
 
-def intra_cluster_correlation(x: np.ndarray, clusters: np.ndarray) -> np.ndarray:
-    """The ANOVA estimate of the intra-cluster correlation of 0/1 outcomes ``x`` (..., n) whose
-    elements belong to ``clusters`` (n labels), clipped to [0, 1]; 0 with one cluster or no spread."""
-    x = np.asarray(x, dtype=float)
-    labels, codes = np.unique(np.asarray(clusters), return_inverse=True)
-    k, n = len(labels), x.shape[-1]
-    if k < 2 or n <= k:
-        return np.zeros(x.shape[:-1])
-    onehot = np.eye(k)[codes]                      # n x k
-    sizes = onehot.sum(axis=0)
-    means = (x @ onehot) / sizes                    # (..., k)
-    grand = x.mean(axis=-1, keepdims=True)
-    msb = (sizes * (means - grand) ** 2).sum(axis=-1) / (k - 1)
-    msw = (sizes * means * (1 - means)).sum(axis=-1) / (n - k)
-    n0 = (n - (sizes ** 2).sum() / n) / (k - 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        icc = (msb - msw) / (msb + (n0 - 1) * msw)
-    return np.clip(np.where(np.isfinite(icc), icc, 0.0), 0.0, 1.0)
+def clopper_pearson(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 95% Clopper-Pearson (exact binomial) interval of the share of ``x`` (0/1, over the last axis).
 
-
-def effective_starts(x: np.ndarray, clusters: np.ndarray) -> np.ndarray:
-    """Kish's effective sample size of ``x`` clustered by ``clusters``: n / (1 + (n0 - 1) ICC), n0 the
-    ANOVA's mean cluster size (equal sizes: the cluster size)."""
+    F8's scope is the trained policies at hand (one per method): given them, each start is an
+    independent draw and its outcome a trial. Over the methods' populations of policies the starts
+    of one policy are not independent (they share its habits), and with four policies no interval
+    on starts holds (measured while choosing, README "Calibration of the verdicts": with Kish's
+    design effect estimated from four policies, at an intra-policy correlation of 0.2 "reproduced"
+    came out 5.4-6.8% of the time at the boundary, at 0.44 12-18%); so the verdict is about these
+    policies, and ``claims.md`` says so."""
     x = np.asarray(x, dtype=float)
     n = x.shape[-1]
-    _, counts = np.unique(np.asarray(clusters), return_counts=True)
-    k = len(counts)
-    n0 = (n - (counts ** 2).sum() / n) / (k - 1) if k > 1 else 1.0
-    return n / (1.0 + (n0 - 1.0) * intra_cluster_correlation(x, clusters))
-
-
-def clustered_clopper_pearson(x: np.ndarray, clusters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The 95% Clopper-Pearson interval of the share of ``x`` (0/1, over the last axis) on the
-    effective number of starts (:func:`effective_starts`): the beta quantiles at the share times
-    that number, a count that need not be whole. Starts of one policy share its habits (their
-    outcomes agree together), so the starts of four policies are not forty independent trials."""
-    x = np.asarray(x, dtype=float)
-    n_eff = effective_starts(x, clusters)
-    k = x.mean(axis=-1) * n_eff
+    k = x.sum(axis=-1)
     alpha = 1 - CONFIDENCE
     with np.errstate(invalid="ignore"):
-        low = np.where(k > 0, stats.beta.ppf(alpha / 2, k, n_eff - k + 1), 0.0)
-        high = np.where(k < n_eff, stats.beta.ppf(1 - alpha / 2, k + 1, n_eff - k), 1.0)
+        low = np.where(k > 0, stats.beta.ppf(alpha / 2, np.maximum(k, 1e-12), n - k + 1), 0.0)
+        high = np.where(k < n, stats.beta.ppf(1 - alpha / 2, k + 1, np.maximum(n - k, 1e-12)), 1.0)
     return low, high
 
 
@@ -561,15 +548,13 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
     value = estimate(claim.kind, samples)
     claimed = (value > claim.threshold) if claim.side == ">" else (value < claim.threshold)
     alpha = (1 - CONFIDENCE) / 2
-    if claim.kind == "proportion":
-        n_eff = float(effective_starts(*samples))
+    if claim.kind == "proportion":  # the score statistic, normal: its lower bound, then n for the power
         p0 = claim.threshold
-        z_obs = abs(value - p0) / np.sqrt(p0 * (1 - p0) / n_eff)
+        z_obs = abs(value - p0) / np.sqrt(p0 * (1 - p0) / n_run)
         lam = z_obs - stats.norm.ppf(EFFECT_CONFIDENCE)
         if lam <= 0:
             return None
-        need_eff = n_eff * ((stats.norm.ppf(1 - alpha) + stats.norm.ppf(POWER)) / lam) ** 2
-        n = int(np.ceil(need_eff * n_run / n_eff))
+        n = int(np.ceil(n_run * ((stats.norm.ppf(1 - alpha) + stats.norm.ppf(POWER)) / lam) ** 2))
     else:
         if claim.kind in ("mean", "difference") and claim.interval in ("t-se", "boot-t"):
             # Student's (Welch's) t itself: the bootstrap's plug-in SE is sqrt((n - 1) / n) of it
