@@ -1,28 +1,36 @@
 """Calibration of the verdict machinery on synthetic runs of known truth (SPEC section 6).
 
-    python bench/claims_calibration.py [--run results/laptop/base] [--reps 500] [--out results/calibration]
+    python bench/claims_calibration.py [--run results/laptop/base] [--reps 10000] [--out results/calibration]
 
-For every one of the 17 rules, synthetic per-seed data with a real run's per-seed spreads
-(by default the published laptop run's, stored in ``bench/claims_calibration_shapes.npz``;
-``--run`` reads another run's tables and ``--save-shapes`` stores them), replicated --reps
-times (twice that at the boundary) at three truths: the finding false at its threshold
-(``boundary``), true by a margin and false by a margin (3 standard errors; the populations are
-``smooth`` ones of :mod:`guardrl.analysis.calibration`). Printed per rule: how often each
-verdict comes out, the interval's coverage of the truth, how often the estimate lies inside its
-interval, the power (``reproduced`` when true by the margin), and the false-positive rate on
-the run's own per-seed values with their skew and ties (``fpr_boundary_run_skew``, a harsher
-test). Then F6a's candidate interval methods side by side, every other rule under each
-candidate interval, and the false-positive rate at the boundary for 2 to 10 seeds, which sets
-``claims.MIN_SAMPLES``.
+For every one of the 17 rules, synthetic per-seed data with a real run's per-seed spreads (by
+default the stored run's, ``bench/claims_calibration_shapes.npz``, the claims rule's
+``claims_samples.npz`` of a laptop run; ``--run`` reads another run's, ``--save-shapes`` stores
+them), at the truths of :mod:`guardrl.analysis.calibration`.
 
-Targets: "reproduced" at the boundary at most 5% for every rule; coverage at least 90% at the
-two margins. All tables are written to --out as CSV and Markdown.
+1. **Where each rule decides** (the targets): the boundary rate of "reproduced" as judged, at the
+   rule's own ``reproduced_from`` and at the run's n (where the rule may say "reproduced" there),
+   on every population: ``smooth`` (normal, or gamma for a share), ``empirical`` (the run's own
+   per-seed values, their skew and ties), and for a share (F5, F7) gamma at the low and high end
+   of the bootstrap range of the run's CV; for F8 the run's per-policy rates and one rate for all.
+   --reps runs per cell (F6a: --map-reps), each rate's one-sided 95% Clopper-Pearson upper bound.
+   A cell misses when that bound is above 5%; the script exits 1 if any cell misses.
+2. **The choice** of each rule's interval and minimum: every candidate interval (t-se and boot-t for
+   means and differences; log-boot-t and log-t for F5; the rule's own for the rest) at n = 5, 10,
+   15, 20, 30, 40 on the same populations (--choice-reps runs each): per rule the smallest n from
+   which some candidate's bound stays at or under 5% at every larger n (ties: the candidate listed
+   first), which ``claims.CLAIMS`` must follow.
+3. Coverage and power at the margins (true or false by 3 standard errors), at the run's n.
+4. The family of 17: if every rule sat at its boundary, the chance of at least one false
+   "reproduced" (1 - prod(1 - bound), independent rules; and the Bonferroni sum).
+
+All tables are written to --out as CSV and Markdown.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import sys
 import time
 from pathlib import Path
 
@@ -30,45 +38,128 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from guardrl.analysis.calibration import SCALED, calibrate
-from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, SHARE_MIN_SAMPLES, rule_samples
+from guardrl.analysis.calibration import SCALED, calibrate, cv_range
+from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, Claim, load_samples, save_samples
 
 ROOT = Path(__file__).resolve().parent
 SHAPES = ROOT / "claims_calibration_shapes.npz"
-F6A_METHODS = ("percentile", "basic", "BCa", "fisher-z", "fisher-t")
-OTHER_METHODS = ("BCa", "percentile", "basic", "t-se")
-SWEEP_N = (2, 3, 4, 5, 6, 8, 10)
-SHARE_N = (10, 15, 20, 25)
-SHARE_METHODS = ("log-t", "log-boot-t")
+CHOICE_N = (5, 10, 15, 20, 30, 40)
+TARGET = 0.05
 log = logging.getLogger("claims_calibration")
 
 
 def run_samples(run: Path) -> dict[str, tuple[np.ndarray, ...]]:
-    """The rules' per-seed samples of a run folder of the DAG (``results/<scale>/<variant>``)."""
-    episodes = pd.concat([pd.read_csv(p) for p in sorted((run / "eval").glob("*/seed*.csv"))], ignore_index=True)
-    value_files = sorted((run / "values").glob("*/seed*.csv"))
-    values = pd.concat([pd.read_csv(p) for p in value_files], ignore_index=True) if value_files else None
-    traj = run / "tables" / "traj_without_cbf.csv"
-    trajectories = pd.read_csv(traj) if traj.exists() else None
-    total_steps = int(episodes["step"].max())  # the last evaluation is at T
-    got = rule_samples(episodes, values, trajectories, total_steps)
-    missing = {k: v for k, v in got.items() if isinstance(v, str)}
+    """The rules' samples of a run folder of the DAG (``results/<scale>/<variant>``): the claims rule's
+    ``tables/claims_samples.npz``, made from the configured seeds only (the rule's inputs)."""
+    path = run / "tables" / "claims_samples.npz"
+    if not path.exists():
+        raise SystemExit(f"{path}: not there; `snakemake {path} -c2` makes it (the claims rule)")
+    got = load_samples(path)
+    missing = [c.id for c in CLAIMS if c.id not in got]
     if missing:
         raise SystemExit(f"{run}: the run lacks what these rules need: {missing}")
     return got
 
 
+def candidates(claim: Claim) -> tuple[str, ...]:
+    """The intervals the choice tries for a rule, its own first."""
+    if claim.kind in ("mean", "difference") and claim.id not in SCALED:
+        return tuple(dict.fromkeys((claim.interval, "t-se", "boot-t")))
+    if claim.id == "F5":
+        return tuple(dict.fromkeys((claim.interval, "log-boot-t", "log-t")))
+    return (claim.interval,)
+
+
+def populations(claim: Claim, samples: tuple[np.ndarray, ...]) -> list[dict]:
+    """The populations a rule is held to (keyword arguments of ``calibrate``)."""
+    if claim.kind == "correlation":
+        return [{"shape": "smooth"}]
+    out = [{"shape": "smooth"}, {"shape": "empirical"}]
+    if claim.id in SCALED and np.mean(samples[0]) > 0:
+        low, _, high = cv_range(samples[0])
+        out += [{"shape": "smooth", "cv": low}, {"shape": "smooth", "cv": high}]
+    return out
+
+
+def boundary(claim, samples, n, method, reps, pops) -> list[dict]:
+    return [calibrate(claim, samples[claim.id], reps=reps, n=n, method=method, state_names=("boundary",), **p)[0]
+            for p in pops]
+
+
+def decide_table(samples, reps: int, map_reps: int) -> pd.DataFrame:
+    rows = []
+    for claim in tqdm(CLAIMS, desc="where each rule decides"):
+        n_run = min(len(a) for a in samples[claim.id])
+        pops = populations(claim, samples[claim.id])
+        for n in sorted({claim.reproduced_from, n_run}):
+            r = reps if claim.kind != "correlation" else map_reps
+            for row in boundary(claim, samples, n, claim.interval, r, pops):
+                row["where"] = ("reproduced_from" if n == claim.reproduced_from else "") + \
+                               (" run's n" if n == n_run else "")
+                row["decides"] = n >= claim.reproduced_from
+                row["misses"] = bool(row["decides"] and row["judged_ucb"] > TARGET)
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def choice_table(samples, reps: int) -> pd.DataFrame:
+    rows = []
+    for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="the choice"):
+        pops = populations(claim, samples[claim.id])
+        for method in candidates(claim):
+            for n in CHOICE_N:
+                if claim.kind == "proportion" and n < 17:
+                    continue  # below 17 starts no run can say "reproduced"
+                cells = boundary(claim, samples, n, method, reps, pops)
+                rows.append({"id": claim.id, "method": method, "n": n,
+                             "worst_rate": max(c["reproduced"] for c in cells),
+                             "worst_ucb": max(_interval_ucb(c) for c in cells),
+                             "worst_population": max(cells, key=_interval_ucb)["shape"]})
+    return pd.DataFrame(rows)
+
+
+def _interval_ucb(cell: dict) -> float:
+    """The bound of the interval's own "reproduced" rate (before the rule's minimum)."""
+    from guardrl.analysis.calibration import upper_bound
+
+    return upper_bound(int(round(cell["reproduced"] * cell["reps"])), int(cell["reps"]))
+
+
+def recommend(choice: pd.DataFrame) -> pd.DataFrame:
+    """Per rule: the smallest n from which some candidate's bound stays <= 5% at every larger n
+    (ties: the candidate tried first), and that candidate."""
+    out = []
+    for cid, part in choice.groupby("id", sort=False):
+        best = None
+        for method, rows in part.groupby("method", sort=False):
+            rate = rows.set_index("n")["worst_ucb"]
+            n = _from(rate)
+            if n != "none" and (best is None or n < best[1]):
+                best = (method, n)
+        out.append({"id": cid, "interval": best[0] if best else "", "reproduced_from": best[1] if best else "none"})
+    return pd.DataFrame(out)
+
+
+def margins_table(samples, reps: int, map_reps: int) -> pd.DataFrame:
+    rows = []
+    for claim in tqdm(CLAIMS, desc="margins"):
+        r = reps if claim.kind != "correlation" else map_reps
+        rows += calibrate(claim, samples[claim.id], reps=r, state_names=("true", "false"))
+    return pd.DataFrame(rows)
+
+
+def family(decide: pd.DataFrame) -> tuple[float, float]:
+    """(1 - prod(1 - b), sum b) over the rules, b each rule's worst deciding bound."""
+    worst = decide[decide["decides"]].groupby("id")["judged_ucb"].max()
+    return float(1 - np.prod(1 - worst)), float(worst.sum())
+
+
 def save_shapes(samples: dict[str, tuple[np.ndarray, ...]], path: Path) -> None:
-    np.savez_compressed(path, **{f"{cid}__{i}": np.round(np.asarray(a, dtype=float), 6)
-                                 for cid, parts in samples.items() for i, a in enumerate(parts)})
+    save_samples(samples, path)
 
 
 def load_shapes(path: Path) -> dict[str, tuple[np.ndarray, ...]]:
-    with np.load(path) as data:
-        out: dict[str, list] = {}
-        for key in sorted(data.files, key=lambda k: (k.split("__")[0], int(k.split("__")[1]))):
-            out.setdefault(key.split("__")[0], []).append(data[key])
-    return {cid: tuple(parts) for cid, parts in out.items()}
+    return load_samples(path)
 
 
 def to_markdown(table: pd.DataFrame, path: Path) -> str:
@@ -77,15 +168,40 @@ def to_markdown(table: pd.DataFrame, path: Path) -> str:
     return text
 
 
-def main() -> None:
+def _from(rate: pd.Series) -> int | str:
+    """The smallest n (index) from which ``rate`` stays at or under 5% at every larger n."""
+    ok = [n for n in rate.index if all(rate[m] <= TARGET for m in rate.index if m >= n)]
+    return ok[0] if ok else "none"
+
+
+def summary(decide: pd.DataFrame, margins: pd.DataFrame) -> pd.DataFrame:
+    """One row per rule: its deciding cells' worst bound (and where), coverage and power at the margins."""
+    rows = []
+    for claim in CLAIMS:
+        d = decide[(decide["id"] == claim.id) & decide["decides"]]
+        worst = d.loc[d["judged_ucb"].idxmax()] if len(d) else None
+        m = margins[margins["id"] == claim.id].set_index("state")
+        true, false = (m.loc[s] if s in m.index else pd.Series(dtype=float) for s in ("true", "false"))
+        rows.append({"id": claim.id, "interval": claim.interval, "reproduced_from": claim.reproduced_from,
+                     "worst_rate": np.nan if worst is None else worst["judged_reproduced"],
+                     "worst_ucb": np.nan if worst is None else worst["judged_ucb"],
+                     "at": "" if worst is None else f"n={int(worst['n'])}, {worst['shape']}",
+                     "power_true": true.get("judged_reproduced", np.nan), "coverage_true": true.get("coverage", np.nan),
+                     "not_reproduced_false": false.get("not_reproduced", np.nan),
+                     "coverage_false": false.get("coverage", np.nan),
+                     "met": bool(len(d) and (d["judged_ucb"] <= TARGET).all())})
+    return pd.DataFrame(rows)
+
+
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--run", type=Path, help="a run folder whose shapes to use (default: the stored laptop run's)")
+    parser.add_argument("--run", type=Path, help="a run folder whose shapes to use (default: the stored run's)")
     parser.add_argument("--save-shapes", action="store_true", help=f"store --run's shapes in {SHAPES.name}")
-    parser.add_argument("--reps", type=int, default=500, help="synthetic runs per rule and state")
-    parser.add_argument("--sweep-reps", type=int, default=200,
-                        help="synthetic runs per rule, state and method (or n) in the method comparison and seed sweep")
-    parser.add_argument("--share-reps", type=int, default=2000,
-                        help="synthetic runs per n and method at F5's boundary in the share sweep")
+    parser.add_argument("--reps", type=int, default=10000, help="synthetic runs per deciding cell")
+    parser.add_argument("--map-reps", type=int, default=1000, help="F6a's synthetic runs per cell (maps: slow)")
+    parser.add_argument("--choice-reps", type=int, default=4000, help="synthetic runs per cell of the choice")
+    parser.add_argument("--margin-reps", type=int, default=1000, help="synthetic runs per margin state")
+    parser.add_argument("--no-choice", action="store_true", help="skip the choice (the targets only)")
     parser.add_argument("--out", type=Path, default=Path("results/calibration"))
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -96,111 +212,49 @@ def main() -> None:
             raise SystemExit("--save-shapes needs --run")
         save_shapes(samples, SHAPES)
     args.out.mkdir(parents=True, exist_ok=True)
-    sizes = {cid: " + ".join(str(len(a)) for a in parts) for cid, parts in samples.items()}
+    sizes = {cid: " + ".join(str(len(a)) for a in parts[:1 if cid == "F8" else None]) for cid, parts in samples.items()}
     log.info("shapes: %s (%s per rule)", args.run or SHAPES.name, ", ".join(f"{k} {v}" for k, v in sizes.items()))
 
-    rows = []
-    for claim in tqdm(CLAIMS, desc="rules"):  # the boundary twice as often: its rate is the target
-        rows += calibrate(claim, samples[claim.id], reps=2 * args.reps, state_names=("boundary",))
-        rows += calibrate(claim, samples[claim.id], reps=args.reps, state_names=("true", "false"))
-    long = pd.DataFrame(rows)
-    skew = pd.DataFrame([r for c in tqdm(CLAIMS, desc="run's own skew")
-                         for r in calibrate(c, samples[c.id], reps=2 * args.reps, state_names=("boundary",),
-                                            shape="empirical")])
-    pd.concat([long, skew]).to_csv(args.out / "calibration_long.csv", index=False)
-    wide = summary(long)
-    wide["fpr_boundary_run_skew"] = skew.set_index("id").loc[wide["id"], "judged_reproduced"].to_numpy()
+    decide = decide_table(samples, args.reps, args.map_reps)
+    decide.to_csv(args.out / "calibration_decides.csv", index=False)
+    margins = margins_table(samples, args.margin_reps, max(100, args.map_reps // 4))
+    margins.to_csv(args.out / "calibration_margins.csv", index=False)
+    wide = summary(decide, margins)
     wide.to_csv(args.out / "calibration.csv", index=False)
-    print(f"\n## Per rule ({2 * args.reps} synthetic runs at the boundary, {args.reps} at each margin; "
-          "the run's own sample sizes)\n")
+    print(f"\n## Where each rule decides ({args.reps} synthetic runs a cell, F6a {args.map_reps}): the worst "
+          "boundary rate of \"reproduced\" as judged, its 95% upper bound, and where\n")
     print(to_markdown(wide, args.out / "calibration.md"))
+    cells = decide[["id", "interval" if "interval" in decide else "method", "n", "where", "shape", "reps",
+                    "reproduced", "judged_reproduced", "judged_ucb", "decides", "misses"]]
+    to_markdown(cells, args.out / "calibration_cells.md")
 
-    f6a = next(c for c in CLAIMS if c.id == "F6a")
-    f6 = pd.DataFrame([r for m in tqdm(F6A_METHODS, desc="F6a methods")
-                       for r in calibrate(f6a, samples["F6a"], reps=args.sweep_reps, method=m)])
-    f6.to_csv(args.out / "calibration_f6a.csv", index=False)
-    print(f"\n## F6a's candidate intervals ({args.sweep_reps} runs per state; truth: E[r] at the run's seeds)\n")
-    print(to_markdown(f6[["method", "state", "truth", "reproduced", "not_reproduced", "inconclusive", "coverage",
-                          "estimate_inside"]], args.out / "calibration_f6a.md"))
+    if not args.no_choice:
+        choice = choice_table(samples, args.choice_reps)
+        choice.to_csv(args.out / "calibration_choice.csv", index=False)
+        grid = choice.pivot_table(index=["id", "method"], columns="n", values="worst_ucb", sort=False)
+        grid.columns = [f"n={n}" for n in grid.columns]
+        print(f"\n## The choice ({args.choice_reps} runs a cell): the worst upper bound over the populations of "
+              "the interval's boundary rate, by seeds per method\n")
+        print(to_markdown(grid.reset_index(), args.out / "calibration_choice.md"))
+        rec = recommend(choice)
+        print("\n" + to_markdown(rec, args.out / "calibration_recommended.md"))
+        by = {c.id: c for c in CLAIMS}
+        differ = [f"{r.id}: {r.interval} from {r.reproduced_from} (CLAIMS: {by[r.id].interval} from "
+                  f"{by[r.id].reproduced_from})" for r in rec.itertuples()
+                  if (r.interval, r.reproduced_from) != (by[r.id].interval, max(by[r.id].reproduced_from, MIN_SAMPLES))]
+        print("\nCLAIMS follow the choice" if not differ else "\nCLAIMS differ from the choice: " + "; ".join(differ))
 
-    others = []
-    for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="methods compared"):
-        for m in OTHER_METHODS + (SHARE_METHODS if claim.id in SCALED else ()):
-            others += calibrate(claim, samples[claim.id], reps=args.sweep_reps, method=m)
-    others = pd.DataFrame(others)
-    others.to_csv(args.out / "calibration_methods.csv", index=False)
-    cmp = compare(others)
-    print(f"\n## Every other rule under each candidate interval ({args.sweep_reps} runs per state): "
-          "false-positive rate at the boundary / worst coverage at the two margins\n")
-    print(to_markdown(cmp, args.out / "calibration_methods.md"))
-
-    sweep = []
-    for claim in tqdm([c for c in CLAIMS if c.unit == "seeds"], desc="seed sweep"):
-        for n in SWEEP_N:
-            sweep += calibrate(claim, samples[claim.id], reps=args.sweep_reps, n=n, state_names=("boundary",))
-    sweep = pd.DataFrame(sweep)
-    sweep.to_csv(args.out / "calibration_seeds.csv", index=False)
-    grid = sweep.pivot(index="id", columns="n", values="reproduced").reindex([c.id for c in CLAIMS if c.unit == "seeds"])
-    grid.columns = [f"n={n}" for n in grid.columns]
-    print(f"\n## False-positive rate at the boundary by seeds per method ({args.sweep_reps} runs each)\n")
-    print(to_markdown(grid.reset_index(), args.out / "calibration_seeds.md"))
-    own = [c.id for c in CLAIMS if c.reproduced_from > MIN_SAMPLES]  # "reproduced" from their own minimum, below
-    worst = sweep[~sweep["id"].isin(own)].groupby("n")["reproduced"].max()
-    print(f"\nworst false-positive rate by n (every rule but {', '.join(own) or 'none'}): {dict(worst.round(3))}")
-    print(f"smallest n from which those rules stay at or under 5%: {_from(worst)} (claims.MIN_SAMPLES = {MIN_SAMPLES})")
-
-    f5 = next(c for c in CLAIMS if c.id == "F5")
-    shares = pd.DataFrame([r for m in SHARE_METHODS for n in tqdm(SHARE_N, desc=f"F5 share sweep, {m}")
-                           for r in calibrate(f5, samples["F5"], reps=args.share_reps, n=n, method=m,
-                                              state_names=("boundary",))])
-    shares.to_csv(args.out / "calibration_shares.csv", index=False)
-    grid = shares.pivot(index="method", columns="n", values="reproduced")
-    grid.columns = [f"n={n}" for n in grid.columns]
-    print(f"\n## F5: false-positive rate at the boundary by seeds ({args.share_reps} runs each, smooth shape)\n")
-    print(to_markdown(grid.reset_index(), args.out / "calibration_shares.md"))
-    rate = shares[shares["method"] == f5.interval].set_index("n")["reproduced"]
-    print(f"smallest n from which F5's {f5.interval} stays at or under 5%: {_from(rate)} "
-          f"(claims.SHARE_MIN_SAMPLES = {SHARE_MIN_SAMPLES})")
-
-    fpr = wide["fpr_boundary"].max()  # as judged: a rule below its minimum of seeds says no "reproduced"
-    cov = wide[["coverage_true", "coverage_false"]].min().min()
-    print(f"\ntargets: worst false-positive rate at the boundary {fpr:.3f} (target <= 0.05: "
-          f"{'met' if fpr <= 0.05 else 'MISSED'}); worst coverage at the margins {cov:.3f} "
-          f"(target >= 0.90: {'met' if cov >= 0.90 else 'MISSED'}); {time.time() - t0:.0f} s")
-
-
-def _from(rate: pd.Series) -> int | str:
-    """The smallest n (index) from which ``rate`` stays at or under 5% at every larger n."""
-    ok = [n for n in rate.index if all(rate[m] <= 0.05 for m in rate.index if m >= n)]
-    return ok[0] if ok else "none"
-
-
-def compare(long: pd.DataFrame) -> pd.DataFrame:
-    """Per rule, one column per interval method: "FPR / worst margin coverage"."""
-    out = {}
-    for (cid, method), part in long.groupby(["id", "method"], sort=False):
-        by = part.set_index("state")
-        cov = by.loc[[s for s in ("true", "false") if np.isfinite(by.loc[s, "truth"])], "coverage"].min()
-        out.setdefault(cid, {})[method] = f"{by.loc['boundary', 'reproduced']:.3f} / {cov:.3f}"
-    return pd.DataFrame.from_dict(out, orient="index").rename_axis("id").reset_index()
-
-
-def summary(long: pd.DataFrame) -> pd.DataFrame:
-    """One row per rule: FPR at the boundary, coverage at the margins, power, estimate inside."""
-    by = long.set_index(["id", "state"])
-    rows = []
-    for claim in CLAIMS:
-        b, t, f = (by.loc[(claim.id, s)] for s in ("boundary", "true", "false"))
-        rows.append({"id": claim.id, "interval": claim.interval, "n": int(b["n"]), "reproduced_from": claim.reproduced_from,
-                     "fpr_boundary": b["judged_reproduced"], "fpr_interval": b["reproduced"],
-                     "coverage_boundary": b["coverage"],
-                     "truth_true": t["truth"], "power_true": t.get("judged_reproduced", np.nan),
-                     "coverage_true": t.get("coverage", np.nan),
-                     "truth_false": f["truth"], "not_reproduced_false": f.get("not_reproduced", np.nan),
-                     "coverage_false": f.get("coverage", np.nan),
-                     "estimate_inside": long.loc[long["id"] == claim.id, "estimate_inside"].min()})
-    return pd.DataFrame(rows)
+    fwer, bonferroni = family(decide)
+    print(f"\nfamily of {len(CLAIMS)}: if every rule sat at its boundary, P(at least one false \"reproduced\") "
+          f"<= {fwer:.3f} (independent rules; Bonferroni sum {bonferroni:.3f})")
+    missed = decide[decide["misses"]]
+    cov = margins["coverage"].min()
+    print(f"targets: {len(missed)} deciding cells above {TARGET:.0%} (upper bound); worst coverage at the margins "
+          f"{cov:.3f}; {time.time() - t0:.0f} s")
+    for r in missed.itertuples():
+        print(f"  MISSED {r.id} n={r.n} {r.shape}: {r.judged_reproduced:.4f} (bound {r.judged_ucb:.4f})")
+    return 1 if len(missed) else 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -75,27 +75,24 @@ def test_run_agreement_compares_final_windows_and_flags_a_shift():
     assert not table.loc[("cbf_filter", "return"), "each inside the other's"]
 
 
-def test_claims_calibration_summary_reads_the_boundary_and_margins():
+def test_claims_calibration_summary_holds_each_rule_to_its_worst_deciding_cell():
     bench = _load("claims_calibration")
-    rows = []
+    decide, margins = [], []
     for c in CLAIMS:
-        judged = 10 >= c.reproduced_from  # F5 says "reproduced" from 20 seeds: at 10 never
-        rows += [{"id": c.id, "state": "boundary", "truth": c.threshold, "n": 10, "method": c.interval,
-                  "reproduced": 0.04, "judged_reproduced": 0.04 if judged else 0.0, "not_reproduced": 0.01,
-                  "inconclusive": 0.95, "coverage": 0.95, "estimate_inside": 1.0},
-                 {"id": c.id, "state": "true", "truth": c.threshold + 1, "n": 10, "method": c.interval,
-                  "reproduced": 0.7, "judged_reproduced": 0.7 if judged else 0.0, "not_reproduced": 0.0,
-                  "inconclusive": 0.3, "coverage": 0.91, "estimate_inside": 1.0},
-                 {"id": c.id, "state": "false", "truth": np.nan, "n": 10, "method": c.interval}]
-    long = pd.DataFrame(rows)
-    wide = bench.summary(long).set_index("id")
-    judged = wide["reproduced_from"] <= 10
-    assert (wide.loc[judged, "fpr_boundary"] == 0.04).all() and (wide.loc[judged, "power_true"] == 0.7).all()
-    assert (wide.loc[~judged, "fpr_boundary"] == 0.0).all() and (wide.loc[~judged, "power_true"] == 0.0).all()
-    assert (wide["fpr_interval"] == 0.04).all() and wide.loc["F5", "reproduced_from"] == 20
-    assert wide["coverage_false"].isna().all() and (wide["coverage_true"] == 0.91).all()
-    cmp = bench.compare(long).set_index("id")
-    assert cmp.loc["F1a"].iloc[0] == "0.040 / 0.910"
+        for n, ucb in ((c.reproduced_from, 0.03), (10, 0.04 if c.id != "F2a" else 0.07)):
+            decide.append({"id": c.id, "n": n, "shape": "smooth", "judged_reproduced": ucb - 0.005, "judged_ucb": ucb,
+                           "decides": n >= c.reproduced_from})
+        margins += [{"id": c.id, "state": "true", "judged_reproduced": 0.8, "coverage": 0.93},
+                    {"id": c.id, "state": "false", "not_reproduced": 0.7, "coverage": 0.95}]
+    wide = bench.summary(pd.DataFrame(decide), pd.DataFrame(margins)).set_index("id")
+    assert not wide.loc["F2a", "met"] and wide.loc["F2a", "worst_ucb"] == 0.07 and wide.loc["F2a", "at"] == "n=10, smooth"
+    assert wide.loc["F1a", "met"] and wide.loc["F1a", "worst_ucb"] == 0.04
+    # a rule whose minimum is above the run's 10 seeds is held only from its minimum
+    f5 = wide.loc["F5"]
+    assert f5["reproduced_from"] > 10 and f5["met"] and f5["worst_ucb"] == 0.03
+    fwer, bonf = bench.family(pd.DataFrame(decide))
+    assert 0 < fwer < bonf and bonf == pytest.approx(sum(0.03 if c.reproduced_from > 10 else (0.07 if c.id == "F2a" else 0.04)
+                                                          for c in CLAIMS))
 
 
 def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent():
@@ -103,6 +100,36 @@ def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent()
     assert bench._from(pd.Series({10: 0.051, 15: 0.055, 20: 0.0445, 25: 0.041})) == 20
     assert bench._from(pd.Series({10: 0.04, 15: 0.06, 20: 0.03})) == 20  # a rise later resets it
     assert bench._from(pd.Series({10: 0.06, 20: 0.07})) == "none"
+    choice = pd.DataFrame([{"id": "F2a", "method": m, "n": n, "worst_ucb": u}
+                           for m, rates in (("t-se", (0.11, 0.08, 0.06, 0.04)), ("boot-t", (0.06, 0.02, 0.02, 0.02)))
+                           for n, u in zip((5, 10, 20, 40), rates)])
+    rec = bench.recommend(choice).set_index("id")
+    assert rec.loc["F2a", "interval"] == "boot-t" and rec.loc["F2a", "reproduced_from"] == 10
+
+
+def test_claims_calibration_reads_only_the_claims_rules_samples(tmp_path):
+    """The shapes of a run are the claims rule's own samples (its inputs: the configured seeds):
+    an evaluation file of a seed the config does not list is not read."""
+    bench = _load("claims_calibration")
+    from guardrl.analysis.claims import load_samples, save_samples
+
+    run = tmp_path / "results" / "laptop" / "base"
+    (run / "eval" / "sac").mkdir(parents=True)
+    for seed in range(4):  # seeds 2 and 3: left over from another config
+        (run / "eval" / "sac" / f"seed{seed}.csv").write_text("not read\n")
+    with pytest.raises(SystemExit, match="claims_samples.npz"):
+        bench.run_samples(run)
+    samples = {c.id: (np.arange(2.0),) * (2 if c.kind in ("difference", "correlation", "proportion") else 1)
+               for c in CLAIMS}
+    samples["F6a"] = (np.ones((2, 3)), np.ones((2, 3)))
+    (run / "tables").mkdir()
+    save_samples({**samples, "F7": "no cbf_decay runs"}, run / "tables" / "claims_samples.npz")
+    with pytest.raises(SystemExit, match="F7"):
+        bench.run_samples(run)
+    save_samples(samples, run / "tables" / "claims_samples.npz")
+    got = bench.run_samples(run)
+    assert all(len(got[c.id][0]) == 2 for c in CLAIMS) and got["F6a"][0].shape == (2, 3)
+    assert load_samples(run / "tables" / "claims_samples.npz").keys() == got.keys()
 
 
 def test_the_thread_probe_reads_this_process_threads_and_switches():

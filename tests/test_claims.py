@@ -504,3 +504,31 @@ def test_calibration_reports_the_rate_as_judged_below_a_rules_minimum():
     (at,) = calibrate(f5, shares, reps=200, n=f5.reproduced_from, state_names=("boundary",))
     assert below["reproduced"] > 0 and below["judged_reproduced"] == 0.0  # the interval alone errs; judge does not
     assert at["judged_reproduced"] == at["reproduced"] and at["reproduced_from"] == f5.reproduced_from
+
+
+def test_per_seed_table_and_its_figure(tmp_path):
+    """The claims rule's per-seed table holds every computed rule's seeds, the stored samples come
+    back as they went, and the per-seed figure draws one panel per rule."""
+    from guardrl.analysis.claims import SAMPLE_LABELS, load_samples, per_seed_table, rule_samples, save_samples
+    from guardrl.plots import claims_seeds
+
+    kw = scenario("F6a", "true")
+    samples = rule_samples(*tables(**kw), total_steps=T)
+    seeds = per_seed_table(samples)
+    computed = [c.id for c in CLAIMS if not isinstance(samples[c.id], str)]
+    assert list(dict.fromkeys(seeds["id"])) == computed and set(SAMPLE_LABELS) == {c.id for c in CLAIMS}
+    assert (seeds[seeds["id"] == "F2b"].groupby("sample").size() == SEEDS).all()
+    assert len(seeds[seeds["id"] == "F8"]) == 40 and set(seeds.loc[seeds["id"] == "F8", "value"]) <= {0.0, 1.0}
+    f6a = seeds[seeds["id"] == "F6a"]["value"]
+    assert len(f6a) == SEEDS and (f6a > 0.5).all()  # each Decay seed's map near Filter's mean map
+    path = tmp_path / "samples.npz"
+    save_samples(samples, path)
+    back = load_samples(path)
+    assert set(back) == set(computed)
+    for cid in computed:
+        for a, b in zip(samples[cid], back[cid]):
+            np.testing.assert_allclose(a, b, atol=1e-6)
+    verdicts = claims(*tables(**kw), total_steps=T, needed=False)
+    out = tmp_path / "claims_seeds.pdf"
+    claims_seeds.plot(seeds, verdicts, out, scale="test")
+    assert out.stat().st_size > 0 and out.with_suffix(".png").stat().st_size > 0

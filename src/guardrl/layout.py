@@ -31,7 +31,7 @@ DEFAULT_SCALE = "laptop"
 
 #: The paper's figures (one rule each, drawn from the base variant of a scale).
 PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-                 "claims_along_run")
+                 "claims_along_run", "claims_seeds")
 
 #: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
 VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",

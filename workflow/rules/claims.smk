@@ -9,6 +9,8 @@ rule claims:
         csv=table("{variant}", "claims.csv"),
         md=report(table("{variant}", "claims.md"), caption="../report/claims.rst", category="Claims",
                   subcategory="{variant}"),
+        seeds=table("{variant}", "claims_seeds.csv"),
+        samples=table("{variant}", "claims_samples.npz"),
     log:
         log("{variant}", "claims"),
     benchmark:
@@ -60,6 +62,27 @@ rule fig_claims_along_run:
     params:
         plot="claims_along_run",
         caption="Verdicts along one run of length T: each finding's verdict at each evaluation step of the run, as if its evaluations had stopped there (the final window moving with the step). Only the rules whose meaning does not depend on T (SAC, CBF Filter, CBF Reward: F1-F3); CBF Decay's rules are left out because its beta falls to 0 at T, so a step of a longer run is not a shorter run (the budget sweep, ``--config scale=budget``, trains each T).",
+        scale=SCALE,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/figure.py"
+
+
+rule fig_claims_seeds:
+    input:
+        seeds=table(BASE, "claims_seeds.csv"),
+        claims=table(BASE, "claims.csv"),
+    output:
+        pdf=figure("claims_seeds"),
+        png=report(figure("claims_seeds", "png"), caption="../report/figure.rst", category="Claims"),
+    log:
+        log(None, "figures/claims_seeds"),
+    benchmark:
+        bench(None, "figures/claims_seeds")
+    params:
+        plot="claims_seeds",
+        caption="The seeds behind each verdict: every rule's per-seed values (points; F8: each start's sim/real agreement, F6a: each Decay seed's early map against Filter's seed-averaged map), their mean (bar) and the rule's threshold (dashed). A mean and its interval hide what this shows: a skewed share (F5), returns capped at the goal's reward (F2a), one or two outlying seeds.",
         scale=SCALE,
     conda:
         "../envs/guardrl.yaml"

@@ -3,14 +3,18 @@ from pathlib import Path
 
 import pandas as pd
 
-from guardrl.analysis.claims import claims, markdown
+from guardrl.analysis.claims import claims, markdown, per_seed_table, rule_samples, save_samples
 from guardrl.evaluate import read_episodes
 from guardrl.pipeline import setup_logging
 
 setup_logging(snakemake.log[0])
 inp = snakemake.input
-table = claims(read_episodes(inp.episodes),
-               pd.concat([pd.read_csv(p) for p in inp.values], ignore_index=True) if inp.values else None,
-               pd.read_csv(inp.traj), snakemake.params.total_steps)
+tables = (read_episodes(inp.episodes),
+          pd.concat([pd.read_csv(p) for p in inp.values], ignore_index=True) if inp.values else None,
+          pd.read_csv(inp.traj))
+samples = rule_samples(*tables, snakemake.params.total_steps)  # the configured seeds only: the rule's inputs
+table = claims(*tables, snakemake.params.total_steps, samples=samples)
 table.to_csv(snakemake.output.csv, index=False)
 Path(snakemake.output.md).write_text(markdown(table))
+per_seed_table(samples).to_csv(snakemake.output.seeds, index=False)
+save_samples(samples, snakemake.output.samples)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -42,7 +43,7 @@ from scipy import stats
 
 __all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate",
-           "holm", "in_final_window", "interval", "intervals", "judge", "markdown", "one_sample",
+           "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
            "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
 
 #: Columns of the claims table.
@@ -733,11 +734,68 @@ def _trajectory_samples(trajectories: pd.DataFrame | None) -> tuple[np.ndarray, 
     return (runs["sim"] == runs["real"]).to_numpy(dtype=float), policy
 
 
+# -- the samples, stored -----------------------------------------------------------------------------
+
+
+def save_samples(samples: dict[str, tuple[np.ndarray, ...] | str], path: str | Path) -> None:
+    """The rules' samples as one ``.npz`` (``<id>__<i>`` per array, rounded to 6 digits): what a
+    verdict was computed from, so that a calibration (``bench/claims_calibration.py --run``) or a
+    re-judgement needs no rerun. Rules not computed are left out."""
+    arrays = {f"{cid}__{i}": np.round(np.asarray(a, dtype=float), 6)
+              for cid, parts in samples.items() if not isinstance(parts, str) for i, a in enumerate(parts)}
+    with open(path, "wb") as fh:  # a file object: numpy adds no suffix to the path it was given
+        np.savez_compressed(fh, **arrays)
+
+
+def load_samples(path: str | Path) -> dict[str, tuple[np.ndarray, ...]]:
+    """The rules' samples stored by :func:`save_samples`."""
+    with np.load(path, allow_pickle=False) as data:
+        out: dict[str, list] = {}
+        for key in sorted(data.files, key=lambda k: (k.split("__")[0], int(k.split("__")[1]))):
+            out.setdefault(key.split("__")[0], []).append(data[key])
+    return {cid: tuple(parts) for cid, parts in out.items()}
+
+
+#: Per rule, what each of its samples is (the per-seed figure's labels).
+SAMPLE_LABELS = {
+    "F1a": ("sac",), "F1b": ("sac",), "F2a": ("cbf_filter",), "F2b": ("cbf_filter", "sac"),
+    "F2c": ("cbf_filter w/o - w/ CBF",), "F3a": ("cbf_reward",), "F3b": ("cbf_reward",), "F4a": ("cbf_decay",),
+    "F4b": ("cbf_decay",), "F4c": ("cbf_decay", "cbf_filter"), "F4d": ("cbf_decay", "cbf_filter"),
+    "F5": ("cbf_decay",), "F6a": ("cbf_decay seed at 0.2 T vs cbf_filter mean at T",), "F6b": ("cbf_decay",),
+    "F6c": ("cbf_filter", "cbf_decay"), "F7": ("cbf_decay",), "F8": ("starts",),
+}
+
+
+def per_seed_table(samples: dict[str, tuple[np.ndarray, ...] | str]) -> pd.DataFrame:
+    """The rules' per-seed values in one tidy table (id, sample, label, index, value, threshold): a
+    seed's value for the one-method rules, each method's seeds for the pairwise ones, each Decay
+    seed's early map's correlation with Filter's seed-averaged map for F6a, each start's agreement
+    (per policy) for F8. What the per-seed figure draws; not what a verdict reads (F6a's statistic
+    averages the maps first)."""
+    rows = []
+    for c in CLAIMS:
+        got = samples.get(c.id)
+        if got is None or isinstance(got, str):
+            continue
+        if c.kind == "correlation":
+            parts = (_rowwise_corr(got[0], got[1].mean(axis=0)[None, :]),)
+        elif c.kind == "proportion":
+            parts = (got[0],)
+        else:
+            parts = got
+        for i, part in enumerate(parts):
+            label = SAMPLE_LABELS[c.id][i]
+            rows += [{"id": c.id, "sample": i, "label": label, "index": j, "value": float(v),
+                      "threshold": c.threshold, "kind": c.kind} for j, v in enumerate(np.asarray(part, dtype=float))]
+    return pd.DataFrame(rows, columns=["id", "sample", "label", "index", "value", "threshold", "kind"])
+
+
 # -- the table ---------------------------------------------------------------------------------------
 
 
 def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd.DataFrame | None,
-           total_steps: int, needed: bool = True, ids: tuple[str, ...] | None = None) -> pd.DataFrame:
+           total_steps: int, needed: bool = True, ids: tuple[str, ...] | None = None,
+           samples: dict[str, tuple[np.ndarray, ...] | str] | None = None) -> pd.DataFrame:
     """The claims table of SPEC section 6 for a run of ``total_steps`` training steps (T).
 
     ``episodes``: the evaluation table (one row per episode: method, seed, step, mode, return,
@@ -745,9 +803,10 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
     step, facing, x, y, in_obstacle, value); ``trajectories``: the w/o CBF trajectory table
     (method, plant, start, outcome). A None table leaves its claims not computed. ``needed``:
     fill ``n_needed`` (:func:`samples_needed`) for every inconclusive rule with enough samples;
-    ``ids``: only these rules.
+    ``ids``: only these rules; ``samples``: :func:`rule_samples` of these tables, where already made.
     """
-    samples = rule_samples(episodes, values, trajectories, total_steps)
+    if samples is None:
+        samples = rule_samples(episodes, values, trajectories, total_steps)
     rows = []
     for c in CLAIMS:
         if ids is not None and c.id not in ids:
