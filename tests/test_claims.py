@@ -532,3 +532,23 @@ def test_per_seed_table_and_its_figure(tmp_path):
     out = tmp_path / "claims_seeds.pdf"
     claims_seeds.plot(seeds, verdicts, out, scale="test")
     assert out.stat().st_size > 0 and out.with_suffix(".png").stat().st_size > 0
+
+
+def test_f6a_says_what_its_verdict_is_about_and_estimates_the_noise_free_correlation():
+    """Two methods' maps whose noise-free correlation is 0.8, seen through seed noise as large as the
+    signal: the seed-averaged r falls short of 0.8 (what the rule judges, E[r_n]); Spearman's
+    correction recovers about 0.8; the note says which is which."""
+    from guardrl.analysis.claims import noise_free_correlation
+
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=(2, 400))
+    mixed = 0.8 * a + 0.6 * b
+    rs, rhos = [], []
+    for _ in range(20):
+        decay = mixed + 1.0 * rng.normal(size=(SEEDS, 400)) * np.sqrt(SEEDS / 2)
+        filt = a + 1.0 * rng.normal(size=(SEEDS, 400)) * np.sqrt(SEEDS / 2)
+        rs.append(np.corrcoef(decay.mean(0), filt.mean(0))[0, 1])
+        rhos.append(noise_free_correlation(decay, filt))
+    assert np.mean(rs) < 0.6 and abs(np.mean(rhos) - 0.8) < 0.05
+    table = run(**scenario("F6a", "true"))
+    assert "E[r_n]" in table.loc["F6a", "note"] and "rho estimated" in table.loc["F6a", "note"]

@@ -44,7 +44,7 @@ from scipy import stats
 __all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate",
            "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
-           "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
+           "noise_free_correlation", "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
@@ -169,6 +169,12 @@ CLAIMS = (
           reproduced_from=F8_MIN_STARTS),
 )
 
+#: What F6a's verdict is about (its note in every claims table).
+F6A_SCOPE = ("the verdict is about E[r_n], the correlation that two {n}-seed averaged maps are expected to have, "
+             "which rises with the seeds towards the noise-free maps' correlation rho: \"reproduced\" is evidence "
+             "that rho > 0.8 too, \"not reproduced\" is not evidence against it; rho estimated (Spearman's "
+             "correction, no interval) {rho:.3g}")
+
 #: The rules whose meaning does not depend on the run's length T (the along-run study keeps these).
 ALONG_RUN = tuple(c.id for c in CLAIMS if c.along_run)
 _BY_ID = {c.id: c for c in CLAIMS}
@@ -213,6 +219,28 @@ def _rowwise_corr(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _correlation(a: np.ndarray, b: np.ndarray) -> float:
     """The F6a statistic: the correlation over cells of the seed-averaged maps (seeds x cells each)."""
     return float(_rowwise_corr(a.mean(axis=0), b.mean(axis=0)))
+
+
+#: Random halvings of the seeds behind :func:`noise_free_correlation`'s reliabilities (fixed).
+SPLITS = 100
+
+
+def noise_free_correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """F6a's estimate of the correlation of the two methods' noise-free maps (seeds x cells each):
+    the seed-averaged maps' r over the square root of each map's reliability (the correlation of
+    the averages of two halves of its seeds, stepped up to all of them by Spearman-Brown,
+    2 r / (1 + r), averaged over :data:`SPLITS` random halvings): Spearman's correction for the
+    attenuation that each map's seed noise causes. A point estimate, shown beside the verdict: no
+    interval on it held its rate at 10 seeds (README, "Calibration of the verdicts"), so the rule
+    judges the seed-averaged r, whose expectation E[r_n] lies below the noise-free correlation."""
+    rng = np.random.default_rng(RANDOM_STATE)
+    rel = []
+    for m in (a, b):
+        perms = np.stack([rng.permutation(len(m)) for _ in range(SPLITS)])
+        h = len(m) // 2
+        r = _rowwise_corr(m[perms[:, :h]].mean(axis=-2), m[perms[:, h:]].mean(axis=-2))
+        rel.append(max(float(np.mean(2 * r / (1 + r))), 1e-3))
+    return float(np.clip(_correlation(a, b) / np.sqrt(rel[0] * rel[1]), -1.0, 1.0))
 
 
 def estimate(kind: str, samples: tuple[np.ndarray, ...]) -> float:
@@ -822,6 +850,9 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
             j = judge(c, got)
             row.update(value=j.value, ci_low=j.low, ci_high=j.high, interval=j.interval, n=j.n, verdict=j.verdict,
                        note=j.note)
+            if c.kind == "correlation" and min(len(a) for a in got) >= 2:
+                row["note"] = "; ".join(filter(None, [j.note, F6A_SCOPE.format(
+                    n=min(len(a) for a in got), rho=noise_free_correlation(*got))]))
             if np.isfinite(j.low) and np.isfinite(j.high):
                 # a rule that may not say "reproduced" on this many samples tests nothing: p = 1
                 may = min(len(a) for a in got) >= c.reproduced_from
