@@ -16,7 +16,7 @@ them), at the truths of :mod:`guardrl.analysis.calibration`.
    A cell misses when that bound is above 5%; the script exits 1 if any cell misses.
 2. **The choice** of each rule's interval and minimum: every candidate interval (t-se and boot-t for
    means and differences; log-boot-t and log-t for F5; the rule's own for the rest) at n = 5, 10,
-   15, 20, 30, 40 on the same populations (--choice-reps runs each): per rule the smallest n from
+   15, 20, 30, 40 (F8: 17, 20, 30, 40 starts) on the same populations (--choice-reps runs each): per rule the smallest n from
    which some candidate's bound stays at or under 5% at every larger n (ties: the candidate listed
    first), which ``claims.CLAIMS`` must follow.
 3. Coverage and power at the margins (true or false by 3 standard errors), at the run's n.
@@ -39,7 +39,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from guardrl.analysis.calibration import SCALED, calibrate, cv_range
-from guardrl.analysis.claims import CLAIMS, MIN_SAMPLES, Claim, load_samples, save_samples
+from guardrl.analysis.claims import CLAIMS, F8_MIN_STARTS, MIN_SAMPLES, Claim, load_samples, save_samples
 
 ROOT = Path(__file__).resolve().parent
 SHAPES = ROOT / "claims_calibration_shapes.npz"
@@ -107,9 +107,7 @@ def choice_table(samples, reps: int) -> pd.DataFrame:
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="the choice"):
         pops = populations(claim, samples[claim.id])
         for method in candidates(claim):
-            for n in CHOICE_N:
-                if claim.kind == "proportion" and n < 17:
-                    continue  # below 17 starts no run can say "reproduced"
+            for n in (CHOICE_N if claim.kind != "proportion" else (F8_MIN_STARTS, 20, 30, 40)):
                 cells = boundary(claim, samples, n, method, reps, pops)
                 rows.append({"id": claim.id, "method": method, "n": n,
                              "worst_rate": max(c["reproduced"] for c in cells),

@@ -86,7 +86,7 @@ def test_claims_calibration_summary_holds_each_rule_to_its_worst_deciding_cell()
                     {"id": c.id, "state": "false", "not_reproduced": 0.7, "coverage": 0.95}]
     wide = bench.summary(pd.DataFrame(decide), pd.DataFrame(margins)).set_index("id")
     assert not wide.loc["F2a", "met"] and wide.loc["F2a", "worst_ucb"] == 0.07 and wide.loc["F2a", "at"] == "n=10, smooth"
-    assert wide.loc["F1a", "met"] and wide.loc["F1a", "worst_ucb"] == 0.04
+    assert wide.loc["F1b", "met"] and wide.loc["F1b", "worst_ucb"] == 0.04
     # a rule whose minimum is above the run's 10 seeds is held only from its minimum
     f5 = wide.loc["F5"]
     assert f5["reproduced_from"] > 10 and f5["met"] and f5["worst_ucb"] == 0.03

@@ -158,9 +158,11 @@ def test_every_rule_flips(cid):
             # a share's log-t interval never reaches 0: one seed that recovered is evidence that
             # Decay recovers (the claim is that the share is above 0, which any recovery shows)
             want = "reproduced"
-        if cid == "F5" and state != "false":  # 10 seeds: "reproduced" waits for F5's 20; the interval is shown
-            assert SEEDS < SHARE_MIN_SAMPLES and f"reproduced only from {SHARE_MIN_SAMPLES}" in row["note"]
-            side = verdict("<", 0.01, row["ci_low"], row["ci_high"])
+        claim = next(c for c in CLAIMS if c.id == cid)
+        n = 40 if claim.kind == "proportion" else SEEDS  # F8: 40 starts
+        if n < claim.reproduced_from and state != "false":  # "reproduced" waits for the rule's minimum
+            assert f"reproduced only from {claim.reproduced_from}" in row["note"]
+            side = verdict(claim.side, claim.threshold, row["ci_low"], row["ci_high"])
             assert side == want, f"{cid} {state}: the interval alone says {side}"
             assert ("the interval alone would" in row["note"]) == (state == "true")
             want = "inconclusive"
@@ -491,7 +493,7 @@ def test_f5_judges_from_its_minimum_of_seeds(state, want):
     assert j.verdict == want and j.interval == "log-boot-t" and j.n == str(SHARE_MIN_SAMPLES)
     fewer = judge("F5", (shares[:SHARE_MIN_SAMPLES - 1],))  # "not reproduced" needs only MIN_SAMPLES
     assert fewer.verdict == ("not reproduced" if state == "false" else "inconclusive") and np.isfinite(fewer.high)
-    assert ("reproduced only from 20" in fewer.note) == (state != "false")
+    assert (f"reproduced only from {SHARE_MIN_SAMPLES}" in fewer.note) == (state != "false")
     if state == "true":  # a clear effect at 10 seeds still needs F5's 20 to be said
         assert judge("F5", (shares[:10],)).verdict == "inconclusive"
         assert samples_needed("F5", (shares[:10],), n_resamples=300) >= SHARE_MIN_SAMPLES

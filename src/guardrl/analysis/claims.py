@@ -64,13 +64,12 @@ CONFIDENCE = 0.95
 MIN_SAMPLES = 5
 
 #: The fewest seeds from which F5 may say "reproduced": its claim bounds a mean of shares as
-#: skewed as the laptop run's (coefficient of variation about 1.1) from above, and the
-#: calibration's share sweep (README, "Calibration of the verdicts") found no interval whose
-#: upper end says "reproduced" at most 5% of the time at F5's boundary with 10 seeds (log-t
-#: 5.45%, log-boot-t 5.1%); ``log-boot-t`` holds it from this many seeds on. Its lower end is
-#: reliable at 10 ("not reproduced" at the boundary 1.5%), so "not reproduced" needs only
-#: :data:`MIN_SAMPLES`.
-SHARE_MIN_SAMPLES = 20
+#: skewed as the laptop run's (coefficient of variation about 1) from above; the calibration's
+#: choice (``bench/claims_calibration.py``: every candidate interval at 5-40 seeds on every
+#: population, the bound of the rate held) found ``log-boot-t`` at or under 5% from 30 seeds on
+#: the run's own values and at the top of its CV's bootstrap range (at 20: 9.5% on the run's own
+#: values). Its lower end is reliable at 10, so "not reproduced" needs only :data:`MIN_SAMPLES`.
+SHARE_MIN_SAMPLES = 30
 
 #: The fewest starts from which F8 may say "reproduced": with every start agreeing, the
 #: Clopper-Pearson lower end 0.025^(1/n) first clears 0.8 at 17 starts (below it no run can say
@@ -132,23 +131,26 @@ class Claim:
 
 
 CLAIMS = (
-    Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0),
+    Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0, interval="boot-t",
+          reproduced_from=40),
     Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0),
-    Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0),
+    Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0,
+          interval="boot-t"),
     Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0,
-          kind="difference"),
+          kind="difference", interval="boot-t", reproduced_from=10),
     Claim("F2c", "... but collides once the CBF is removed",
           "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0),
     Claim("F3a", "CBF Reward fails to reach the goal", "cbf_reward w/ CBF return, final window", "<", 2.0),
     Claim("F3b", "CBF Reward collides w/o CBF", "cbf_reward w/o CBF return, final window", "<", 0.0),
     Claim("F4a", "CBF Decay learns to reach the goal", "cbf_decay w/ CBF return, final window", ">", 5.0,
           along_run=False),
-    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, along_run=False),
+    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, interval="boot-t",
+          along_run=False),
     Claim("F4c", "... the best of the four w/o CBF", "cbf_decay minus cbf_filter, w/o CBF return, final window",
           ">", 0.0, kind="difference", along_run=False),
     Claim("F4d", "... faster than CBF Filter",
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
-          "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False),
+          "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False, reproduced_from=10),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
           "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=SHARE_MIN_SAMPLES),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
