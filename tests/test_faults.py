@@ -250,6 +250,27 @@ def test_evaluation_refuses_a_run_of_another_length(reference, backend):
         evaluate_run(ref, shorter, progress=False)
 
 
+def test_a_run_folder_copied_into_another_seeds_place_is_refused_by_every_reader(reference, backend, tmp_path):
+    """Issue 33: `cp -a runs/sac/seed0 runs/sac/seed1` was evaluated as seed 0's rows under seed 1's
+    file. Evaluation, value maps and trajectories read a run through `read_run`, which now checks
+    the folder's place in the layout against its record; the run in its own place still reads."""
+    import shutil
+
+    from guardrl.evaluate import read_run
+
+    cfg, ref = reference
+    runs = tmp_path / "results" / "laptop" / "base" / "runs" / "cbf_filter"
+    shutil.copytree(ref, runs / "seed5")
+    assert read_run(runs / "seed5", cfg)["seed"] == 5
+    shutil.copytree(ref, runs / "seed1")
+    with pytest.raises(ConfigError, match=r"cbf_filter seed 5 .*not cbf_filter seed 1"):
+        evaluate_run(runs / "seed1", cfg, progress=False)
+    shutil.copytree(ref, runs.parent / "sac" / "seed5")
+    with pytest.raises(ConfigError, match="not sac seed 5"):
+        read_run(runs.parent / "sac" / "seed5", cfg)
+    assert read_run(ref, cfg)["seed"] == 5  # a folder outside the layout: its record alone
+
+
 # -- snapshots are read without unpickling --------------------------------------------------------
 
 

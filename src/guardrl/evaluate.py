@@ -24,6 +24,7 @@ import pandas as pd
 from guardrl.checkpoints import load_policy, load_snapshot, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
 from guardrl.identity import TRAINED_BY, mismatch, recorded
+from guardrl.layout import parse_run_dir
 from guardrl.rollout import MODES, Act, Rollout, Scenes, Unicycle, rollout
 
 __all__ = ["MODES", "COLUMNS", "episode_rows", "evaluate_policies", "evaluate_run", "load_policy", "read_episodes", "read_run",
@@ -148,7 +149,9 @@ def deterministic_act(policy) -> Act:
 def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
     """A run's recorded identity (:func:`guardrl.identity.recorded`); refuses a run that is not
     this config's (:func:`guardrl.identity.run_identity`: its env, CBF, SAC or training section
-    differs), naming each difference."""
+    differs), naming each difference, and a folder of the layout
+    (``results/<scale>/<variant>/runs/<method>/seed<N>``) whose record names another method or
+    seed (a run folder copied over another one's place: its rows would carry the wrong seed)."""
     path = Path(run_dir) / "run.yaml"
     found = recorded(run_dir)
     if found is None:
@@ -157,6 +160,12 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
         raise ConfigError(f"{path} is empty or not a run's config (a YAML mapping with method, seed, "
                           f"{', '.join(TRAINED_BY)}); is {run_dir} a run folder?")
     verify_outputs(run_dir, ["run.yaml"])
+    place = parse_run_dir(Path(run_dir).resolve())
+    if place is not None and (place["method"], place["seed"]) != (found["method"], found["seed"]):
+        raise ConfigError(f"{run_dir} holds the run of {found['method']} seed {found['seed']} (its run.yaml), not "
+                          f"{place['method']} seed {place['seed']} as its folder says: a run folder copied or moved "
+                          f"into another's place; remove it and let training make {place['method']} seed "
+                          f"{place['seed']} (`snakemake` reruns it), or put it back where it came from")
     differences = mismatch(found, cfg.run_config(found["method"], found["seed"]))
     if differences:
         raise ConfigError(f"{run_dir} was trained with another config than this one:\n  " + "\n  ".join(differences))
