@@ -104,3 +104,31 @@ def test_read_episodes_refuses_a_missing_value_naming_file_row_and_column(tmp_pa
     pd.read_csv(good).drop(columns="zone_share").to_csv(tmp_path / "short.csv", index=False)
     with pytest.raises(ValueError, match=r"short\.csv: not an evaluation table.*zone_share"):
         read_episodes([tmp_path / "short.csv"])
+
+
+def test_read_episodes_refuses_missing_or_repeated_rows_of_the_shared_grid(tmp_path):
+    """Issue 33: a step dropped from one seed's table, or one episode row, moved the final returns
+    (and emptied an interval) without a word; each table must hold the grid its runs share."""
+    from guardrl.evaluate import read_episodes
+
+    def table(path, steps=(100, 200), episodes=3, drop=None, seed=0):
+        rows = pd.read_csv(_eval_table(tmp_path / "one.csv")).iloc[:1]
+        grid = pd.concat([rows.assign(step=st, mode=mo, episode=ep, seed=seed) for st in steps
+                          for mo in ("with_cbf", "without_cbf") for ep in range(episodes)], ignore_index=True)
+        if drop is not None:
+            grid = grid.drop(index=drop)
+        grid.to_csv(path, index=False)
+        return path
+
+    a, b = table(tmp_path / "a.csv"), table(tmp_path / "b.csv", seed=1)
+    assert len(read_episodes([a, b])) == 24
+    no_step = table(tmp_path / "no_step.csv", steps=(100,), seed=1)
+    with pytest.raises(ValueError, match=r"no_step\.csv: 6 row\(s\) missing.*first step 200"):
+        read_episodes([a, no_step])
+    one_row = table(tmp_path / "one_row.csv", drop=4, seed=1)
+    with pytest.raises(ValueError, match=r"one_row\.csv: 1 row\(s\) missing.*step 100, mode without_cbf, episode 1"):
+        read_episodes([a, one_row])
+    twice = pd.read_csv(a)
+    pd.concat([twice, twice.iloc[[3]]]).to_csv(tmp_path / "twice.csv", index=False)
+    with pytest.raises(ValueError, match=r"twice\.csv: 1 repeated row"):
+        read_episodes([tmp_path / "twice.csv"])

@@ -44,7 +44,10 @@ def read_episodes(paths: list[str | Path]) -> pd.DataFrame:
 
     Every analysis reads evaluations through here, so a damaged table is refused, naming its file,
     row and column, rather than averaged around: a missing column, or a missing or non-finite
-    value (pandas would skip a NaN return in every mean without a word).
+    value (pandas would skip a NaN return in every mean without a word), and missing or repeated
+    rows: each table must hold every (step, mode, episode) of the grid its runs share (the union
+    over the tables of their steps, modes and episodes), once. A dropped step or episode would
+    move the means, and a seed without its final window would drop out of a verdict.
     """
     tables = []
     for path in paths:
@@ -61,6 +64,23 @@ def read_episodes(paths: list[str | Path]) -> pd.DataFrame:
                              f"first in data row {row + 1}, column {numeric.columns[col]!r} "
                              f"({table.iloc[row][numeric.columns[col]]!r}); re-make the table (remove it and rerun)")
         tables.append(table)
+    grid = [sorted(set().union(*(t[c] for t in tables))) for c in ("step", "mode", "episode")]
+    for path, table in zip(paths, tables):
+        keys = table[["step", "mode", "episode"]]
+        repeated = keys[keys.duplicated()]
+        if len(repeated):
+            first = repeated.iloc[0]
+            raise ValueError(f"{path}: {len(repeated)} repeated row(s), the first step {first['step']}, mode "
+                             f"{first['mode']}, episode {first['episode']}; re-make the table (remove it and rerun)")
+        have = set(map(tuple, keys.itertuples(index=False)))
+        lacking = [(st, mo, ep) for st in grid[0] for mo in grid[1] for ep in grid[2] if (st, mo, ep) not in have]
+        if lacking:
+            steps = sorted({k[0] for k in lacking})
+            raise ValueError(f"{path}: {len(lacking)} row(s) missing from the evaluation grid its tables share "
+                             f"(steps {grid[0][0]}-{grid[0][-1]}, modes {grid[1]}, {len(grid[2])} episodes), the first "
+                             f"step {lacking[0][0]}, mode {lacking[0][1]}, episode {lacking[0][2]}"
+                             f"{f' (steps {steps[:5]} lack rows)' if len(steps) > 1 else ''}; re-make the table "
+                             "(remove it and rerun)")
     return pd.concat(tables, ignore_index=True)
 
 
