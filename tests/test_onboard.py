@@ -143,6 +143,28 @@ def test_a_measured_speed_above_the_limits_stops(actor):
     assert cmd.stop == "overspeed" and "m/s" in cmd.detail
 
 
+@pytest.mark.parametrize("second_stamp", [0.1, 0.09, 0.2])
+@pytest.mark.parametrize("jump", ["position", "yaw"])
+def test_a_motion_capture_jump_stops_whatever_its_stamp_says(actor, second_stamp, jump):
+    """Issue 33: x -0.5, -0.49, then +0.1 (a 0.6 m jump), or a yaw flip of pi, stamped 0.1 again or
+    0.09 drove on; the jump is now bounded by the robot's limits over the node clock's time since
+    the last accepted pose, whatever the stamps say."""
+    ctl = _controller(actor, limits=Limits.of_robot(SkidSteerParams()))
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop is None
+    assert ctl.command([-0.49, -0.5, 0.0], 0.1, 0.1).stop is None
+    jumped = [0.1, -0.5, 0.0] if jump == "position" else [-0.49, -0.5, np.pi]
+    cmd = ctl.command(jumped, second_stamp, 0.2)
+    assert cmd.stop == "overspeed", cmd
+
+
+def test_a_repeated_pose_and_jitter_do_not_stop(actor):
+    ctl = _controller(actor, limits=Limits.of_robot(SkidSteerParams()))
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop is None
+    assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.1).stop is None  # the same pose re-delivered
+    assert ctl.command([-0.497, -0.501, 0.01], 0.0, 0.2).stop is None  # mm jitter on a repeated stamp
+    assert ctl.command([-0.48, -0.5, 0.01], 0.3, 0.3).stop is None  # driving on
+
+
 def test_a_commanded_speed_above_the_wheels_stops(actor):
     ctl = _controller(actor, limits=replace(Limits.limo(), max_wheel_speed=0.1))  # v_des = 0.2 is already too fast
     assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop == "overspeed"

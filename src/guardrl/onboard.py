@@ -155,6 +155,11 @@ class Limits:
         return cls.of_robot(SkidSteerParams())
 
 
+#: What a pose may move beyond the robot's limits between two poses without a stop (m, rad):
+#: motion capture's jitter (a few mm, well under a degree) over a repeated or near-repeated stamp.
+POSE_NOISE = (0.01, 0.05)
+
+
 @dataclass(frozen=True)
 class Command:
     """One control tick's output: the twist to send, and the stop reason once stopped."""
@@ -195,7 +200,7 @@ class Controller:
         self.first_pose_timeout = float(first_pose_timeout)
         self.stopped: Command | None = None
         self.started: float | None = None
-        self._last: tuple[NDArray, float] | None = None
+        self._last: tuple[NDArray, float, float] | None = None
         self._last_stamp: float | None = None
         self._created: float | None = None
 
@@ -249,7 +254,7 @@ class Controller:
             self.started = now
         if now - self.started > self.time_limit:
             return self._stop("time_limit", f"{now - self.started:.1f} s > {self.time_limit:g} s")
-        speed = self._measured_speed(pose, stamp)
+        speed = self._measured_speed(pose, stamp, now)
         if speed is not None:
             return speed
         if np.any(np.abs(pose[:2]) > self.env.arena_half_size):
@@ -270,10 +275,22 @@ class Controller:
             return self._stop("overspeed", f"commanded wheel speed {abs(v) + half:.3f} m/s > {self.limits.max_wheel_speed:g}")
         return Command(v, omega, None, "", active)
 
-    def _measured_speed(self, pose: NDArray, stamp: float) -> Command | None:
-        last, self._last = self._last, (pose, stamp)
-        if last is None or stamp - last[1] < 1e-3:
+    def _measured_speed(self, pose: NDArray, stamp: float, now: float) -> Command | None:
+        """Stop on a pose that moved further than the robot can since the last accepted one: over the
+        longer of the stamps' and the node clock's time between them (a repeated or short stamp
+        does not make a motion-capture jump look slow or hide it), plus :data:`POSE_NOISE`."""
+        last, self._last = self._last, (pose, stamp, now)
+        if last is None:
             return None
+        dt = max(stamp - last[1], now - last[2], 0.0)
+        step, turn = float(np.linalg.norm(pose[:2] - last[0][:2])), float(abs(wrap_angle(pose[2] - last[0][2])))
+        noise_xy, noise_yaw = POSE_NOISE
+        if step > self.limits.max_speed * dt + noise_xy:
+            return self._stop("overspeed", f"measured {step:.3f} m in {dt:.3f} s (limit {self.limits.max_speed:g} m/s)")
+        if turn > self.limits.max_turn_rate * dt + noise_yaw:
+            return self._stop("overspeed", f"measured {turn:.3f} rad in {dt:.3f} s "
+                                           f"(limit {self.limits.max_turn_rate:g} rad/s)")
+        return None
         dt = stamp - last[1]
         speed = float(np.linalg.norm(pose[:2] - last[0][:2]) / dt)
         turn = float(abs(wrap_angle(pose[2] - last[0][2])) / dt)
