@@ -271,6 +271,28 @@ def test_a_run_folder_copied_into_another_seeds_place_is_refused_by_every_reader
     assert read_run(ref, cfg)["seed"] == 5  # a folder outside the layout: its record alone
 
 
+def test_values_at_a_step_without_a_snapshot_names_the_steps_there_are(reference, backend, tmp_path, caplog):
+    """Issue 33: `guardrl values --step 123` said the snapshot was "not in the manifest" and advised
+    superseding a healthy run; it now names the steps that exist. A step named twice is one."""
+    import pandas as pd
+
+    from guardrl.checkpoints import snapshot_steps_on_disk
+
+    cfg, ref = reference
+    cfg_file = config_file(tmp_path, tiny(backend))
+    steps = snapshot_steps_on_disk(ref)
+    with caplog.at_level(logging.ERROR):
+        assert main(["values", "--run", str(ref), "--config", str(cfg_file), "--step", "123",
+                     "--out", str(tmp_path / "v.csv")]) == 2
+    said = caplog.text
+    assert "no snapshot at step 123" in said and str(steps[0]) in said and "supersede" not in said
+    out = tmp_path / "twice.csv"
+    assert main(["values", "--run", str(ref), "--config", str(cfg_file), "--step", str(steps[-1]), "--step",
+                 str(steps[-1]), "--out", str(out)]) == 0
+    table = pd.read_csv(out)
+    assert not table.duplicated().any() and set(table["step"]) == {steps[-1]}
+
+
 # -- snapshots are read without unpickling --------------------------------------------------------
 
 

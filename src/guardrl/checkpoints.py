@@ -42,6 +42,7 @@ __all__ = [
     "DONE_FILES",
     "OUTPUTS_MANIFEST",
     "DamagedRun",
+    "NoSnapshot",
     "check_run",
     "load_snapshot",
     "outputs_manifest",
@@ -300,10 +301,19 @@ def remake_hint(run_dir: Path) -> str:
             f"`{supersede_hint([run_dir])}` and rerun")
 
 
+class NoSnapshot(ValueError):
+    """A step asked for that the run never snapshotted (its message names the steps it has)."""
+
+
 def load_snapshot(run_dir: Path, step: int):
     """The policy snapshot of a finished run after ``step`` steps (:func:`load_policy`), checked first
     against the run's manifest (:func:`verify_outputs`)."""
     path = snapshot_path(run_dir, step)
+    have = snapshot_steps_on_disk(run_dir)
+    if step not in have and not path.exists():  # a step the run never snapshotted: not damage
+        shown = ", ".join(map(str, have[:12])) + (f", ... {have[-1]}" if len(have) > 12 else "")
+        raise NoSnapshot(f"{run_dir} has no snapshot at step {step}; its snapshots are at steps "
+                         f"{shown or '(none)'}")
     verify_outputs(run_dir, [path.relative_to(Path(run_dir)).as_posix()])
     return load_policy(path)
 

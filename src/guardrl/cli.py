@@ -42,7 +42,8 @@ def _cmd_values(args: argparse.Namespace) -> None:
     from guardrl.values import run_values
 
     cfg = _config(args)
-    table = run_values(args.run, cfg, steps=args.step)
+    steps = sorted(set(args.step)) if args.step else None  # a step named twice is one step
+    table = run_values(args.run, cfg, steps=steps)
     _write_table(table, args.out)
 
 
@@ -187,12 +188,12 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    from guardrl.checkpoints import DamagedRun, RunConfigMismatch, RunFolderBusy
+    from guardrl.checkpoints import DamagedRun, NoSnapshot, RunConfigMismatch, RunFolderBusy
     from guardrl.config import ConfigError
 
     try:
         args.func(args)
-    except (ConfigError, DamagedRun, RunConfigMismatch, RunFolderBusy) as err:
+    except (ConfigError, DamagedRun, NoSnapshot, RunConfigMismatch, RunFolderBusy) as err:
         logger.error("%s", err)
         return 2
     return 0
