@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from guardrl.cli import build_parser, main
 
@@ -59,3 +60,40 @@ def test_the_paper_t_command_plans_two_training_jobs_of_ten_seeds_at_5e6():
     counts = {line.split()[0]: int(line.split()[1]) for line in res.stdout.split("Job stats:")[1].splitlines()[3:]
               if len(line.split()) == 2 and line.split()[1].isdigit()}
     assert counts["evaluate"] == 20 and counts["values"] == 20 and counts["total"] == 48
+
+
+@pytest.mark.parametrize("argv, said", [
+    (["evaluate", "--run", "r", "--out", "{dir}"], "is a folder"),
+    (["values", "--run", "r", "--out", "{ro}/sub/v.csv"], "not writable"),
+    (["demo", "--out", "{dir}/x.txt"], "must end in .pdf"),
+    (["train", "--method", "sac", "--seed", "0", "--out", ""], "empty path"),
+    (["train", "--method", "sac", "--seed", "0", "--out", "{file}"], "is a file"),
+    (["evaluate", "--run", "r", "--out", "{file}/t.csv"], "is a file, not a folder"),
+])
+def test_output_paths_are_checked_before_any_work(argv, said, tmp_path, capsys):
+    """Issue 33: an existing folder as --out was found after the whole evaluation (a raw
+    IsADirectoryError and a <dir>.tmp left), an empty --out trained into the current folder; each
+    is now one line from argparse, before anything runs."""
+    import os
+    import stat
+
+    (tmp_path / "d").mkdir()
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    (tmp_path / "f").write_text("x")
+    subs = {"{dir}": str(tmp_path / "d"), "{ro}": str(ro), "{file}": str(tmp_path / "f")}
+    args = [a for a in argv]
+    for i, a in enumerate(args):
+        for k, v in subs.items():
+            a = a.replace(k, v)
+        args[i] = a
+    try:
+        if os.geteuid() == 0 and "{ro}" in " ".join(argv):
+            pytest.skip("root writes anywhere")
+        with pytest.raises(SystemExit) as exit_:
+            main(args)
+        assert exit_.value.code == 2 and said in capsys.readouterr().err
+        assert not list((tmp_path / "d").glob("*.tmp"))
+    finally:
+        ro.chmod(stat.S_IRWXU)

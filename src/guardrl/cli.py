@@ -111,6 +111,48 @@ def _positive(text: str) -> int:
     return value
 
 
+def _writable(path: Path) -> None:
+    """Refuse (argparse's one-line error, before any work) a path whose nearest existing folder
+    cannot be written, or that passes through a file."""
+    import os
+
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{path}: {parent} is not writable")
+
+
+def _file_out(*suffixes: str):
+    """An argparse type for an output file: not empty, not an existing folder, writable, with one of
+    ``suffixes`` (any if none)."""
+    def check(text: str) -> str:
+        path = Path(text)
+        if not text.strip():
+            raise argparse.ArgumentTypeError("an empty path")
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a folder; name the file to write")
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: must end in {' or '.join(suffixes)}")
+        _writable(path.resolve())
+        return text
+    return check
+
+
+def _folder_out(text: str) -> str:
+    """An argparse type for an output folder: not empty (an empty --out trained into the current
+    folder), not an existing file, writable."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path (name the run folder)")
+    path = Path(text.replace("{seed}", "0"))
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    _writable(path.resolve())
+    return text
+
+
 def _write_table(table, out: str) -> None:
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -132,14 +174,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", required=True, type=int, nargs="+",
                    help="seed(s); with train.backend vectorized, several train in one process")
     p.add_argument("--config", help="YAML config (a scale's, or any subset); defaults: the paper's")
-    p.add_argument("--out", required=True, help="run folder; with several seeds a pattern holding {seed}")
+    p.add_argument("--out", required=True, type=_folder_out,
+                   help="run folder; with several seeds a pattern holding {seed}")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("evaluate", help="evaluate every policy snapshot of a run, w/ and w/o CBF")
     p.add_argument("--run", required=True, help="run folder written by 'guardrl train'")
     p.add_argument("--config", help="YAML config (its evaluation and env sections are used)")
-    p.add_argument("--out", required=True, help="CSV table, one row per episode")
+    p.add_argument("--out", required=True, type=_file_out(".csv"), help="CSV table, one row per episode")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -147,12 +190,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", required=True, help="run folder written by 'guardrl train'")
     p.add_argument("--config", help="YAML config (its values section is used)")
     p.add_argument("--step", type=int, action="append", help="snapshot step (repeatable); default: the config's")
-    p.add_argument("--out", required=True, help="CSV table, one row per grid cell and step")
+    p.add_argument("--out", required=True, type=_file_out(".csv"), help="CSV table, one row per grid cell and step")
     p.set_defaults(func=_cmd_values)
 
     p = sub.add_parser("demo", help="no training: a policy steering at the obstacle, w/o and w/ the CBF filter")
-    p.add_argument("--out", required=True, help="figure (PDF; a PNG is written beside it)")
-    p.add_argument("--table", help="also write the trajectories as CSV")
+    p.add_argument("--out", required=True, type=_file_out(".pdf"), help="figure (PDF; a PNG is written beside it)")
+    p.add_argument("--table", type=_file_out(".csv"), help="also write the trajectories as CSV")
     p.add_argument("--episodes", type=_positive, default=12)
     p.add_argument("--steps", type=_positive, default=300)
     p.set_defaults(func=_cmd_demo)
@@ -164,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", nargs="+", choices=["without_cbf", "with_cbf"], default=["without_cbf", "with_cbf"])
     p.add_argument("--config", help="YAML config whose trajectories and values sections give the starts, goal, "
                                     "obstacle; defaults: the paper's")
-    p.add_argument("--out", required=True, help="folder for the bags, e.g. recordings/<scale>/sim_limo")
+    p.add_argument("--out", required=True, type=_folder_out, help="folder for the bags, e.g. recordings/<scale>/sim_limo")
     p.set_defaults(func=_cmd_sim_limo)
 
     p = sub.add_parser("supersede", help="move run folders the scale's config no longer matches aside "
