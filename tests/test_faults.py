@@ -627,3 +627,24 @@ def test_a_checkpoint_from_outside_the_run_folder_is_never_loaded(tmp_path, monk
              for p in crafted.iterdir() if p.is_file() and p.name != "MANIFEST.json"}
     (crafted / "MANIFEST.json").write_text(json.dumps({"files": files, "hmac": "0" * 64}))
     assert latest_checkpoint(b) is None and (b / "damaged").exists()
+
+
+@pytest.mark.parametrize("prefix", ["", "/abs/checkout/", "../"])
+def test_superseded_folders_go_under_the_scale_however_the_path_is_written(prefix, tmp_path, monkeypatch):
+    """Issue 33: with the printed `--all <absolute path>` or `../results/...`, folders went to
+    runs/<method>/superseded/seedN, not results/<scale>/superseded/ as the README says."""
+    from guardrl.layout import scale_of, superseded
+
+    run = Path(f"{prefix}results/laptop/base/runs/sac/seed3")
+    assert superseded(run) == Path(f"{prefix}results/laptop/superseded/base/runs/sac/seed3")
+    assert scale_of(run) == "laptop"
+    assert superseded(Path("elsewhere/seed3")) == Path("elsewhere/superseded/seed3")
+    assert scale_of("elsewhere/seed3") is None
+    # end to end through the command, from a folder beside the checkout
+    folder = tmp_path / "repo" / "results" / "laptop" / "base" / "runs" / "sac" / "seed3"
+    folder.mkdir(parents=True)
+    (folder / "run.yaml").write_text("method: sac\nseed: 3\n")
+    (tmp_path / "other").mkdir()
+    monkeypatch.chdir(tmp_path / "other")
+    assert main(["supersede", "--all", "../repo/results/laptop/base/runs/sac/seed3"]) == 0
+    assert (tmp_path / "repo" / "results" / "laptop" / "superseded" / "base" / "runs" / "sac" / "seed3").is_dir()

@@ -106,17 +106,27 @@ def parse_run_dir(path: str | Path) -> dict[str, str | int] | None:
     return {"scale": m["scale"], "variant": m["variant"], "method": m["method"], "seed": int(m["seed"])}
 
 
-def scale_of(path: str | Path) -> str | None:
-    """The scale of a path under ``results/<scale>/``, else None."""
+def _results_index(path: str | Path) -> int | None:
+    """Where ``results/<scale>`` starts in a path's parts (the last ``results`` with a part after
+    it): relative, absolute or through ``..`` alike."""
     parts = Path(path).parts
-    return parts[1] if len(parts) > 1 and parts[0] == "results" else None
+    found = [i for i, p in enumerate(parts[:-1]) if p == "results"]
+    return found[-1] if found else None
+
+
+def scale_of(path: str | Path) -> str | None:
+    """The scale of a path under ``results/<scale>/`` (``results/...``, ``/abs/results/...`` or
+    ``../results/...``), else None."""
+    i = _results_index(path)
+    return Path(path).parts[i + 1] if i is not None else None
 
 
 def superseded(run: str | Path) -> Path:
-    """Where a run folder is moved aside to: ``results/<scale>/X`` -> ``results/<scale>/superseded/X``
-    (elsewhere: ``<parent>/superseded/<name>``)."""
+    """Where a run folder is moved aside to: ``results/<scale>/X`` -> ``results/<scale>/superseded/X``,
+    with the path given relative, absolute or through ``..`` (elsewhere: ``<parent>/superseded/<name>``)."""
     run = Path(run)
     parts = run.parts
-    if scale_of(run) is not None and len(parts) > 2:
-        return Path(*parts[:2], SUPERSEDED, *parts[2:])
+    i = _results_index(run)
+    if i is not None and len(parts) > i + 2:
+        return Path(*parts[:i + 2], SUPERSEDED, *parts[i + 2:])
     return run.parent / SUPERSEDED / run.name
