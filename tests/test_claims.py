@@ -315,7 +315,9 @@ def _power(d: float, n: int) -> float:
     return float(stats.nct.sf(stats.t.isf(0.025, n - 1), n - 1, d * np.sqrt(n)))
 
 
-@pytest.mark.parametrize("cid, needs", [("F2a", 33), ("F2a", 15), ("F3a", 60), ("F2b", 25)])
+@pytest.mark.parametrize("cid, needs", [("F2a", 33), pytest.param("F2a", 15, marks=pytest.mark.slow),
+                                        pytest.param("F3a", 60, marks=pytest.mark.slow),
+                                        pytest.param("F2b", 25, marks=pytest.mark.slow)])
 def test_seeds_needed_reaches_its_power_on_runs_of_known_truth(cid, needs):
     """Simulated 10-seed runs whose truth needs ``needs`` seeds per method for 80% power: the number
     printed reaches 80% power in at least 75% of them (a plan at the observed effect: about half)."""
@@ -525,6 +527,12 @@ def test_per_seed_table_and_its_figure(tmp_path):
     assert len(f6a) == SEEDS and (f6a > 0.5).all()  # each Decay seed's map near Filter's mean map
     path = tmp_path / "samples.npz"
     save_samples(samples, path)
+    first = path.read_bytes()
+    import time
+
+    time.sleep(2.1)  # a zip member's stamp has a 2 s resolution: cross at least one tick
+    save_samples(samples, path)
+    assert path.read_bytes() == first  # the bytes are a function of the numbers (CI compares runs)
     back = load_samples(path)
     assert set(back) == set(computed)
     for cid in computed:

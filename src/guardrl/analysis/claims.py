@@ -771,10 +771,20 @@ def save_samples(samples: dict[str, tuple[np.ndarray, ...] | str], path: str | P
     """The rules' samples as one ``.npz`` (``<id>__<i>`` per array, rounded to 6 digits): what a
     verdict was computed from, so that a calibration (``bench/claims_calibration.py --run``) or a
     re-judgement needs no rerun. Rules not computed are left out."""
+    import io
+    import zipfile
+
     arrays = {f"{cid}__{i}": np.round(np.asarray(a, dtype=float), 6)
               for cid, parts in samples.items() if not isinstance(parts, str) for i, a in enumerate(parts)}
-    with open(path, "wb") as fh:  # a file object: numpy adds no suffix to the path it was given
-        np.savez_compressed(fh, **arrays)
+    # numpy's savez stamps each member with the time of writing; a fixed stamp keeps the file's
+    # bytes a function of its numbers (CI compares two runs' tables byte for byte)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, array in arrays.items():
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, array, allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, buffer.getvalue())
 
 
 def load_samples(path: str | Path) -> dict[str, tuple[np.ndarray, ...]]:
