@@ -293,6 +293,50 @@ def test_values_at_a_step_without_a_snapshot_names_the_steps_there_are(reference
     assert not table.duplicated().any() and set(table["step"]) == {steps[-1]}
 
 
+@pytest.mark.parametrize("where", ["log", "snapshot"])
+def test_a_stop_at_the_final_log_or_snapshot_write_ends_with_the_same_log(reference, backend, where, tmp_path,
+                                                                          monkeypatch):
+    """Issue 33: killed (or out of disk) between the final snapshot and the final log write, the
+    rerun said "complete, nothing to do" and sealed a log with rows missing. The shared loop now
+    writes the log's rows before the snapshot, so a run with every snapshot has its whole log;
+    a stop at either write (injected here on the shared loop: the last call raises, as ENOSPC or
+    a kill would end it) resumes to the uninterrupted run's log and snapshots."""
+    import guardrl.train as train_module
+
+    cfg, ref = reference
+    steps = cfg.snapshot_steps()
+    out = tmp_path / "seed5"
+    if where == "log":
+        real, calls = train_module._write_log, []
+
+        def failing(run_dir, rows):
+            calls.append(1)
+            if len(calls) == len(steps):
+                raise OSError(28, "No space left on device (injected)")
+            return real(run_dir, rows)
+
+        monkeypatch.setattr(train_module, "_write_log", failing)
+    else:
+        from guardrl.backends import backend as learner_class
+
+        cls = learner_class(backend)
+        real, calls = cls.save_snapshot, []
+
+        def failing(self, k, path):
+            calls.append(1)
+            if len(calls) == len(steps):
+                raise OSError(28, "No space left on device (injected)")
+            return real(self, k, path)
+
+        monkeypatch.setattr(cls, "save_snapshot", failing)
+    with pytest.raises(OSError, match="injected"):
+        train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    monkeypatch.undo()
+    train_seeds(cfg, "cbf_filter", [5], [out], progress=False)
+    assert (out / "train_log.csv").read_bytes() == (ref / "train_log.csv").read_bytes()
+    assert same_snapshots(out, ref, steps) and (out / "done.json").exists()
+
+
 # -- snapshots are read without unpickling --------------------------------------------------------
 
 

@@ -139,12 +139,14 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
                     continue
                 rows = learner.learn(step, bar)
                 for k, run_dir in enumerate(g_dirs):
+                    # the log's rows first, the snapshot second: a run whose every snapshot exists is
+                    # complete, so its log must be too (a stop between the two resumes and rewrites both)
+                    _write_log(run_dir, rows[k])
                     path = snapshot_path(run_dir, step)
                     path.parent.mkdir(exist_ok=True)
                     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
                     learner.save_snapshot(k, tmp)
                     tmp.replace(path)
-                    _write_log(run_dir, rows[k])
                 if step % cfg.train.checkpoint_every == 0 and step < total:
                     for k, run_dir in enumerate(g_dirs):
                         _save_checkpoint(learner, k, run_dir, step)
