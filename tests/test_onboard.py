@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,6 +78,51 @@ def test_a_file_that_is_not_a_numpy_policy_is_refused(tmp_path, bad):
         np.savez(path, meta=np.array('{"format": "other"}'))
     with pytest.raises(ValueError, match="not a guardrl NumPy policy"):
         NumpyActor.load(path)
+
+
+def _rewrite(src: Path, dst: Path, meta=None, drop=(), **arrays) -> Path:
+    """A copy of the policy file ``src`` with its meta, some arrays dropped or replaced."""
+    with np.load(src, allow_pickle=False) as data:
+        out = {k: data[k] for k in data.files if k not in drop}
+    if meta is not None:
+        out["meta"] = np.array(json.dumps(meta))
+    out.update(arrays)
+    np.savez(dst, **out)
+    return dst
+
+
+@pytest.mark.parametrize("case, said", [
+    ("fewer_layers_in_meta", "meta says 2 layers"), ("inconsistent_shapes", "layer 1"),
+    ("wrong_action_bounds", "action bounds"), ("truncated", "not a guardrl NumPy policy"),
+    ("empty", "not a guardrl NumPy policy"), ("meta_a_list", "not a mapping"), ("nan_weight", "not finite"),
+])
+def test_a_policy_file_that_does_not_fit_is_refused_at_load(actor, snapshot, tmp_path, case, said):
+    """Issue 33: the published file with meta.layers = 2 loaded and drove on hidden unit 0; shapes
+    that do not chain failed at the first tick; truncated or empty files and a list as meta raised
+    raw errors. The whole file is checked against the observation and action it must map, at load,
+    with one line naming the file."""
+    src = snapshot.with_suffix(".npz")
+    path = tmp_path / "p.npz"
+    with np.load(src, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        w1 = data["w1"]
+    if case == "fewer_layers_in_meta":
+        _rewrite(src, path, meta={**meta, "layers": 2})
+    elif case == "inconsistent_shapes":
+        _rewrite(src, path, w1=w1[:, :-1])
+    elif case == "wrong_action_bounds":
+        _rewrite(src, path, low=np.zeros(2, np.float32), high=np.ones(2, np.float32))
+    elif case == "truncated":
+        path.write_bytes(src.read_bytes()[: len(src.read_bytes()) // 2])
+    elif case == "empty":
+        path.write_bytes(b"")
+    elif case == "meta_a_list":
+        _rewrite(src, path, meta=[1, 2])
+    else:
+        _rewrite(src, path, w1=np.where(np.arange(w1.size).reshape(w1.shape) == 0, np.nan, w1).astype(np.float32))
+    with pytest.raises(ValueError, match=said) as err:
+        NumpyActor.load(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
 
 
 def _controller(actor, use_cbf=True, **kw):

@@ -51,6 +51,9 @@ STOP_REASONS = {
 
 _ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
 
+#: The policy's input size: the env's observation (:func:`guardrl.env.observe`).
+OBS_SIZE = int(observe(np.zeros((1, 3)), np.zeros((1, 2)), np.ones((1, 2))).shape[-1])
+
 
 class NumpyActor:
     """SB3's SAC actor at its deterministic output, from arrays: ``predict(obs (n, 4)) -> (n, 1)``.
@@ -70,6 +73,17 @@ class NumpyActor:
         self.low, self.high = np.asarray(low, dtype=np.float32), np.asarray(high, dtype=np.float32)
         self.activation = activation
         self.meta = dict(meta or {})
+        width = OBS_SIZE  # each layer must take the previous one's outputs, the first the observation
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
+                raise ValueError(f"layer {i}: weights {w.shape} and bias {b.shape} do not take a {width}-wide input "
+                                 f"(the observation has {OBS_SIZE})")
+            width = w.shape[0]
+        if self.low.shape != (width,) or self.high.shape != (width,) or not np.all(self.low < self.high):
+            raise ValueError(f"the last layer gives {width} outputs; the action bounds are {self.low.tolist()} to "
+                             f"{self.high.tolist()} (one per output, low < high)")
+        if not all(np.all(np.isfinite(a)) for a in (*self.weights, *self.biases, self.low, self.high)):
+            raise ValueError("a weight, bias or bound is not finite")
 
     def predict(self, obs: ArrayLike) -> NDArray:
         """The deterministic action for a batch of observations, rescaled to the action bounds."""
@@ -96,15 +110,22 @@ class NumpyActor:
     @classmethod
     def load(cls, path: str | Path) -> "NumpyActor":
         """Read a file written by :meth:`save` (no pickle: ``allow_pickle=False``)."""
+        import zipfile
+
         try:
             with np.load(str(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
+                if not isinstance(meta, dict):
+                    raise ValueError(f"its meta is a {type(meta).__name__}, not a mapping")
                 if meta.get("format") != NUMPY_POLICY_FORMAT:
                     raise ValueError(f"format {meta.get('format')!r}, expected {NUMPY_POLICY_FORMAT!r}")
                 n = int(meta["layers"])
+                layers = sorted(int(k[1:]) for k in data.files if k[:1] == "w" and k[1:].isdigit())
+                if layers != list(range(n)):
+                    raise ValueError(f"meta says {n} layers, the file holds weights {['w%d' % i for i in layers]}")
                 return cls([data[f"w{i}"] for i in range(n)], [data[f"b{i}"] for i in range(n)],
                            data["low"], data["high"], meta["activation"], meta)
-        except (OSError, KeyError, ValueError, json.JSONDecodeError) as err:
+        except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as err:
             raise ValueError(f"{path} is not a guardrl NumPy policy ({type(err).__name__}: {err})") from None
 
     @property
