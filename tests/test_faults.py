@@ -337,6 +337,32 @@ def test_a_stop_at_the_final_log_or_snapshot_write_ends_with_the_same_log(refere
     assert same_snapshots(out, ref, steps) and (out / "done.json").exists()
 
 
+def test_supersede_refuses_a_folder_being_read_and_a_reader_names_a_superseded_one(reference, backend, tmp_path):
+    """Issue 33: supersede moved a folder an evaluation was reading (which then failed with
+    "run.yaml is missing"). Readers hold a shared lock while they read; supersede takes it
+    exclusively, so it refuses a folder being read, and a reader that finds its folder moved
+    says it was superseded."""
+    import shutil
+
+    from guardrl.checkpoints import reading
+
+    cfg, ref = reference
+    run = tmp_path / "results" / "laptop" / "base" / "runs" / "cbf_filter" / "seed5"
+    shutil.copytree(ref, run)
+    with reading(run), reading(run):  # readers share the lock
+        with pytest.raises(RunFolderBusy, match="read by another process"):
+            supersede([run])
+        assert run.exists()
+    assert len(evaluate_run(run, cfg, progress=False))  # released: the run reads as before
+    supersede([run])
+    with pytest.raises(RunFolderBusy, match="was superseded"):
+        evaluate_run(run, cfg, progress=False)
+    with run_lock(tmp_path / "writing", ["guardrl", "train"]):
+        with pytest.raises(RunFolderBusy, match="guardrl train"):
+            with reading(tmp_path / "writing"):
+                pass
+
+
 # -- snapshots are read without unpickling --------------------------------------------------------
 
 

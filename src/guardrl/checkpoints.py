@@ -43,6 +43,7 @@ __all__ = [
     "OUTPUTS_MANIFEST",
     "DamagedRun",
     "NoSnapshot",
+    "reading",
     "check_run",
     "load_snapshot",
     "outputs_manifest",
@@ -117,11 +118,48 @@ def run_lock(out: Path, command: list[str] | None = None) -> Iterator[Path]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
-            raise RunFolderBusy(f"{out} is being written by another process ({holder}); refusing a second writer")
+            raise RunFolderBusy(f"{out} is being written or read by another process ({holder}, or a reader: "
+                                f"evaluation, value maps, trajectories); refusing to write or move it now")
         os.ftruncate(fd, 0)
         os.pwrite(fd, json.dumps({"pid": os.getpid(), "host": platform.node(),
                                   "command": " ".join(command if command is not None else sys.argv)}).encode(), 0)
         yield out
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def reading(run_dir: Path) -> Iterator[Path]:
+    """Hold a shared lock on ``run_dir/.lock`` while reading a finished run (evaluation, value maps,
+    trajectories): ``guardrl supersede`` (which takes the lock exclusively, :func:`run_lock`) then
+    refuses to move the folder under a reader, naming it busy, and a reader never reads a folder a
+    writer holds. A folder that cannot hold a lock file (read-only) is read without one. A folder
+    that is gone but has a superseded copy is named as superseded."""
+    import fcntl
+
+    from guardrl.layout import superseded
+
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        moved = superseded(run_dir.resolve())
+        if moved.exists() or moved.with_name(moved.name + ".1").exists():
+            raise RunFolderBusy(f"{run_dir} was superseded (moved to {moved}) while this job waited to read it; "
+                                "rerun the workflow, which trains it again")
+        yield run_dir  # the reader's own check names what is missing
+        return
+    try:
+        fd = os.open(run_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        yield run_dir
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
+            raise RunFolderBusy(f"{run_dir} is being written or moved by another process ({holder}); "
+                                "read it once that is done") from None
+        yield run_dir
     finally:
         os.close(fd)
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from guardrl.checkpoints import load_policy, load_snapshot, snapshot_steps_on_disk, verify_outputs
+from guardrl.checkpoints import load_policy, load_snapshot, reading, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
 from guardrl.identity import TRAINED_BY, mismatch, recorded
 from guardrl.layout import parse_run_dir
@@ -194,13 +194,14 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
 
 def evaluate_run(run_dir: str | Path, cfg: Config, progress: bool = True) -> pd.DataFrame:
     """Evaluate every snapshot of a finished run, all as one batch; the tidy table of :data:`COLUMNS`."""
-    recorded = read_run(run_dir, cfg)
-    steps = snapshot_steps_on_disk(run_dir)
-    missing = sorted(set(cfg.snapshot_steps()) - set(steps))
-    if missing:
-        raise FileNotFoundError(f"{run_dir} lacks the snapshots of steps {missing}: is its training finished?")
-    steps = cfg.snapshot_steps()
-    acts = [deterministic_act(load_snapshot(run_dir, step)) for step in steps]
+    with reading(run_dir):  # the folder is not moved (superseded) while its files are read
+        recorded = read_run(run_dir, cfg)
+        steps = snapshot_steps_on_disk(run_dir)
+        missing = sorted(set(cfg.snapshot_steps()) - set(steps))
+        if missing:
+            raise FileNotFoundError(f"{run_dir} lacks the snapshots of steps {missing}: is its training finished?")
+        steps = cfg.snapshot_steps()
+        acts = [deterministic_act(load_snapshot(run_dir, step)) for step in steps]
     per_snapshot = evaluate_policies(acts, cfg, MODES, scenarios(cfg), progress=f"evaluate {run_dir}" if progress else None)
     rows = [{"method": recorded["method"], "seed": recorded["seed"], "step": step, **row}
             for step, part in zip(steps, per_snapshot) for row in part]

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from guardrl.checkpoints import reading
 from guardrl.config import Config
 from guardrl.evaluate import read_run
 from guardrl.rollout import Act, Rollout, Scenes, Unicycle, rollout
@@ -80,7 +81,8 @@ def run_trajectories(run_dir: str | Path, cfg: Config, policy_file: str | Path, 
     """
     from guardrl.onboard import NumpyActor
 
-    recorded = read_run(run_dir, cfg)
+    with reading(run_dir):  # the folder is not moved (superseded) while its record is read
+        recorded = read_run(run_dir, cfg)
     act = NumpyActor.load(policy_file).predict
     table = pd.concat([sim_trajectories(act, cfg, mode), plant_trajectories(act, cfg, mode, seed=recorded["seed"])],
                       ignore_index=True)

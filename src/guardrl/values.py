@@ -15,7 +15,7 @@ import pandas as pd
 import torch
 from stable_baselines3.sac.policies import SACPolicy
 
-from guardrl.checkpoints import load_snapshot
+from guardrl.checkpoints import load_snapshot, reading
 from guardrl.config import Config
 from guardrl.env import observe
 from guardrl.evaluate import read_run
@@ -66,10 +66,11 @@ def run_values(run_dir: str | Path, cfg: Config, steps: list[int] | None = None)
     """Value grids, facing the obstacle and the goal, of a run's snapshots at ``steps`` (default:
     every snapshot, so that the claims' budget study can map any budget; the figures draw the
     config's heatmap steps)."""
-    recorded = read_run(run_dir, cfg)
+    with reading(run_dir):  # the folder is not moved (superseded) while its files are read
+        recorded = read_run(run_dir, cfg)
+        policies = {step: load_snapshot(run_dir, step) for step in steps or cfg.snapshot_steps()}
     parts = []
-    for step in steps or cfg.snapshot_steps():
-        policy = load_snapshot(run_dir, step)
+    for step, policy in policies.items():
         for facing in FACINGS:
             table = value_grid(policy, cfg, facing)
             table.insert(0, "step", step)
