@@ -718,3 +718,14 @@ def test_superseded_folders_go_under_the_scale_however_the_path_is_written(prefi
     monkeypatch.chdir(tmp_path / "other")
     assert main(["supersede", "--all", "../repo/results/laptop/base/runs/sac/seed3"]) == 0
     assert (tmp_path / "repo" / "results" / "laptop" / "superseded" / "base" / "runs" / "sac" / "seed3").is_dir()
+
+
+def test_supersede_from_inside_the_run_folder_is_one_line(tmp_path, monkeypatch, caplog):
+    """Issue 33: `guardrl supersede --all .` inside a run folder raised a raw OSError."""
+    run = tmp_path / "results" / "laptop" / "base" / "runs" / "sac" / "seed0"
+    run.mkdir(parents=True)
+    (run / "run.yaml").write_text("method: sac\nseed: 0\n")
+    monkeypatch.chdir(run)
+    with caplog.at_level(logging.ERROR):
+        assert main(["supersede", "--all", "."]) == 2
+    assert "holds the current folder" in caplog.text and run.exists()

@@ -99,6 +99,10 @@ def _cmd_supersede(args: argparse.Namespace) -> None:
             overrides[key] = value
         data, source = workflow_config(scale_file, args.configfile or [], overrides)
         runs += stale_runs(root, from_dict(data, source=source))
+    here = Path.cwd().resolve()
+    for run in runs:  # a folder cannot be moved from inside itself (`supersede --all .` in a run folder)
+        if run.resolve() == here or run.resolve() in here.parents:
+            raise ConfigError(f"{run} holds the current folder ({here}); run supersede from outside it")
     for src, dst in supersede(runs):
         logger.info("moved %s -> %s", src, dst)
     logger.info("%d run folder(s) moved aside; rerun the workflow to train them again", len(runs))
