@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from guardrl.config import from_dict
@@ -117,3 +118,64 @@ def test_the_robot_table_pairs_each_recording_with_a_sim_run(tmp_path):
     assert gap["starts"].tolist() == [2] and 0 <= gap["outcome_agreement"].item() <= 1
     with pytest.raises(ValueError, match="no recordings: record runs"):
         robot_trajectories([], CFG, {"sac": POLICY})
+
+
+def test_non_finite_poses_keep_the_pairing_by_tick_and_are_said(tmp_path):
+    """Issue 33: NaN rows were dropped and the ticks renumbered, so sim and real were paired
+    shifted (mean distance 0.000 -> 0.016) without a word. Now the ticks stay, the pairing is by
+    tick, and robot_gap.md says how many poses were left out."""
+    from guardrl.sim2real import write_gap_table
+
+    clean = recording()
+    sim = paired_sim_runs([clean], CFG, {"sac": POLICY})
+    # "real" = the paired sim run itself: the distance is 0 exactly when the pairing is right
+    real = sim.assign(plant="real")
+    holed = real.copy()
+    holed = holed[~holed["t"].isin([3, 4, 5])]
+    from guardrl.sim2real import gap_table
+
+    both = gap_table(pd.concat([sim, holed], ignore_index=True))
+    assert both["mean_distance_m"].item() == 0.0  # by tick: the gap shifts nothing
+    rec = recording()
+    rec.poses[[3, 4], 1] = np.nan
+    table = recordings_table([rec], CFG.env.collision_distance, CFG.env.goal_distance)
+    assert table["t"].tolist() == [t for t in range(len(rec.poses)) if t not in (3, 4)]
+    assert set(table["left_out"]) == {2}
+    traj = pd.concat([paired_sim_runs([rec], CFG, {"sac": POLICY}), table], ignore_index=True)
+    md = tmp_path / "gap.md"
+    write_gap_table(traj, tmp_path / "gap.csv", md)
+    assert "2 recorded poses were not finite" in md.read_text()
+
+
+@pytest.mark.parametrize("damage, said", [("reversed", "go backwards"), ("no_mode", r"lacks \['mode'\]"),
+                                          ("list", "not the run's metadata")])
+def test_a_recording_with_backward_time_or_bad_metadata_is_refused(tmp_path, damage, said):
+    """Pose stamps that go backwards in record order (a clock that ran back: the run would be
+    paired from the wrong pose), or metadata without the run's keys, are refused naming the file
+    (issue 33). A repeated stamp (a tick that reused the last pose) is not."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    rec = recording()
+    meta = {"list": [1, 2], "no_mode": {k: v for k, v in rec.meta.items() if k != "mode"}}.get(damage, rec.meta)
+    stamps = rec.poses[:, 0][::-1] if damage == "reversed" else rec.poses[:, 0]
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    T = ts.types
+    path = tmp_path / "r.bag"
+    with Writer(path) as w:
+        cm = w.add_connection("/guardrl/meta", "std_msgs/msg/String", typestore=ts)
+        cp = w.add_connection("/guardrl/pose", "geometry_msgs/msg/PoseStamped", typestore=ts)
+        w.write(cm, 1, ts.serialize_ros1(T["std_msgs/msg/String"](data=json.dumps(meta)), "std_msgs/msg/String"))
+        for k, (t, (_, x, y, _th)) in enumerate(zip(stamps, rec.poses)):  # record time always increases
+            head = T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](
+                sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000), frame_id="arena")
+            msg = T["geometry_msgs/msg/PoseStamped"](header=head, pose=T["geometry_msgs/msg/Pose"](
+                position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+                orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)))
+            w.write(cp, 10 + k, ts.serialize_ros1(msg, "geometry_msgs/msg/PoseStamped"))
+    with pytest.raises(ValueError, match=said) as err:
+        read_recording(path)
+    assert "r.bag" in str(err.value)
+    if damage == "reversed":  # the same run with one repeated stamp reads
+        rec.poses[5, 0] = rec.poses[4, 0]
+        assert len(read_recording(write_recording(tmp_path / "ok.bag", rec, "ros1")).poses) == len(rec.poses)

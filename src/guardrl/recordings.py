@@ -31,6 +31,8 @@ log = logging.getLogger(__name__)
 #: The topics a recording holds, and their message types.
 TOPICS = {"meta": "/guardrl/meta", "pose": "/guardrl/pose", "mocap": "/guardrl/mocap", "cmd_vel": "/guardrl/cmd_vel",
           "stop": "/guardrl/stop"}
+#: The keys a recording's metadata must hold (the policy node writes them).
+META_KEYS = ("method", "mode", "goal", "obstacle")
 #: Their message types: "pose" is the pose each control tick used, "mocap" every pose received
 #: (both in the arena frame), "cmd_vel" each twist sent, "stop" ``"<reason>: <detail>"`` once.
 MSGTYPES = {"meta": "std_msgs/msg/String", "pose": "geometry_msgs/msg/PoseStamped",
@@ -118,6 +120,18 @@ def read_recording(path: str | Path) -> Recording:
         raise ValueError(f"{path} is not a readable bag ({type(err).__name__}: {err})") from None
     if meta is None:
         raise ValueError(f"{path} has no {TOPICS['meta']} message: not a guardrl policy node's recording")
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: its {TOPICS['meta']} is a {type(meta).__name__}, not the run's metadata mapping")
+    lacking = [k for k in META_KEYS if k not in meta]
+    if lacking:
+        raise ValueError(f"{path}: its {TOPICS['meta']} lacks {lacking} (a policy node's recording has {list(META_KEYS)})")
+    stamps = np.array([p[0] for p in poses], dtype=np.float64)
+    back = np.flatnonzero(np.diff(stamps) < 0) if len(stamps) > 1 else np.array([], dtype=int)
+    if len(back):  # a tick may reuse the last pose (its stamp repeats); a stamp going back is a broken clock
+        i = int(back[0]) + 1
+        raise ValueError(f"{path}: the pose stamps go backwards (pose {i} at {stamps[i]:.3f} s after "
+                         f"{stamps[i - 1]:.3f} s, in record order): the pairing would start from the wrong pose; "
+                         "re-record it")
     return Recording(path, meta, np.array(poses, dtype=np.float64).reshape(-1, 4),
                      np.array(commands, dtype=np.float64).reshape(-1, 3), stop,
                      np.array(mocap, dtype=np.float64).reshape(-1, 4), stop_time)
@@ -197,18 +211,22 @@ def recordings_table(recs: Iterable[Recording], collision_distance: float, goal_
     for rec in recs:
         key = (rec.meta["method"], rec.meta["mode"])
         k = count[key] = count.get(key, -1) + 1
-        pose = rec.poses[np.all(np.isfinite(rec.poses), axis=1)]
+        finite = np.all(np.isfinite(rec.poses), axis=1)
+        pose, tick = rec.poses[finite], np.flatnonzero(finite)  # a non-finite pose's tick is left out, not renumbered
         if len(pose) == 0:
             raise ValueError(f"{rec.path} holds no finite pose")
+        if not finite.all():
+            log.warning("%s: %d of %d poses are not finite; their ticks are left out (the rest keep their ticks)",
+                        rec.path, int((~finite).sum()), len(finite))
         xy = pose[:, 1:3]
         hit = bool(np.any(np.linalg.norm(xy - np.asarray(rec.meta["obstacle"]), axis=1) < collision_distance))
         goal = rec.stop_reason == "goal_reached" or bool(
             np.any(np.linalg.norm(xy - np.asarray(rec.meta["goal"]), axis=1) <= goal_distance))
         parts.append(pd.DataFrame({"method": key[0], "seed": rec.meta.get("seed"), "plant": "real", "mode": key[1],
-                                   "start": k, "t": np.arange(len(pose)), "x": xy[:, 0], "y": xy[:, 1],
+                                   "start": k, "t": tick, "x": xy[:, 0], "y": xy[:, 1],
                                    "theta": pose[:, 3], "time_s": pose[:, 0] - pose[0, 0],
                                    "outcome": outcome(hit, goal), "stop": rec.stop_reason,
-                                   "recording": rec.path.name}))
+                                   "recording": rec.path.name, "left_out": int((~finite).sum())}))
     if not parts:
         raise ValueError("no recordings to tabulate")
     return pd.concat(parts, ignore_index=True)

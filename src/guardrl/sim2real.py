@@ -38,8 +38,8 @@ def gap_table(traj: pd.DataFrame) -> pd.DataFrame:
             a = sim[sim["start"] == start].sort_values("t")
             b = real[real["start"] == start].sort_values("t")
             agree.append(a["outcome"].iloc[0] == b["outcome"].iloc[0])
-            m = min(len(a), len(b))
-            d = np.hypot(a["x"].to_numpy()[:m] - b["x"].to_numpy()[:m], a["y"].to_numpy()[:m] - b["y"].to_numpy()[:m])
+            both = a.merge(b, on="t", suffixes=("_a", "_b"))  # paired by tick: a tick one run lacks is left out
+            d = np.hypot(both["x_a"].to_numpy() - both["x_b"].to_numpy(), both["y_a"].to_numpy() - both["y_b"].to_numpy())
             dists.append(d.mean())
         rows.append({"method": method, "mode": mode, "starts": len(agree), "outcome_agreement": float(np.mean(agree)),
                      "mean_distance_m": float(np.mean(dists))})
@@ -52,6 +52,11 @@ def write_gap_table(traj: pd.DataFrame, csv: str, md: str) -> pd.DataFrame:
     gap.to_csv(csv, index=False)
     with open(md, "w") as f:
         f.write(gap.to_markdown(index=False, floatfmt=".3f") + "\n")
+        if "left_out" in traj and traj["left_out"].fillna(0).any():  # recorded runs with non-finite poses
+            runs = traj[traj["left_out"].fillna(0) > 0].drop_duplicates("recording")
+            f.write(f"\n{int(runs['left_out'].sum())} recorded poses were not finite, in {len(runs)} recording(s) "
+                    f"({', '.join(runs['recording'])}): their ticks are left out of the pairing, the rest paired by "
+                    "tick.\n")
     return gap
 
 
