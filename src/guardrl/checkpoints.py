@@ -102,6 +102,18 @@ def supersede_hint(outs: list[Path]) -> str:
     return "guardrl supersede --all " + " ".join(shlex.quote(str(Path(o).resolve())) for o in outs)
 
 
+def _flock(fd: int, mode: int, busy: str) -> None:
+    """Take ``flock`` ``mode`` on ``fd`` at once, or raise :class:`RunFolderBusy` with ``busy`` (its
+    ``{holder}``: what the last writer recorded in the lock file)."""
+    import fcntl
+
+    try:
+        fcntl.flock(fd, mode | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
+        raise RunFolderBusy(busy.replace("{holder}", holder)) from None  # a path may hold braces
+
+
 @contextlib.contextmanager
 def run_lock(out: Path, command: list[str] | None = None) -> Iterator[Path]:
     """Hold ``out/.lock`` (``flock``, released on any exit, SIGKILL included) while writing ``out``.
@@ -114,12 +126,8 @@ def run_lock(out: Path, command: list[str] | None = None) -> Iterator[Path]:
     out.mkdir(parents=True, exist_ok=True)
     fd = os.open(out / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
-            raise RunFolderBusy(f"{out} is being written or read by another process ({holder}, or a reader: "
-                                f"evaluation, value maps, trajectories); refusing to write or move it now")
+        _flock(fd, fcntl.LOCK_EX, f"{out} is being written or read by another process ({{holder}}, or a reader: "
+                                  "evaluation, value maps, trajectories); refusing to write or move it now")
         os.ftruncate(fd, 0)
         os.pwrite(fd, json.dumps({"pid": os.getpid(), "host": platform.node(),
                                   "command": " ".join(command if command is not None else sys.argv)}).encode(), 0)
@@ -153,12 +161,8 @@ def reading(run_dir: Path) -> Iterator[Path]:
         yield run_dir
         return
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "unknown"
-            raise RunFolderBusy(f"{run_dir} is being written or moved by another process ({holder}); "
-                                "read it once that is done") from None
+        _flock(fd, fcntl.LOCK_SH, f"{run_dir} is being written or moved by another process ({{holder}}); read it "
+                                  "once that is done")
         yield run_dir
     finally:
         os.close(fd)
