@@ -10,8 +10,9 @@ skipped, saying why, where the kernels are not pinned (another instruction set, 
 
 Where a change of arithmetic is intended:
 
-    .venv/bin/python -m pytest tests/test_golden.py -n 0 --renew-golden
+    .venv/bin/python -m pytest tests/test_golden.py -n 0 -m "slow or not slow" --renew-golden
 
+(the default run checks CBF Decay on each backend, the slow suite the other three methods)
 rewrites ``tests/data/golden.json`` (commit it with the change; ``-k`` renews only what it selects),
 and the published runs are re-made (README "Bits across CPUs"), whose snapshots and evaluation
 rows then replace those in ``tests/data/eval_laptop/``.
@@ -60,7 +61,7 @@ def _check(renew_golden: bool, key: str, got: dict[str, str]) -> None:
                            "Intended? Renew them (this module's docstring) and re-make the published runs.")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", [m if m == "cbf_decay" else pytest.param(m, marks=pytest.mark.slow) for m in METHODS])
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
 def test_training_bits(backend, method, tmp_path, renew_golden):
     """Two seeds, 1,000 steps (950 updates), tiny networks: every snapshot and the training log."""
