@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from guardrl.analysis.calibration import SCALED, calibrate, cv_range
+from guardrl.analysis.calibration import SCALED, calibrate, cv_range, upper_bound
 from guardrl.analysis.claims import CLAIMS, F8_MIN_STARTS, MIN_SAMPLES, Claim, load_samples, save_samples
 
 ROOT = Path(__file__).resolve().parent
@@ -118,8 +118,6 @@ def choice_table(samples, reps: int) -> pd.DataFrame:
 
 def _interval_ucb(cell: dict) -> float:
     """The bound of the interval's own "reproduced" rate (before the rule's minimum)."""
-    from guardrl.analysis.calibration import upper_bound
-
     return upper_bound(int(round(cell["reproduced"] * cell["reps"])), int(cell["reps"]))
 
 

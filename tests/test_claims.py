@@ -305,6 +305,8 @@ def test_seeds_needed_grows_as_the_effect_shrinks():
     assert judge("F2a", (5.0 + 1.0 + 2.0 * noise,)).verdict == "inconclusive"
     assert big is not None and small is not None and MIN_SAMPLES <= big < small <= MAX_NEEDED
     assert samples_needed("F2a", (5.0 + 2.0 * noise,)) is None  # the estimate sits on the threshold
+    clear = (1.0 + 0.1 * noise,)  # F1a ("< 2") far below its threshold: power at any n, yet its minimum is 40
+    assert samples_needed("F1a", clear) == next(c for c in CLAIMS if c.id == "F1a").reproduced_from
     table = claims(*tables(**mode_returns("F2a", "border")), total_steps=T).set_index("id")
     assert table.loc["F2a", "verdict"] == "inconclusive" and table.loc["F2a", "n_needed"] != ""
     assert (table.loc[table["verdict"] != "inconclusive", "n_needed"] == "").all()

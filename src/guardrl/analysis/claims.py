@@ -258,6 +258,14 @@ def estimate(kind: str, samples: tuple[np.ndarray, ...]) -> float:
     raise ValueError(f"kind must be 'mean', 'difference', 'correlation' or 'proportion', got {kind!r}")
 
 
+def _maps_bootstrap(maps: tuple[np.ndarray, ...]) -> tuple[tuple[np.ndarray, ...], Callable]:
+    """(data, statistic) of F6a's bootstrap: seed indices of each set of maps, resampled, averaged, correlated."""
+    def statistic(*idx, axis=-1):
+        return _rowwise_corr(*[m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)])
+
+    return tuple(np.arange(len(m), dtype=float) for m in maps), statistic
+
+
 def _bootstrap(data: tuple[np.ndarray, ...], statistic: Callable, method: str, n_resamples: int, seed: int,
                per_resample: int):
     with warnings.catch_warnings():
@@ -287,12 +295,7 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
         low, high = clopper_pearson(samples[0])
         return float(low), float(high), method
     if kind == "correlation":
-        maps = samples
-
-        def statistic(*idx, axis=-1):  # resample seeds (rows) of each set of maps, average, correlate
-            return _rowwise_corr(*[m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)])
-
-        data = tuple(np.arange(len(m), dtype=float) for m in maps)
+        data, statistic = _maps_bootstrap(samples)
     else:
         statistic, data = (_mean if kind == "mean" else _diff), samples
     per_resample = sum(s.size for s in samples)
@@ -407,19 +410,13 @@ def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: 
         if claim.side == ">":
             return float(stats.binom.sf(k - 1, n, claim.threshold))
         return float(stats.binom.cdf(k, n, claim.threshold))
-    if all(np.all(s == s[0]) for s in samples) or claim.interval not in _BATCHED:
-        if claim.interval not in _BATCHED and not all(np.all(s == s[0]) for s in samples):
-            return float("nan")  # the percentile-type intervals have no pivot here
+    if all(np.all(s == s[0]) for s in samples):  # no variation: the zero-width interval decides
         return 0.0 if toward * (value - claim.threshold) > 0 else 1.0
+    if claim.interval not in _BATCHED:
+        return float("nan")  # the percentile-type intervals have no pivot here
     if claim.interval in ("log-t", "log-boot-t") and claim.threshold <= 0:  # a share above 0: any positive mean
         return 0.0 if value > 0 else 1.0
-    data = statistic = None
-    if claim.kind == "correlation":
-        maps = samples
-        data = tuple(np.arange(len(m), dtype=float) for m in maps)
-
-        def statistic(*idx, axis=-1):
-            return _rowwise_corr(*[m[i.astype(int)].mean(axis=-2) for m, i in zip(maps, idx)])
+    data, statistic = _maps_bootstrap(samples) if claim.kind == "correlation" else (None, None)
     pv = _pivot(claim.kind, samples, claim.interval, n_resamples, seed, data, statistic)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = toward * (pv.centre - pv.forward(np.asarray(claim.threshold))) / pv.se
@@ -607,14 +604,15 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
             return float(stats.nct.sf(stats.t.isf(alpha, m - 1), m - 1, lam * np.sqrt(m / n_run)))
 
         if not np.isfinite(lam) or power(2) >= POWER:
-            return MIN_SAMPLES if claimed else max(MIN_SAMPLES, 2)
-        if power(MAX_NEEDED) < POWER:
+            n = 2  # any n has the power: the minima below decide
+        elif power(MAX_NEEDED) < POWER:
             return None
-        lo, hi = 2, MAX_NEEDED
-        while lo < hi:  # the smallest m with enough power (power grows with m)
-            mid = (lo + hi) // 2
-            lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
-        n = lo
+        else:
+            lo, hi = 2, MAX_NEEDED
+            while lo < hi:  # the smallest m with enough power (power grows with m)
+                mid = (lo + hi) // 2
+                lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
+            n = lo
     n = max(n, MIN_SAMPLES, claim.reproduced_from if claimed else MIN_SAMPLES)
     return n if n <= MAX_NEEDED else None
 
