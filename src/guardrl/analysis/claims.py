@@ -20,14 +20,16 @@ Per seed, the mean over the window's evaluations of that evaluation's per-episod
 the mean over seeds with a bootstrap interval over seeds (``scipy.stats.bootstrap``, seeded).
 A difference of two methods is the difference of their seed means with an unpaired bootstrap
 interval; a difference of the two modes of one method is the mean of per-seed differences.
-Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) are the choice of
-``bench/claims_calibration.py``, documented in ``docs/paper-to-code.md``: SPEC's BCa missed the
-calibration's targets at 10 seeds on the laptop run's spreads, so means and differences use
-``t-se`` (the estimate +- Student's t x the bootstrap standard error), the share F7 ``log-t``
-(the same on log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a
-"reproduced" only from :data:`SHARE_MIN_SAMPLES` seeds, F6a's correlation ``fisher-t`` (t-se on Fisher's
-z); F8 (40 starts) keeps BCa, which holds there. A sample without variation gives a zero-width
-interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
+Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) and the seeds a
+"reproduced" needs (``Claim.reproduced_from``) are the choice of ``bench/claims_calibration.py``,
+documented in ``docs/paper-to-code.md``: SPEC's BCa missed the calibration's targets at 10 seeds,
+so means and differences use ``t-se`` (the estimate +- Student's t x the bootstrap standard error)
+or, where the run's own skewed values defeat it, ``boot-t`` (the bootstrap-t: F1a from 40 seeds,
+F2a, F2b from 10, F4b); F4d says "reproduced" from 10 seeds; the share F7 ``log-t`` (the same on
+log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a "reproduced" only
+from :data:`SHARE_MIN_SAMPLES` seeds; F6a's correlation ``fisher-t`` (t-se on Fisher's z); F8 the
+exact Clopper-Pearson interval from :data:`F8_MIN_STARTS` starts. A sample without variation gives
+a zero-width interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
 """
 
 from __future__ import annotations
@@ -485,8 +487,8 @@ def clopper_pearson(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     independent draw and its outcome a trial. Over the methods' populations of policies the starts
     of one policy are not independent (they share its habits), and with four policies no interval
     on starts holds (measured while choosing, README "Calibration of the verdicts": with Kish's
-    design effect estimated from four policies, at an intra-policy correlation of 0.2 "reproduced"
-    came out 5.4-6.8% of the time at the boundary, at 0.44 12-18%); so the verdict is about these
+    design effect estimated from four policies, the upper bounds on the rate of "reproduced" at the
+    boundary were 5.4-9.9% at an intra-policy correlation of 0.2, 12.5-17.9% at 0.44, 17-80 starts); so the verdict is about these
     policies, and ``claims.md`` says so."""
     x = np.asarray(x, dtype=float)
     n = x.shape[-1]
