@@ -58,13 +58,17 @@ def _cmd_demo(args: argparse.Namespace) -> None:
 
 
 def _cmd_sim_limo(args: argparse.Namespace) -> None:
+    from guardrl.node_runner import simulated_runs
     from guardrl.onboard import NumpyActor
-    from guardrl.ros1.runner import RosSession, simulated_runs
     from guardrl.trajectories import start_poses
 
+    if args.ros == "2":
+        from guardrl.ros2.runner import Ros2Session as Session
+    else:
+        from guardrl.ros1.runner import RosSession as Session
     cfg = _config(args)
     out = Path(args.out)
-    with RosSession(out / "ros") as session:
+    with Session(out / "ros") as session:
         for policy in args.policy:
             method = NumpyActor.load(policy).meta.get("method", Path(policy).parent.name)
             for mode in args.mode:
@@ -205,7 +209,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("sim-limo", help="record the trajectory figure's starts on the simulated Limo, through a "
-                                        "real ROS 1 master (bash scripts/setup-ros.sh first)")
+                                        "real ROS 1 master (bash scripts/setup-ros.sh first) or a ROS 2 DDS graph "
+                                        "(--ros 2; bash scripts/setup-ros2.sh first)")
+    p.add_argument("--ros", choices=["1", "2"], default="1",
+                   help="which ROS: 1 (rospy, .bag files) or 2 (rclpy on ROS 2 Jazzy, MCAP bag folders)")
     p.add_argument("--policy", required=True, nargs="+",
                    help="exported NumPy policies (results/<scale>/base/policies/<method>/seed<k>.npz)")
     p.add_argument("--mode", nargs="+", choices=["without_cbf", "with_cbf"], default=["without_cbf", "with_cbf"])

@@ -1,4 +1,4 @@
-"""What both nodes share: a pose message, and starting a node (rospy)."""
+"""What both ROS 1 nodes share: their parameters, a pose message, and starting a node (rospy)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,17 @@ import rospy
 from geometry_msgs.msg import PoseStamped
 
 from guardrl.frames import yaw_quaternion
+from guardrl.node_params import Param, read_params
 
-__all__ = ["pose_msg", "run_node"]
+__all__ = ["pose_msg", "private_params", "run_node"]
+
+
+def private_params(table: dict[str, Param]):
+    """A node's private parameters (``~name``), read and checked against its table; an unknown one is refused."""
+    prefix = rospy.get_name() + "/"
+    given = [k[len(prefix):] for k in rospy.get_param_names() if k.startswith(prefix)]
+    return read_params(table, lambda name: rospy.get_param("~" + name, None), "ros1",
+                       [k for k in given if k not in table])
 
 
 def pose_msg(x: float, y: float, yaw: float, stamp, frame_id: str) -> PoseStamped:

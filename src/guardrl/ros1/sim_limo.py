@@ -8,25 +8,24 @@ the same robot as ``sim2real``'s real runs). The plant is stepped once per publi
 its control period is ``1 / rate`` and its latency ``~latency`` seconds (default the plant's
 one control period of 0.1 s) rounds to whole publish periods.
 
-Private parameters: ``~start`` ([x, y, theta], required), ``~rate``, ``~latency``, ``~seed``
-(noise), ``~noise_xy``, ``~noise_theta`` (default the plant's), ``~pose_topic`` (default
-``/vrpn_client_node/limo/pose``), ``~pose_type`` (``PoseStamped``, or ``Odometry`` as the
-Limo's ``/odom``), ``~frame_id`` (``world``), ``~nan_after`` (s: from then on
-publish NaN poses, a motion-capture fault for the tests; default never).
+Private parameters: the table :data:`guardrl.node_params.SIM_LIMO` (shared with the ROS 2
+simulated Limo): ``~start`` ([x, y, theta], required), ``~rate``, ``~latency``, ``~seed``
+(noise), ``~noise_xy``, ``~noise_theta``, ``~pose_topic`` (default ``/vrpn_client_node/limo/pose``),
+``~pose_type`` (``PoseStamped``, or ``Odometry`` as the Limo's ``/odom``), ``~frame_id``,
+``~nan_after`` (s: from then on publish NaN poses, a motion-capture fault for the tests).
 """
 
 from __future__ import annotations
 
 import sys
 import threading
-from dataclasses import replace
 
 import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 
-from guardrl.robots.skid_steer import SkidSteerParams, SkidSteerPlant
-from guardrl.ros1.common import pose_msg, run_node
+from guardrl.node_params import CMD_TOPIC, SIM_LIMO, sim_plant
+from guardrl.ros1.common import pose_msg, private_params, run_node
 
 __all__ = ["SimLimo", "main"]
 
@@ -35,28 +34,17 @@ class SimLimo:
     """The plant stepped by a ROS timer; commands from ``cmd_vel``."""
 
     def __init__(self) -> None:
-        nominal = SkidSteerParams()
-        rate = float(rospy.get_param("~rate", 100.0))
-        latency = float(rospy.get_param("~latency", nominal.latency_steps * nominal.control_dt))
-        params = replace(nominal, control_dt=1.0 / rate, latency_steps=int(round(latency * rate)),
-                         pose_noise_xy=float(rospy.get_param("~noise_xy", nominal.pose_noise_xy)),
-                         pose_noise_theta=float(rospy.get_param("~noise_theta", nominal.pose_noise_theta)))
-        self.plant = SkidSteerPlant(params, seed=int(rospy.get_param("~seed", 0)))
-        start = [float(v) for v in rospy.get_param("~start")]
-        if len(start) != 3:
-            raise ValueError(f"~start must be [x, y, theta], got {start!r}")
-        self.seen = self.plant.reset([start])[0]
-        self.frame_id = rospy.get_param("~frame_id", "world")
-        self.nan_after = float(rospy.get_param("~nan_after", -1.0))
+        p = private_params(SIM_LIMO)
+        self.plant = sim_plant(p)
+        self.frame_id, self.nan_after = p.frame_id, p.nan_after
         self.lock = threading.Lock()
         self.command = (0.0, 0.0)
-        self.odometry = rospy.get_param("~pose_type", "PoseStamped") == "Odometry"
-        self.pub = rospy.Publisher(rospy.get_param("~pose_topic", "/vrpn_client_node/limo/pose"),
-                                   Odometry if self.odometry else PoseStamped, queue_size=1)
-        rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=1)
+        self.odometry = p.pose_type == "Odometry"
+        self.pub = rospy.Publisher(p.pose_topic, Odometry if self.odometry else PoseStamped, queue_size=1)
+        rospy.Subscriber(CMD_TOPIC, Twist, self.on_cmd, queue_size=1)
         self.t0 = rospy.Time.now().to_sec()
-        rospy.Timer(rospy.Duration(1.0 / rate), self.on_tick)
-        rospy.loginfo("simulated Limo at %s, %g Hz, latency %d periods", start, rate, params.latency_steps)
+        rospy.Timer(rospy.Duration(1.0 / p.rate), self.on_tick)
+        rospy.loginfo("simulated Limo at %s, %g Hz, latency %d periods", p.start, p.rate, self.plant.params.latency_steps)
 
     def on_cmd(self, msg: Twist) -> None:
         with self.lock:
