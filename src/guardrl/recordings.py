@@ -1,11 +1,11 @@
 """Recordings of robot runs: what the policy node writes, read back for the trajectory figure.
 
-The policy node (:mod:`guardrl.ros1.policy_node`) records each run to a bag under the topic
+The policy node (:mod:`guardrl.ros1.policy_node`, :mod:`guardrl.ros2.policy_node`) records each run to a bag under the topic
 names of :data:`TOPICS`: the run's metadata (JSON: method, seed, mode, goal, obstacle, the
 policy's SHA-256, the env and CBF), every pose the controller saw (arena frame), every twist
 it sent, and its stop reason. :func:`read_recording` reads one with ``rosbags`` (pure Python:
-a ROS 1 ``.bag`` file or a ROS 2 bag folder, from this node or from an ``rclpy`` port of it
-that writes the same topics), so the figure needs no ROS. :func:`recordings_table` makes the
+a ROS 1 ``.bag`` file or a ROS 2 bag folder, from this node or from its ROS 2 twin
+:mod:`guardrl.ros2.policy_node`, MCAP or SQLite storage), so the figure needs no ROS. :func:`recordings_table` makes the
 trajectory table's rows (plant "real", as ``sim2real``'s plant runs) and :func:`paired_sim_runs` the simulated runs from
 the same starts, which ``sim2real.gap_table`` compares.
 """
@@ -140,8 +140,8 @@ def read_recording(path: str | Path) -> Recording:
 def write_recording(path: str | Path, rec: Recording, fmt: str = "ros1") -> Path:
     """Write ``rec`` as the policy node records a run: a ROS 1 ``.bag`` file or a ROS 2 bag folder.
 
-    For data from elsewhere (another logger, an ``rclpy`` node) and for the tests; the ROS 1
-    node itself writes with ``rosbag``. Poses are stamped with their ``t``; the other messages
+    For data from elsewhere (another logger) and for the tests; the ROS 1 node itself writes
+    with ``rosbag``, the ROS 2 node (:mod:`guardrl.ros2.policy_node`) with rosbags, MCAP storage. Poses are stamped with their ``t``; the other messages
     get their row's time (the stop: ``rec.stop_time``, else the last pose's).
     """
     from rosbags.typesys import Stores, get_typestore
@@ -186,9 +186,9 @@ def write_recording(path: str | Path, rec: Recording, fmt: str = "ros1") -> Path
 
         writer = Writer(path)
     else:
-        from rosbags.rosbag2 import Writer
+        from rosbags.rosbag2 import StoragePlugin, Writer
 
-        writer = Writer(path, version=8)
+        writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)  # as guardrl.ros2's node writes
     with writer:
         conns = {k: writer.add_connection(TOPICS[k], MSGTYPES[k], typestore=ts) for k in TOPICS}
         for t, kind, msg in rows:
