@@ -195,3 +195,21 @@ def test_the_node_declares_every_parameter_of_the_shared_table(ros):
     assert res.returncode == 0, res.stderr
     described = dict(item.split("=", 1) for item in res.stdout.strip().split("|"))
     assert described == {k: p.doc for k, p in POLICY_NODE.items()}
+
+
+def test_a_subscriber_that_joins_after_the_stop_still_reads_it(ros):
+    """``guardrl/stop`` is transient local, ROS 2's latched topic."""
+    _sim(ros, "/l")
+    node = _policy(ros, "/l", time_limit=1.0, zero_ticks=150)  # stops after 1 s, then 15 s of zero twists
+    time.sleep(4.0)
+    assert node.poll() is None, ros.log("policy")
+    code = ("import rclpy; from std_msgs.msg import String; from guardrl.ros2.common import STOP_QOS\n"
+            "rclpy.init(); n = rclpy.create_node('late', namespace='/l'); got = []\n"
+            "n.create_subscription(String, 'guardrl/stop', lambda m: got.append(m.data), STOP_QOS)\n"
+            "while not got: rclpy.spin_once(n, timeout_sec=0.1)\n"
+            "print(got[0])")
+    late = ros.start("late", [str(ros.python), "-c", code])
+    assert late.wait(20) == 0, ros.log("late")
+    assert ros.log("late").strip().splitlines()[-1].startswith("time_limit: "), ros.log("late")
+    assert node.poll() is None  # it was read from the node still sending its zero twists, after the stop
+    assert node.wait(30) == 0

@@ -9,7 +9,8 @@ control period, exactly as the env and :mod:`guardrl.rollout` do: the observatio
 (``cbf_filter``'s :func:`guardrl.methods.guard`) runs on board, the paper's "w/ CBF" deployment. It stops, latched,
 with a zero twist and a reason (:data:`STOP_REASONS`) on a stale or missing pose, a non-finite
 value, leaving the arena, reaching the goal, a speed above the robot's limits, the time limit,
-or shutdown. A ROS node (:mod:`guardrl.ros1.policy_node`) is a thin adapter around it.
+or shutdown. A ROS node (:mod:`guardrl.ros1.policy_node`, :mod:`guardrl.ros2.policy_node`) is a thin
+adapter around it.
 """
 
 from __future__ import annotations
@@ -311,12 +312,4 @@ class Controller:
         if turn > self.limits.max_turn_rate * dt + noise_yaw:
             return self._stop("overspeed", f"measured {turn:.3f} rad in {dt:.3f} s "
                                            f"(limit {self.limits.max_turn_rate:g} rad/s)")
-        return None
-        dt = stamp - last[1]
-        speed = float(np.linalg.norm(pose[:2] - last[0][:2]) / dt)
-        turn = float(abs(wrap_angle(pose[2] - last[0][2])) / dt)
-        if speed > self.limits.max_speed:
-            return self._stop("overspeed", f"measured {speed:.3f} m/s > {self.limits.max_speed:g} m/s")
-        if turn > self.limits.max_turn_rate:
-            return self._stop("overspeed", f"measured {turn:.3f} rad/s > {self.limits.max_turn_rate:g} rad/s")
         return None
