@@ -1,0 +1,109 @@
+"""Publish a finished variant's runs under docs/: provenance, curves, value maps, and its budget-sweep rows.
+
+Usage (from the checkout whose results/ hold the variant, e.g. the 1e6 run of issue 29)::
+
+    .venv/bin/python scripts/publish_variant.py results/budget/t1m --out docs/figures/budget \\
+        --sweep docs/figures/budget_sweep.csv
+
+Writes, under ``--out``:
+
+- ``provenance_<variant>.csv`` and ``.md``: one row per run (method, seed, total_steps,
+  backend, seed axis, seeds per job, every commit that trained it in order of its starts,
+  whether any start was dirty, the kernels' pin, and the SHA-256 of its outputs manifest,
+  ``outputs.json``, which itself lists each snapshot's and the log's SHA-256);
+- ``rew_ep_length_<variant>.png`` (and PDF) from its ``eval_summary.csv``, ``value_func_<variant>``
+  from its value maps (Decay at the first heatmap step, Filter and Decay at the last);
+
+and with ``--sweep``, replaces the variant's rows of the budget-sweep table (or adds them),
+marking each row with the claims rules that judged it (``rules``: this checkout's round, or the
+rows' own where they were kept). Reads only: a run folder without ``outputs.json`` (not
+finished) is refused, naming it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+#: The claims rules this checkout judges with (README "Verdicts, round two").
+RULES = "round two"
+
+
+def provenance(variant_dir: Path) -> pd.DataFrame:
+    """One row per run folder under ``<variant_dir>/runs``."""
+    rows = []
+    for run in sorted(variant_dir.glob("runs/*/seed*")):
+        manifest = run / "outputs.json"
+        if not manifest.exists():
+            raise SystemExit(f"{run} has no outputs.json: the run is not finished")
+        cfg = yaml.safe_load((run / "run.yaml").read_text())
+        starts = json.loads((run / "provenance.json").read_text())
+        commits = list(dict.fromkeys(s["git_commit"][:7] for s in starts))
+        train = cfg["train"]
+        rows.append({"method": cfg["method"], "seed": int(cfg["seed"]), "total_steps": int(train["total_steps"]),
+                     "backend": train["backend"], "seed_axis": train.get("seed_axis", "map"),
+                     "seeds_per_job": train.get("seeds_per_job"), "starts": len(starts),
+                     "commits": " -> ".join(commits), "dirty": any(s.get("git_dirty") for s in starts),
+                     "kernels_pinned": all(s.get("kernels", {}).get("pinned") for s in starts),
+                     "outputs_sha256": hashlib.sha256(manifest.read_bytes()).hexdigest()})
+    if not rows:
+        raise SystemExit(f"no run folders under {variant_dir / 'runs'}")
+    return pd.DataFrame(rows).sort_values(["method", "seed"], ignore_index=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("variant_dir", type=Path, help="results/<scale>/<variant>")
+    ap.add_argument("--out", type=Path, required=True, help="folder under docs/ for the published files")
+    ap.add_argument("--sweep", type=Path, help="the published budget-sweep table to put the variant's rows in")
+    args = ap.parse_args(argv)
+    variant_dir, name = args.variant_dir, args.variant_dir.name
+    tables = variant_dir / "tables"
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    prov = provenance(variant_dir)
+    prov.to_csv(args.out / f"provenance_{name}.csv", index=False)
+    shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
+    (args.out / f"provenance_{name}.md").write_text(shown.to_markdown(index=False) + "\n")
+
+    from guardrl.config import from_dict
+    from guardrl.plots import rew_ep_length, value_func
+
+    first = yaml.safe_load(sorted(variant_dir.glob("runs/*/seed*/run.yaml"))[0].read_text())
+    cfg = from_dict({k: v for k, v in first.items() if k not in ("method", "seed")})  # the runs' env and CBF
+    scale = f"{variant_dir.parent.name}/{name}"
+    rew_ep_length.plot(pd.read_csv(tables / "eval_summary.csv"), args.out / f"rew_ep_length_{name}.pdf", scale=scale)
+    values = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("values_*.csv"))], ignore_index=True)
+    steps = sorted(values["step"].unique())
+    panels = [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
+    value_func.plot(values, panels, args.out / f"value_func_{name}.pdf", goal=cfg.values.goal,
+                    obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius,
+                    goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size,
+                    total_steps=cfg.train.total_steps, scale=scale, columns=3)
+
+    if args.sweep:
+        from guardrl.analysis.claims import budget_sweep
+
+        new = budget_sweep({name: pd.read_csv(tables / "claims.csv")}, {name: int(prov["total_steps"].iloc[0])})
+        new["rules"] = RULES
+        old = pd.read_csv(args.sweep)
+        if "rules" not in old:
+            old["rules"] = "round one"
+        sweep = pd.concat([old[old["variant"] != name], new], ignore_index=True)
+        sweep = sweep.sort_values(["total_steps", "id"], kind="stable", ignore_index=True)
+        sweep.to_csv(args.sweep, index=False)
+        from guardrl.plots import budget_sweep as budget_fig
+
+        budget_fig.plot(sweep, args.sweep.with_suffix(".pdf"), scale="budget")
+    print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
