@@ -337,6 +337,42 @@ def test_a_stop_at_the_final_log_or_snapshot_write_ends_with_the_same_log(refere
     assert same_snapshots(out, ref, steps) and (out / "done.json").exists()
 
 
+def test_a_full_disk_during_a_checkpoint_is_one_line_and_the_run_resumes(reference, backend, tmp_path,
+                                                                          monkeypatch, caplog):
+    """Issue 33: a full disk during a checkpoint was a three-level traceback. It is one line naming
+    what was written, where and at which step, and the checkpoint that is intact; the half-written
+    checkpoint is removed, and the same command again ends with the uninterrupted run's bits."""
+    from guardrl.backends import backend as learner_class
+
+    cfg, ref = reference
+    data = tiny(backend)
+    cfg_file = config_file(tmp_path, data)
+    out = tmp_path / "seed5"
+    cls = learner_class(backend)
+    real, calls = cls.save_checkpoint, []
+
+    def failing(self, k, folder):
+        calls.append(1)
+        if len(calls) == 2:  # the second checkpoint: the first is on disk
+            (Path(folder) / "partial.bin").write_bytes(b"x" * 1000)
+            raise OSError(28, "No space left on device")
+        return real(self, k, folder)
+
+    monkeypatch.setattr(cls, "save_checkpoint", failing)
+    args = ["train", "--method", "cbf_filter", "--seed", "5", "--config", str(cfg_file), "--out", str(out), "--quiet"]
+    with caplog.at_level(logging.ERROR):
+        assert main(args) == 2
+    (line,) = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
+    first = cfg.train.checkpoint_every
+    assert "No space left on device writing the resume checkpoint of" in line and str(out) in line
+    assert f"at step {2 * first}" in line and f"resume checkpoint: step {first}" in line and "\n" not in line
+    assert not (out / "checkpoint.tmp").exists() and latest_checkpoint(out) is not None
+    monkeypatch.undo()
+    assert main(args) == 0
+    assert (out / "train_log.csv").read_bytes() == (ref / "train_log.csv").read_bytes()
+    assert same_snapshots(out, ref, cfg.snapshot_steps())
+
+
 def test_supersede_refuses_a_folder_being_read_and_a_reader_names_a_superseded_one(reference, backend, tmp_path):
     """Issue 33: supersede moved a folder an evaluation was reading (which then failed with
     "run.yaml is missing"). Readers hold a shared lock while they read; supersede takes it

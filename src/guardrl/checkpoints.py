@@ -39,6 +39,7 @@ __all__ = [
     "POLICY_FORMAT",
     "RunConfigMismatch",
     "RunFolderBusy",
+    "NoSpace",
     "DONE_FILES",
     "OUTPUTS_MANIFEST",
     "DamagedRun",
@@ -86,6 +87,13 @@ class RunConfigMismatch(RuntimeError):
 
 class RunFolderBusy(RuntimeError):
     """Another process is writing the run folder."""
+
+
+class NoSpace(OSError):
+    """A write of training output failed for want of space (``ENOSPC``, ``EDQUOT``, ``EFBIG``).
+
+    Its message is one line naming what was being written, where, at which step, and the resume
+    checkpoint that is intact; the command then exits 2 without a traceback."""
 
 
 #: What a run folder holds once training has written to it (besides run.yaml).

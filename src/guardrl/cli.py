@@ -242,12 +242,12 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    from guardrl.checkpoints import DamagedRun, NoSnapshot, RunConfigMismatch, RunFolderBusy
+    from guardrl.checkpoints import DamagedRun, NoSnapshot, NoSpace, RunConfigMismatch, RunFolderBusy
     from guardrl.config import ConfigError
 
     try:
         args.func(args)
-    except (ConfigError, DamagedRun, NoSnapshot, RunConfigMismatch, RunFolderBusy) as err:
+    except (ConfigError, DamagedRun, NoSnapshot, NoSpace, RunConfigMismatch, RunFolderBusy) as err:
         logger.error("%s", err)
         return 2
     return 0

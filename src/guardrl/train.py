@@ -12,6 +12,7 @@ gives the same numbers because a seed's run does not depend on which seeds share
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import logging
 import shutil
@@ -22,7 +23,7 @@ import pandas as pd
 
 from guardrl.backends import backend, backend_spec
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
-from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
+from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
                                  verify_outputs)
 from guardrl.config import Config, ConfigError, validate
@@ -141,15 +142,17 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
                 for k, run_dir in enumerate(g_dirs):
                     # the log's rows first, the snapshot second: a run whose every snapshot exists is
                     # complete, so its log must be too (a stop between the two resumes and rewrites both)
-                    _write_log(run_dir, rows[k])
-                    path = snapshot_path(run_dir, step)
-                    path.parent.mkdir(exist_ok=True)
-                    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-                    learner.save_snapshot(k, tmp)
-                    tmp.replace(path)
+                    with _out_of_space("the training log and snapshot", run_dir, step):
+                        _write_log(run_dir, rows[k])
+                        path = snapshot_path(run_dir, step)
+                        path.parent.mkdir(exist_ok=True)
+                        tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+                        learner.save_snapshot(k, tmp)
+                        tmp.replace(path)
                 if step % cfg.train.checkpoint_every == 0 and step < total:
                     for k, run_dir in enumerate(g_dirs):
-                        _save_checkpoint(learner, k, run_dir, step)
+                        with _out_of_space("the resume checkpoint", run_dir, step):
+                            _save_checkpoint(learner, k, run_dir, step)
                 logger.info("%s seeds %s: step %d/%d", method, g_seeds, step, total)
             if stop == total:
                 for run_dir in g_dirs:
@@ -177,6 +180,27 @@ def _load(learner_cls, cfg: Config, method: str, seeds: list[int], folders: list
     if not moved:  # every checkpoint loads alone: not a damaged file, so not ours to hide
         raise failure
     return None
+
+
+#: The errors of a write that found no room: a full disk, a quota, a file-size limit (``ulimit -f``).
+_NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+
+
+@contextlib.contextmanager
+def _out_of_space(what: str, run_dir: Path, step: int):
+    """Turn a write's want of space into one :class:`~guardrl.checkpoints.NoSpace` line (the
+    half-written checkpoint removed, so that what it held is free again); other errors pass."""
+    try:
+        yield
+    except OSError as err:
+        if isinstance(err, NoSpace) or err.errno not in _NO_SPACE:
+            raise
+        shutil.rmtree(run_dir / "checkpoint.tmp", ignore_errors=True)
+        kept = run_dir / "checkpoint" / "step.json"
+        at = f"step {json.loads(kept.read_text())['step']}" if kept.exists() else "none yet: it restarts from step 0"
+        raise NoSpace(err.errno, f"{err.strerror} writing {what} of {run_dir} at step {step}; nothing written "
+                                 f"before is lost (resume checkpoint: {at}): free space and run the same command "
+                                 "again to resume") from None
 
 
 def _save_checkpoint(learner, k: int, run_dir: Path, step: int) -> None:
