@@ -373,6 +373,21 @@ def test_a_full_disk_during_a_checkpoint_is_one_line_and_the_run_resumes(referen
     assert same_snapshots(out, ref, cfg.snapshot_steps())
 
 
+def test_another_checkpoint_interval_neither_refuses_nor_retrains_a_finished_run(reference, backend):
+    """Issue 33 (case 7): changing checkpoint_every refused a finished run. It changes no number."""
+    from dataclasses import replace
+
+    cfg, ref = reference
+    def outputs():  # what training computed (a start appends to provenance.json and rewrites done.json)
+        files = [*ref.glob("snapshots/*"), *(ref / n for n in ("train_log.csv", "run.yaml", "outputs.json"))]
+        return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in files}
+
+    before = outputs()
+    other = replace(cfg, train=replace(cfg.train, checkpoint_every=2 * cfg.train.checkpoint_every))
+    train_seeds(other, "cbf_filter", [5], [ref], progress=False)  # the same run, complete: nothing to do
+    assert outputs() == before and len(before) > 3
+
+
 def test_supersede_refuses_a_folder_being_read_and_a_reader_names_a_superseded_one(reference, backend, tmp_path):
     """Issue 33: supersede moved a folder an evaluation was reading (which then failed with
     "run.yaml is missing"). Readers hold a shared lock while they read; supersede takes it

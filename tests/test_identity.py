@@ -18,9 +18,12 @@ def test_a_runs_identity_is_what_decides_training():
     ident = run_identity(cfg, "cbf_decay", 4)
     assert set(ident) == {"method", "seed", *DECIDED_BY["train"]} and ident["seed"] == 4
     assert ident == cfg.run_config("cbf_decay", 4)
-    assert "seeds_per_job" not in ident["train"] and NOT_IN_IDENTITY["train"] == ("seeds_per_job", "seed_axis")
-    # how seeds are grouped into jobs changes no identity (on the default seed_axis, map)
+    assert "seeds_per_job" not in ident["train"] and "checkpoint_every" not in ident["train"]
+    assert NOT_IN_IDENTITY["train"] == ("seeds_per_job", "seed_axis", "checkpoint_every")
+    # how seeds are grouped into jobs, and how often a run checkpoints, change no identity (on the
+    # default seed_axis, map): a resumed run is bit-identical to an uninterrupted one
     assert run_identity(from_dict({"train": {"seeds_per_job": 5}}), "cbf_decay", 4) == ident
+    assert run_identity(from_dict({"train": {"checkpoint_every": 200_000}}), "cbf_decay", 4) == ident
     with pytest.raises(ConfigError, match="ppo"):
         run_identity(cfg, "ppo", 0)
 
@@ -92,3 +95,17 @@ def test_the_layout_builds_and_parses_the_same_paths(scale, variant, method, see
     assert parse_run_dir(superseded(run)) is None  # a run moved aside is no longer one of the scale's
     assert parse_run_dir(layout.eval_csv(variant, method, seed)) is None
     assert layout.figures == ("figures" if scale == "laptop" else f"figures/{scale}")
+
+
+def test_a_run_recorded_with_its_checkpoint_interval_is_the_same_run(tmp_path):
+    """Issue 33 (case 7): run.yaml files written before checkpoint_every left the identity still match."""
+    cfg = from_dict({})
+    old = run_identity(cfg, "sac", 0)
+    old["train"] = {**old["train"], "checkpoint_every": 12_345}
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(old))
+    assert recorded(tmp_path) == run_identity(cfg, "sac", 0)
+    vmap = from_dict({"train": {"backend": "jax", "seed_axis": "vmap"}})
+    ident = run_identity(vmap, "sac", 0)  # with vmap the grouping is identity, the interval still not
+    assert ident["train"]["seeds_per_job"] == 10 and "checkpoint_every" not in ident["train"]
+    assert run_identity(from_dict({"train": {"backend": "jax", "seed_axis": "vmap", "seeds_per_job": 5}}),
+                        "sac", 0) != ident

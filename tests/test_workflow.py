@@ -225,3 +225,28 @@ def test_robot_figure_reads_recordings_and_the_exported_policies_only():
     assert "evaluate" not in jobs and "trajectories" not in jobs
     rc, out = dry_run(config=["scale=paper"])  # not part of `all`: it needs a user's recordings
     assert "robot_trajectory_table" not in job_counts(out)
+
+
+@pytest.mark.slow
+def test_regrouping_seeds_or_checkpointing_more_often_reruns_nothing_finished(tmp_path):
+    """Issue 33 (case 7): ``train={seeds_per_job: 1}`` planned every job again ("Params have changed":
+    the seeds and folders a job trained), and a new checkpoint_every refused finished runs. A job's
+    params now hold only what decides its numbers; a real (tiny) training run, then dry runs."""
+    conf = tmp_path / "tiny.yaml"
+    conf.write_text(yaml.safe_dump({"methods": ["sac"], "seeds": [0, 1], "train": {
+        "total_steps": 500, "eval_every": 100, "checkpoint_every": 100, "seeds_per_job": 2}}))
+    targets = [f"results/smoke/base/runs/sac/seed{s}/done.json" for s in (0, 1)]
+    base = [*SNAKEMAKE, "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--configfile", str(conf)]
+    res = subprocess.run([*base, "-c1", *targets, "--config", "scale=smoke"], capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+
+    def planned(*config: str) -> str:
+        res = subprocess.run([*base, "-n", *targets, "--config", "scale=smoke", *config], capture_output=True,
+                             text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-3000:]
+        return res.stdout + res.stderr
+
+    assert "Nothing to be done" in planned("train={seeds_per_job: 1}")
+    assert "Nothing to be done" in planned("train={checkpoint_every: 500}")
+    assert "Nothing to be done" not in planned("train={total_steps: 1000}")  # a number does rerun

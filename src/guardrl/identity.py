@@ -17,13 +17,16 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from guardrl.config import Config
 
-__all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
+__all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "VMAP_IDENTITY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
 
-#: Keys that change no number (how seeds are grouped into jobs), so belong to no identity: except
-#: with ``train.seed_axis: vmap``, where a seed's bits depend on how many seeds share its job, and
-#: ``seeds_per_job`` (with ``seed_axis``) joins the identity; ``seed_axis: map`` is left out, so a
-#: run recorded before the key existed is the same run.
-NOT_IN_IDENTITY = {"train": ("seeds_per_job", "seed_axis")}
+#: Keys that change no number, so belong to no identity: how seeds are grouped into jobs, and how
+#: often a run writes its resume checkpoint (a resumed run is bit-identical to an uninterrupted
+#: one). Changing them reruns and refuses nothing finished. Except with ``train.seed_axis: vmap``,
+#: where a seed's bits depend on how many seeds share its job: :data:`VMAP_IDENTITY` then joins
+#: the identity. ``seed_axis: map`` is left out, so a run recorded before the key existed is the same run.
+NOT_IN_IDENTITY = {"train": ("seeds_per_job", "seed_axis", "checkpoint_every")}
+#: The keys of :data:`NOT_IN_IDENTITY` that are in the identity with ``train.seed_axis: vmap``.
+VMAP_IDENTITY = ("seeds_per_job", "seed_axis")
 
 #: What decides a training run: the env, the CBF, SAC and the training schedule.
 TRAINED_BY = ("env", "cbf", "sac", "train")
@@ -46,11 +49,17 @@ DECIDED_BY: dict[str, tuple[str, ...]] = {
 
 def resolved(cfg: "Config") -> dict[str, Any]:
     """The config as a plain dict without :data:`NOT_IN_IDENTITY`."""
-    out = cfg.to_dict()
-    if cfg.train.seed_axis == "vmap":
-        return out
+    return _without_unidentified(cfg.to_dict())
+
+
+def _without_unidentified(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` (a config or a recorded identity) without the keys of :data:`NOT_IN_IDENTITY`."""
+    vmap = isinstance(data.get("train"), dict) and data["train"].get("seed_axis") == "vmap"
+    out = dict(data)
     for section, keys in NOT_IN_IDENTITY.items():
-        out[section] = {k: v for k, v in out[section].items() if k not in keys}
+        if isinstance(out.get(section), dict):
+            drop = [k for k in keys if not (vmap and k in VMAP_IDENTITY)]
+            out[section] = {k: v for k, v in out[section].items() if k not in drop}
     return out
 
 
@@ -88,7 +97,7 @@ def recorded(run_dir: str | Path) -> dict[str, Any] | None | str:
         data = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError, UnicodeDecodeError):
         return "unreadable"
-    return upgrade_sections(data) if isinstance(data, dict) else "unreadable"
+    return _without_unidentified(upgrade_sections(data)) if isinstance(data, dict) else "unreadable"
 
 
 def mismatch(recorded_identity: Any, wanted: Any, prefix: str = "") -> list[str]:

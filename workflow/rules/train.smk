@@ -1,7 +1,9 @@
 # Training. With a backend that trains one seed per process (sb3), one job per (variant, method, seed).
 # With one that trains many (vectorized, jax), one job per variant, method and chunk of train.seeds_per_job seeds (one rule per chunk, so that each
 # job's outputs are its seeds' done.json files); everything downstream depends on the per-seed
-# done.json. Only the variants that change a training section train (owned("train")).
+# done.json. Only the variants that change a training section train (owned("train")). A job's
+# params are the sections that decide its numbers alone: its seeds and folders it reads from its
+# outputs, so regrouping the seeds (train.seeds_per_job) or checkpointing more often reruns nothing.
 # Training is the critical path: its jobs go first when cores free up (priority), so that the
 # last method's training does not wait behind the first methods' evaluations.
 if BACKEND.max_seeds == 1:
@@ -15,8 +17,6 @@ if BACKEND.max_seeds == 1:
             bench("{variant}", "train/{method}/seed{seed}")
         params:
             cfg=lambda wc: decided(wc.variant, "train"),
-            run_dirs=lambda wc: [run_dir(wc.variant, wc.method, wc.seed)],
-            seeds=lambda wc: [int(wc.seed)],
         threads: CFG.sac.torch_threads
         priority: 1
         resources:
@@ -41,8 +41,6 @@ else:
                 bench("{variant}", f"train/{{method}}/{chunk_label(chunk)}")
             params:
                 cfg=lambda wc: decided(wc.variant, "train"),
-                run_dirs=lambda wc, chunk=chunk: [run_dir(wc.variant, wc.method, s) for s in chunk],
-                seeds=list(chunk),
             threads: CFG.sac.torch_threads
             priority: 1
             resources:
