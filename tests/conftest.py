@@ -188,3 +188,38 @@ def train_interrupted(cfg, method: str, seeds: list[int], dirs: list, monkeypatc
     with pytest.raises(KeyboardInterrupt):
         train_seeds(cfg, method, seeds, dirs, progress=False)
     monkeypatch.setattr(learner, "learn", real_learn)
+
+
+def ten_starts_on_the_simulated_limo(session, policy: Path, mode: str, out: Path, label: str) -> list[Path]:
+    """The trajectory figure's starts through a ROS session's simulated Limo and policy node (either
+    ROS): each run ends with a stop reason, none enters the obstacle with the CBF, and at least 9
+    of 10 outcomes agree with the in-process plant runs from the same starts (printed with -s)."""
+    import time
+
+    from guardrl.config import from_dict
+    from guardrl.node_runner import simulated_runs
+    from guardrl.onboard import NumpyActor
+    from guardrl.recordings import read_recording, recordings_table
+    from guardrl.trajectories import plant_trajectories, start_poses
+
+    cfg = from_dict({})
+    starts = start_poses(cfg)
+    t0 = time.monotonic()
+    bags = simulated_runs(session, policy, starts, cbf=mode == "with_cbf", out=out)
+    wall = time.monotonic() - t0
+    recs = [read_recording(b) for b in bags]
+    assert all(r.stop_reason in ("goal_reached", "left_arena", "time_limit") for r in recs), [r.stop for r in recs]
+    table = recordings_table(recs, cfg.env.collision_distance, cfg.env.goal_distance)
+    robot = table.groupby("start")["outcome"].first()
+    plant = plant_trajectories(NumpyActor.load(policy).predict, cfg, mode, seed=0).groupby("start")["outcome"].first()
+    agree = int((robot == plant).sum())
+    print(f"\n{label}, {mode}: outcomes {robot.tolist()}, in-process plant {plant.tolist()}: "
+          f"{agree}/10 agree; {wall:.0f} s wall")
+    if mode == "with_cbf":
+        assert (robot != "hit").all()
+    assert agree >= 9
+    for r in recs:  # every tick sent a finite twist; the first poses are the starts
+        assert len(r.commands) >= len(r.poses) and np.isfinite(r.commands).all()
+        assert r.meta["mode"] == mode
+    np.testing.assert_allclose([r.poses[0, 1:3] for r in recs], starts[:, :2], atol=0.05)
+    return bags

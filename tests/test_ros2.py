@@ -17,12 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from guardrl.config import from_dict
+from conftest import ten_starts_on_the_simulated_limo
 from guardrl.node_params import POLICY_NODE
-from guardrl.onboard import NumpyActor
-from guardrl.recordings import read_recording, recordings_table
-from guardrl.ros2.runner import Ros2Session, ros2_python, simulated_runs
-from guardrl.trajectories import plant_trajectories, start_poses
+from guardrl.recordings import read_recording
+from guardrl.ros2.runner import Ros2Session, ros2_python
 
 REPO = Path(__file__).resolve().parents[1]
 POLICY = REPO / "docs" / "policies" / "laptop_sac_seed0.npz"
@@ -65,28 +63,8 @@ def test_the_ros2_python_has_rclpy_and_no_torch(ros):
 @pytest.mark.parametrize("mode", ["with_cbf", "without_cbf"])
 def test_the_trajectory_figures_starts_on_the_simulated_limo(ros, tmp_path, mode):
     """The simulated Limo publishes best effort, as vrpn_mocap does: the node's subscription must match it."""
-    cfg = from_dict({})
-    starts = start_poses(cfg)
-    t0 = time.monotonic()
-    bags = simulated_runs(ros, POLICY, starts, cbf=mode == "with_cbf", out=tmp_path / "bags")
-    wall = time.monotonic() - t0
-    recs = [read_recording(b) for b in bags]
-    assert all(r.stop_reason in ("goal_reached", "left_arena", "time_limit") for r in recs), [r.stop for r in recs]
+    bags = ten_starts_on_the_simulated_limo(ros, POLICY, mode, tmp_path / "bags", "ROS 2")
     assert all((b / "metadata.yaml").exists() and list(b.glob("*.mcap")) for b in bags)
-    table = recordings_table(recs, cfg.env.collision_distance, cfg.env.goal_distance)
-    robot = table.groupby("start")["outcome"].first()
-    actor = NumpyActor.load(POLICY)
-    plant = plant_trajectories(actor.predict, cfg, mode, seed=0).groupby("start")["outcome"].first()
-    agree = int((robot == plant).sum())
-    print(f"\nROS 2, {mode}: outcomes {robot.tolist()}, in-process plant {plant.tolist()}: "
-          f"{agree}/10 agree; {wall:.0f} s wall")
-    if mode == "with_cbf":
-        assert (robot != "hit").all()
-    assert agree >= 9
-    for r in recs:  # every tick sent a finite twist; the first poses are the starts
-        assert len(r.commands) >= len(r.poses) and np.isfinite(r.commands).all()
-        assert r.meta["mode"] == mode and r.meta["pose_type"] == "PoseStamped"
-    np.testing.assert_allclose([r.poses[0, 1:3] for r in recs], starts[:, :2], atol=0.05)
 
 
 def test_a_paused_limo_stops_the_robot_within_two_periods(ros):

@@ -16,7 +16,8 @@ from dataclasses import dataclass, fields
 from typing import Any, Callable, Literal
 
 __all__ = ["CMD_TOPIC", "POLICY_NODE", "POSE_TOPIC", "POSE_TYPES", "SIM_LIMO", "STOP_TOPIC", "Onboard", "Param",
-           "PolicyNodeParams", "SimLimoParams", "onboard", "read_params", "sim_plant"]
+           "PolicyNodeParams", "SimLimoCore", "SimLimoParams", "odometry_of", "onboard", "read_params",
+           "sim_plant"]
 
 #: The motion-capture pose topic each ROS's client publishes by default: ``vrpn_client_ros``
 #: (ROS 1) and ``vrpn_mocap`` (ROS 2), for a rigid body named ``limo``.
@@ -255,3 +256,34 @@ def sim_plant(p: SimLimoParams):
     plant = SkidSteerPlant(params, seed=p.seed)
     plant.reset([p.start])
     return plant
+
+
+class SimLimoCore:
+    """The simulated Limo with no ROS in it: the plant, the latest command, the pose of each tick.
+
+    A ROS adapter (:mod:`guardrl.ros1.sim_limo`, :mod:`guardrl.ros2.sim_limo`) sets
+    :attr:`command` from ``cmd_vel`` and publishes :meth:`tick`'s pose at ``rate`` Hz.
+    """
+
+    def __init__(self, p: SimLimoParams, now: float) -> None:
+        self.plant = sim_plant(p)
+        self.command = (0.0, 0.0)
+        """The latest ``(v, omega)`` received."""
+        self.t0, self.nan_after = now, p.nan_after
+
+    def tick(self, now: float) -> tuple[float, float, float]:
+        """Step the plant one period under the latest command; the pose it reports (``x`` NaN from
+        ``nan_after`` seconds on, a motion-capture fault)."""
+        v, omega = self.command
+        x, y, theta = (float(c) for c in self.plant.step([v], [omega])[0])
+        if 0 <= self.nan_after <= now - self.t0:
+            x = float("nan")
+        return x, y, theta
+
+
+def odometry_of(pose: Any, odometry_cls: type) -> Any:
+    """A ``PoseStamped`` as the ``nav_msgs/Odometry`` (of either ROS's message class) the Limo's
+    driver publishes: the same header and pose, child frame ``base_link``."""
+    odom = odometry_cls(header=pose.header, child_frame_id="base_link")
+    odom.pose.pose = pose.pose
+    return odom

@@ -42,6 +42,10 @@ class NodeSession:
 
     package: str = ""
     bag_suffix: str = ""
+    arm_after: float = 4.0
+    """Seconds from starting a batch of nodes to arming them (:func:`simulated_runs`): their imports
+    (about a core-second each) and, on ROS 2, DDS discovery must be over first, or the first poses
+    come late and the runs stop on ``stale_pose``."""
 
     def __init__(self, folder: str | Path, python: Path, env: dict[str, str]) -> None:
         self.folder = Path(folder)
@@ -111,19 +115,20 @@ def param_text(value: Any) -> str:
 def simulated_runs(session: NodeSession, policy: str | Path, starts: Sequence[Sequence[float]], cbf: bool,
                    out: str | Path, tag: str = "run", seed: int = 0, timeout: float | None = None,
                    goal: Sequence[float] = (0.5, 0.5), obstacle: Sequence[float] = (0.0, 0.0),
-                   batch: int = 5, arm_after: float = 4.0) -> list[Path]:
+                   batch: int = 5, arm_after: float | None = None) -> list[Path]:
     """One run per start, ``batch`` at a time: a simulated Limo then a policy node per start; the bags.
 
     Run ``k`` runs in namespace ``/<tag><k>``, its plant noise seeded ``seed + k``, recorded to
-    ``<out>/<tag><k>`` (``.bag`` on ROS 1; a bag folder on ROS 2). A batch's policy nodes arm together ``arm_after`` seconds after
-    they are started, and the batch waits for them to stop (``timeout`` default: the policy's
-    time limit plus 30 s, from arming). Each pair of nodes takes about a tenth of a core (the
+    ``<out>/<tag><k>`` (``.bag`` on ROS 1; a bag folder on ROS 2). A batch's policy nodes arm
+    together ``arm_after`` seconds (default the session's) after they are started, and the batch
+    waits for them to stop (``timeout`` default: the policy's time limit plus 30 s, from arming). Each pair of nodes takes about a tenth of a core (the
     plant at 100 Hz): on two cores five pairs at once keep every pose on time.
     """
     from guardrl.onboard import NumpyActor
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    arm_after = session.arm_after if arm_after is None else arm_after
     env = NumpyActor.load(policy).env
     timeout = env.max_steps * env.dt + 30.0 if timeout is None else timeout
     bags = []

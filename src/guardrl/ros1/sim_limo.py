@@ -24,46 +24,36 @@ import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 
-from guardrl.node_params import CMD_TOPIC, SIM_LIMO, sim_plant
+from guardrl.node_params import CMD_TOPIC, SIM_LIMO, SimLimoCore, odometry_of
 from guardrl.ros1.common import pose_msg, private_params, run_node
 
 __all__ = ["SimLimo", "main"]
 
 
 class SimLimo:
-    """The plant stepped by a ROS timer; commands from ``cmd_vel``."""
+    """The plant (:class:`guardrl.node_params.SimLimoCore`) stepped by a ROS timer; commands from ``cmd_vel``."""
 
     def __init__(self) -> None:
         p = private_params(SIM_LIMO)
-        self.plant = sim_plant(p)
-        self.frame_id, self.nan_after = p.frame_id, p.nan_after
+        self.core = SimLimoCore(p, rospy.Time.now().to_sec())
+        self.frame_id, self.odometry = p.frame_id, p.pose_type == "Odometry"
         self.lock = threading.Lock()
-        self.command = (0.0, 0.0)
-        self.odometry = p.pose_type == "Odometry"
         self.pub = rospy.Publisher(p.pose_topic, Odometry if self.odometry else PoseStamped, queue_size=1)
         rospy.Subscriber(CMD_TOPIC, Twist, self.on_cmd, queue_size=1)
-        self.t0 = rospy.Time.now().to_sec()
         rospy.Timer(rospy.Duration(1.0 / p.rate), self.on_tick)
-        rospy.loginfo("simulated Limo at %s, %g Hz, latency %d periods", p.start, p.rate, self.plant.params.latency_steps)
+        rospy.loginfo("simulated Limo at %s, %g Hz, latency %d periods", p.start, p.rate,
+                      self.core.plant.params.latency_steps)
 
     def on_cmd(self, msg: Twist) -> None:
         with self.lock:
-            self.command = (msg.linear.x, msg.angular.z)
+            self.core.command = (msg.linear.x, msg.angular.z)
 
     def on_tick(self, _event) -> None:
-        with self.lock:
-            v, omega = self.command
-        self.seen = self.plant.step([v], [omega])[0]
         now = rospy.Time.now()
-        x, y, theta = (float(c) for c in self.seen)
-        if 0 <= self.nan_after <= now.to_sec() - self.t0:
-            x = float("nan")
-        msg = pose_msg(x, y, theta, now, self.frame_id)
-        if self.odometry:
-            odom = Odometry(header=msg.header, child_frame_id="base_link")
-            odom.pose.pose = msg.pose
-            msg = odom
-        self.pub.publish(msg)
+        with self.lock:
+            pose = self.core.tick(now.to_sec())
+        msg = pose_msg(*pose, now, self.frame_id)
+        self.pub.publish(odometry_of(msg, Odometry) if self.odometry else msg)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,6 +55,9 @@ class Ros2Session(NodeSession):
 
     package = "guardrl.ros2"
     bag_suffix = ""  # a ROS 2 bag is a folder
+    # Ten rclpy processes starting at once on two cores, and their DDS discovery, took up to 5 s:
+    # with 4 s, two of ten runs once stopped on stale_pose in their first second (poses 0.35 s late).
+    arm_after = 8.0
 
     def __init__(self, folder: str | Path, python: str | Path | None = None) -> None:
         python = Path(python) if python else ros2_python()

@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from guardrl.node_params import CMD_TOPIC, SIM_LIMO, sim_plant
+from guardrl.node_params import CMD_TOPIC, SIM_LIMO, SimLimoCore, odometry_of
 from guardrl.ros2.common import CMD_QOS, declare_params, pose_msg, run_node
 
 __all__ = ["SimLimo", "main"]
@@ -29,42 +29,30 @@ ODOM_PUB_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class SimLimo(Node):
-    """The plant stepped by a timer; commands from ``cmd_vel``."""
+    """The plant (:class:`guardrl.node_params.SimLimoCore`) stepped by a timer; commands from ``cmd_vel``."""
 
     def __init__(self) -> None:
         super().__init__("sim_limo")
         p = declare_params(self, SIM_LIMO)
-        self.plant = sim_plant(p)
-        self.frame_id, self.nan_after = p.frame_id, p.nan_after
-        self.command = (0.0, 0.0)
-        self.odometry = p.pose_type == "Odometry"
+        self.core = SimLimoCore(p, self.now())
+        self.frame_id, self.odometry = p.frame_id, p.pose_type == "Odometry"
         self.pub = self.create_publisher(Odometry if self.odometry else PoseStamped, p.pose_topic,
                                          ODOM_PUB_QOS if self.odometry else MOCAP_PUB_QOS)
         self.create_subscription(Twist, CMD_TOPIC, self.on_cmd, CMD_QOS)
-        self.t0 = self.now()
         self.create_timer(1.0 / p.rate, self.on_tick)
-        self.get_logger().info(f"simulated Limo at {p.start}, {p.rate:g} Hz, latency {self.plant.params.latency_steps} periods, "
-                               f"{p.pose_type} on {p.pose_topic}")
+        self.get_logger().info(f"simulated Limo at {p.start}, {p.rate:g} Hz, latency "
+                               f"{self.core.plant.params.latency_steps} periods, {p.pose_type} on {p.pose_topic}")
 
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_cmd(self, msg: Twist) -> None:
-        self.command = (msg.linear.x, msg.angular.z)
+        self.core.command = (msg.linear.x, msg.angular.z)
 
     def on_tick(self) -> None:
-        v, omega = self.command
-        self.seen = self.plant.step([v], [omega])[0]
         now = self.now()
-        x, y, theta = (float(c) for c in self.seen)
-        if 0 <= self.nan_after <= now - self.t0:
-            x = float("nan")
-        msg = pose_msg(x, y, theta, now, self.frame_id)
-        if self.odometry:
-            odom = Odometry(header=msg.header, child_frame_id="base_link")
-            odom.pose.pose = msg.pose
-            msg = odom
-        self.pub.publish(msg)
+        msg = pose_msg(*self.core.tick(now), now, self.frame_id)
+        self.pub.publish(odometry_of(msg, Odometry) if self.odometry else msg)
 
 
 def main(argv: list[str] | None = None) -> int:
