@@ -11,8 +11,8 @@ Writes, under ``--out``:
   backend, seed axis, seeds per job, every commit that trained it in order of its starts,
   whether any start was dirty, the kernels' pin, and the SHA-256 of its outputs manifest,
   ``outputs.json``, which itself lists each snapshot's and the log's SHA-256);
-- ``rew_ep_length_<variant>.png`` (and PDF) from its ``eval_summary.csv``, ``value_func_<variant>``
-  from its value maps (Decay at the first heatmap step, Filter and Decay at the last);
+- ``rew_ep_length_<variant>.png`` from its ``eval_summary.csv``, ``value_func_<variant>``
+  (PNG) from its value maps (Decay at the first heatmap step, Filter and Decay at the last);
 
 and with ``--sweep``, replaces the variant's rows of the budget-sweep table (or adds them),
 marking each row with the claims rules that judged it (``rules``: this checkout's round, or the
@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         from guardrl.plots import budget_sweep as budget_fig
 
         budget_fig.plot(sweep, args.sweep.with_suffix(".pdf"), scale="budget")
+    for pdf in [args.out / f"rew_ep_length_{name}.pdf", args.out / f"value_func_{name}.pdf",
+                *([args.sweep.with_suffix(".pdf")] if args.sweep else [])]:
+        pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
     print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
     return 0
 
