@@ -35,6 +35,15 @@ import yaml
 RULES = "round two"
 
 
+def _job_size(starts: list[dict]) -> int | None:
+    """How many seeds trained together, from the first start's command (``seeds=[...]``; the
+    grouping is in the run's identity only with ``seed_axis: vmap``)."""
+    for word in starts[0].get("command", []) if starts else []:
+        if word.startswith("seeds="):
+            return len(json.loads(word.removeprefix("seeds=")))
+    return None
+
+
 def provenance(variant_dir: Path) -> pd.DataFrame:
     """One row per run folder under ``<variant_dir>/runs``."""
     rows = []
@@ -48,7 +57,7 @@ def provenance(variant_dir: Path) -> pd.DataFrame:
         train = cfg["train"]
         rows.append({"method": cfg["method"], "seed": int(cfg["seed"]), "total_steps": int(train["total_steps"]),
                      "backend": train["backend"], "seed_axis": train.get("seed_axis", "map"),
-                     "seeds_per_job": train.get("seeds_per_job"), "starts": len(starts),
+                     "seeds_per_job": train.get("seeds_per_job", _job_size(starts)), "starts": len(starts),
                      "commits": " -> ".join(commits), "dirty": any(s.get("git_dirty") for s in starts),
                      "kernels_pinned": all(s.get("kernels", {}).get("pinned") for s in starts),
                      "outputs_sha256": hashlib.sha256(manifest.read_bytes()).hexdigest()})
@@ -80,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     scale = f"{variant_dir.parent.name}/{name}"
     rew_ep_length.plot(pd.read_csv(tables / "eval_summary.csv"), args.out / f"rew_ep_length_{name}.pdf", scale=scale)
     values = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("values_*.csv"))], ignore_index=True)
-    steps = sorted(values["step"].unique())
+    steps = cfg.value_steps()  # the heatmap steps (values.fractions of T), as the claims read them
     panels = [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
     value_func.plot(values, panels, args.out / f"value_func_{name}.pdf", goal=cfg.values.goal,
                     obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius,
