@@ -5,7 +5,8 @@
 
 Trains --methods (default ``sac`` and ``cbf_filter``) on --seeds seeds with each of --backends
 (default sb3 and vectorized; e.g. ``--backends vectorized jax --methods sac cbf_filter cbf_reward
-cbf_decay`` for issue 17's check) at the same budget (the
+cbf_decay`` for issue 17's check; ``--backends jax jax-vmap --methods cbf_decay cbf_filter --steps 60000``
+for issue 29's check of the ``vmap`` seed layout against ``map``) at the same budget (the
 laptop scale's settings: [64, 64] networks, SB3's other defaults, the paper's env and CBF),
 evaluates each final policy on the 15 pinned scenarios w/ CBF, and compares per method the
 seed-mean goal rate of the two backends: each mean should lie in the other's bootstrap 95%
@@ -40,13 +41,20 @@ from guardrl.config import from_dict, load_config
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("sac", "cbf_filter")
 #: Backends that train all of a method's seeds in one job (sb3 trains one seed per job).
-STACKED = ("vectorized", "jax")
+STACKED = ("vectorized", "jax", "jax-vmap")
+
+
+#: Pseudo-backends: a backend with another layout of its seeds (``jax-vmap``: the jax backend with
+#: ``train.seed_axis: vmap``, issue 29's statistical check against the mapped layout, ``jax``).
+LAYOUTS = {"jax-vmap": ("jax", {"seed_axis": "vmap"})}
 
 
 def config(backend: str, steps: int):
     laptop = load_config(ROOT / "workflow/config/laptop.yaml").to_dict()
-    return from_dict({"sac": laptop["sac"], "train": {"backend": backend, "total_steps": steps, "eval_every": steps,
-                                                        "checkpoint_every": steps}, "values": {"fractions": [1.0]}})
+    name, extra = LAYOUTS.get(backend, (backend, {}))
+    return from_dict({"sac": laptop["sac"], "train": {"backend": name, "total_steps": steps, "eval_every": steps,
+                                                        "checkpoint_every": steps, **extra},
+                      "values": {"fractions": [1.0]}})
 
 
 def job(backend: str, method: str, seeds: list[int], steps: int, out: str) -> pd.DataFrame:

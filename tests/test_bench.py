@@ -152,3 +152,12 @@ def test_the_thread_probe_reads_this_process_threads_and_switches():
     assert len(after) >= 2 and os.getpid() in after  # the main thread's id is the pid
     assert sum(after.values()) > sum(before.values())  # the busy worker's ticks
     assert sw1 >= sw0 > 0
+
+
+def test_the_vmap_layout_is_a_pseudo_backend_of_jax():
+    """Issue 29's statistical check trains ``jax`` (seed_axis map) against ``jax-vmap``."""
+    bench = _load("backend_agreement")
+    vmap, mapped = bench.config("jax-vmap", 1000), bench.config("jax", 1000)
+    assert (vmap.train.backend, vmap.train.seed_axis) == ("jax", "vmap")
+    assert (mapped.train.backend, mapped.train.seed_axis) == ("jax", "map")
+    assert vmap.sac == mapped.sac and "jax-vmap" in bench.STACKED
