@@ -337,6 +337,7 @@ def test_a_stop_at_the_final_log_or_snapshot_write_ends_with_the_same_log(refere
     assert same_snapshots(out, ref, steps) and (out / "done.json").exists()
 
 
+@pytest.mark.slow  # trains twice through the CLI
 def test_a_full_disk_during_a_checkpoint_is_one_line_and_the_run_resumes(reference, backend, tmp_path,
                                                                           monkeypatch, caplog):
     """Issue 33: a full disk during a checkpoint was a three-level traceback. It is one line naming
