@@ -13,7 +13,7 @@ from scipy import stats
 from guardrl.analysis.calibration import calibrate
 from guardrl.analysis.claims import (CLAIMS, EFFECT_CONFIDENCE, F8_MIN_STARTS, MAX_NEEDED, MIN_SAMPLES, N_RESAMPLES,
                                      POWER, RANDOM_STATE, SHARE_MIN_SAMPLES, along_run_claims, budget_sweep, claims,
-                                     clopper_pearson, holm, interval, intervals, judge,
+                                     clopper_pearson, flat_share, holm, interval, intervals, judge,
                                      markdown, p_value, probability_of_improvement, samples_needed, verdict)
 from guardrl.plots import budget_sweep as budget_plot
 
@@ -176,6 +176,34 @@ def test_verdict_edges():
     assert verdict("<", 2.0, 1.0, 2.0) == "inconclusive"
     assert verdict("<", 2.0, 2.0, 3.0) == "not reproduced"
     assert verdict("<", 2.0, float("nan"), 1.0) == "not computed"
+
+
+def test_an_infinite_end_is_an_unbounded_side_and_only_a_missing_end_is_not_computed():
+    inf = float("inf")
+    assert verdict(">", 5.0, -inf, 10.0) == "inconclusive"
+    assert verdict(">", 5.0, -inf, 4.0) == "not reproduced"
+    assert verdict(">", 5.0, 6.0, inf) == "reproduced"
+    assert verdict("<", 2.0, -inf, 1.0) == "reproduced"
+    assert verdict("<", 2.0, 1.0, inf) == "inconclusive"
+
+
+@pytest.mark.parametrize("at_cap", [9, 8])
+def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded_and_say_how_many_seeds_bound_it(at_cap):
+    """CBF Filter at 1e6 steps: 9 of 10 seeds at the goal's 10. A third of the bootstrap-t's
+    resamples have no spread, its upper quantile is infinite and the interval unbounded below: the
+    verdict is inconclusive (not "not computed"), the note says why, and the seeds needed are those
+    at which the run's ties leave the quantile finite (36 for 9 at the cap, 17 for 8)."""
+    x = np.array([10.0] * at_cap + [8.67, 9.0, 9.5][: 10 - at_cap])
+    share = flat_share((x,))
+    assert share == pytest.approx((at_cap / 10) ** 10 + sum((1 / 10) ** 10 for _ in range(10 - at_cap)))
+    j = judge("F2a", (x,))
+    assert j.low == -np.inf and np.isfinite(j.high) and j.verdict == "inconclusive"
+    assert "unbounded below" in j.note and f"{share:.1%}" in j.note
+    n = samples_needed("F2a", (x,))
+    assert flat_share((x,), n) <= 0.025 < flat_share((x,), n - 1) and n == {9: 36, 8: 17}[at_cap]
+    row = claims(*tables(**scenario("F2a", "true")), T, ids=("F2a",),
+                 samples={"F2a": (x,)}).iloc[0]
+    assert row["verdict"] == "inconclusive" and row["n_needed"] == str(n) and np.isfinite(row["p_value"])
 
 
 def test_missing_tables_and_methods_are_not_computed():

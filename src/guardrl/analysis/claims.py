@@ -44,7 +44,7 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
-           "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate",
+           "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate", "flat_share",
            "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
            "noise_free_correlation", "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
 
@@ -194,7 +194,9 @@ def verdicts(side: str, threshold: float, low: np.ndarray, high: np.ndarray) -> 
     else:
         raise ValueError(f"side must be '<' or '>', got {side!r}")
     out = np.where(yes, "reproduced", np.where(no, "not reproduced", "inconclusive")).astype(object)
-    return np.where(np.isfinite(low) & np.isfinite(high), out, "not computed")
+    # an infinite end is an interval unbounded on that side (the bootstrap-t's, where enough of its
+    # resamples have no spread): it is judged like any other; only a missing end is not computed
+    return np.where(np.isnan(low) | np.isnan(high), "not computed", out)
 
 
 def verdict(side: str, threshold: float, low: float, high: float) -> str:
@@ -387,7 +389,12 @@ def _batched_interval(kind, samples, method, n_resamples, seed, data=None, stati
         q = stats.norm.ppf(0.5 + CONFIDENCE / 2) if pv.normal else stats.t.ppf(0.5 + CONFIDENCE / 2, pv.df)
         low, high = pv.back(pv.centre - q * pv.se), pv.back(pv.centre + q * pv.se)
     else:
-        q_low, q_high = np.quantile(pv.boot, [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2], axis=-1)
+        qs = [0.5 - CONFIDENCE / 2, 0.5 + CONFIDENCE / 2]
+        with np.errstate(invalid="ignore"):  # between two infinite resamples numpy's interpolation is nan
+            q_low, q_high = np.quantile(pv.boot, qs, axis=-1)
+        if np.isnan(q_low).any() or np.isnan(q_high).any():  # there the quantile is that infinity
+            lower_low, lower_high = np.quantile(pv.boot, qs, axis=-1, method="lower")
+            q_low, q_high = np.where(np.isnan(q_low), lower_low, q_low), np.where(np.isnan(q_high), lower_high, q_high)
         low, high = pv.back(pv.centre - q_high * pv.se), pv.back(pv.centre - q_low * pv.se)
     if kind in ("mean", "difference"):  # a run without variation: the zero-width interval at its estimate
         flat = np.logical_and.reduce([np.all(s == s[..., :1], axis=-1) for s in samples])
@@ -552,10 +559,26 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
     low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
     said = verdict(claim.side, claim.threshold, low, high)
     note = ""
+    if np.isinf(low) or np.isinf(high):
+        note = (f"the {used} interval is unbounded {'below' if np.isinf(low) else 'above'}: "
+                f"{flat_share(samples):.1%} of resamples have no spread (seeds tied), more than its "
+                f"{(1 - CONFIDENCE) / 2:.1%} quantile allows")
     if n < claim.reproduced_from and said != "not reproduced":  # the interval is shown; "reproduced" waits
-        note = (f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
-                f"calibration){'; the interval alone would' if said == 'reproduced' else ''}")
+        note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
+                f"calibration){'; the interval alone would' if said == 'reproduced' else ''}"]))
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict_on(claim, n, said), note)
+
+
+def flat_share(samples: tuple[np.ndarray, ...], n: int | None = None) -> float:
+    """The probability that a bootstrap resample of ``n`` seeds per method (the run's own n by
+    default) drawn from the run's seeds has no spread in every method (zero standard error): the
+    sum over the run's distinct values of their share to the n, multiplied over the methods. Above
+    2.5% the bootstrap-t's quantile on that side is infinite and its interval unbounded."""
+    share = 1.0
+    for s in samples:
+        _, counts = np.unique(np.asarray(s, dtype=float), return_counts=True)
+        share *= float(np.sum((counts / counts.sum()) ** (len(s) if n is None else n)))
+    return share
 
 
 def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> int | None:
@@ -615,6 +638,11 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
                 mid = (lo + hi) // 2
                 lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
             n = lo
+    if claim.interval in ("boot-t", "log-boot-t"):
+        # and enough seeds that the run's ties leave the bootstrap-t's quantile finite
+        alpha_ = (1 - CONFIDENCE) / 2
+        while n <= MAX_NEEDED and flat_share(samples, n) > alpha_:
+            n += 1
     n = max(n, MIN_SAMPLES, claim.reproduced_from if claimed else MIN_SAMPLES)
     return n if n <= MAX_NEEDED else None
 
@@ -865,12 +893,12 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
             if c.kind == "correlation" and min(len(a) for a in got) >= 2:
                 row["note"] = "; ".join(filter(None, [j.note, F6A_SCOPE.format(
                     n=min(len(a) for a in got), rho=noise_free_correlation(*got))]))
-            if np.isfinite(j.low) and np.isfinite(j.high):
+            if not (np.isnan(j.low) or np.isnan(j.high)):
                 # a rule that may not say "reproduced" on this many samples tests nothing: p = 1
                 may = min(len(a) for a in got) >= c.reproduced_from
                 row["p_value"] = p_value(c, got) if may else 1.0
             row["prob_improvement"], row["pi_low"], row["pi_high"] = probability_of_improvement(c, got)
-            if needed and j.verdict == "inconclusive" and np.isfinite(j.low) and np.isfinite(j.high):
+            if needed and j.verdict == "inconclusive" and not (np.isnan(j.low) or np.isnan(j.high)):
                 size = samples_needed(c, got)
                 row["n_needed"] = f"{size}" if size is not None else f"> {MAX_NEEDED}"
         rows.append(row)
