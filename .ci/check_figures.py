@@ -6,7 +6,11 @@ import sys
 from pathlib import Path
 
 from guardrl.config import BASE_VARIANT
-from guardrl.layout import PAPER_FIGURES, VARIANT_TABLES, Layout
+from guardrl.figures import FIGURES
+from guardrl.layout import VARIANT_TABLES, Layout
+
+#: The figures every scale with the paper's four methods makes (part of ``all``, one per row).
+PAPER_FIGURES = [f.name for f in FIGURES if f.when == "always"]
 
 
 def main(scale: str) -> int:

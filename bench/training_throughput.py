@@ -39,7 +39,7 @@ from pathlib import Path
 
 import torch
 
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.kernels import PINNED_ENV
 
 OBS, ACT = 4, 1

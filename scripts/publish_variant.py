@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
     (args.out / f"provenance_{name}.md").write_text(shown.to_markdown(index=False) + "\n")
 
-    from guardrl.config import from_dict
+    from guardrl.registries import from_dict
     from guardrl.plots import rew_ep_length, value_func
 
     first = yaml.safe_load(sorted(variant_dir.glob("runs/*/seed*/run.yaml"))[0].read_text())

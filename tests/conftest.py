@@ -196,7 +196,7 @@ def ten_starts_on_the_simulated_limo(session, policy: Path, mode: str, out: Path
     of 10 outcomes agree with the in-process plant runs from the same starts (printed with -s)."""
     import time
 
-    from guardrl.config import from_dict
+    from guardrl.registries import from_dict
     from guardrl.node_runner import simulated_runs
     from guardrl.onboard import NumpyActor
     from guardrl.recordings import read_recording, recordings_table

@@ -8,7 +8,9 @@ import pytest
 import yaml
 
 from guardrl.cbf import CBFParams
-from guardrl.config import Config, ConfigError, from_dict, load_config, schema
+from guardrl.config import Config, ConfigError
+from guardrl.registries import from_dict, load_config, schema
+from guardrl.identity import run_identity
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,11 +58,11 @@ def test_partial_config_keeps_defaults():
 
 
 def test_run_config_holds_what_determines_a_run():
-    run = Config().run_config("cbf_decay", 3)
+    run = run_identity(Config(), "cbf_decay", 3)
     assert set(run) == {"method", "seed", "env", "cbf", "sac", "train"}
     assert run["cbf"]["delta"] == 0.45 and run["sac"]["net_arch"] == [256, 256]
     with pytest.raises(ConfigError, match="ppo"):
-        Config().run_config("ppo", 0)
+        run_identity(Config(), "ppo", 0)
 
 
 def test_schema_covers_every_dataclass_field():
@@ -163,7 +165,7 @@ def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
     from guardrl.env import upgrade_sections
 
     cfg = from_dict({})
-    now = cfg.run_config("sac", 0)
+    now = run_identity(cfg, "sac", 0)
     old = {**now, "env": {k: v for k, v in now["env"].items() if k not in ("v_des", "omega_max", "v_min")},
            "cbf": {**now["cbf"], "v_des": 0.2, "omega_max": 0.7, "v_min": 0.0}}
     assert upgrade_sections(old) == now and upgrade_sections(now) == now

@@ -29,7 +29,8 @@ from guardrl.checkpoints import (
     verify_outputs,
 )
 from guardrl.cli import main
-from guardrl.config import ConfigError, from_dict, load_config, workflow_config
+from guardrl.config import ConfigError, workflow_config
+from guardrl.registries import from_dict, load_config
 from guardrl.evaluate import evaluate_run
 from guardrl.pipeline import stale_runs, supersede
 from guardrl.train import train_seeds

@@ -29,9 +29,9 @@ import pytest
 
 from conftest import tiny
 from guardrl.backends import BACKENDS
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.kernels import pin
-from guardrl.methods import METHODS
+from guardrl.config import PAPER_METHODS
 from guardrl.train import train_seeds
 
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
@@ -61,7 +61,7 @@ def _check(renew_golden: bool, key: str, got: dict[str, str]) -> None:
                            "Intended? Renew them (this module's docstring) and re-make the published runs.")
 
 
-@pytest.mark.parametrize("method", [m if m == "cbf_decay" else pytest.param(m, marks=pytest.mark.slow) for m in METHODS])
+@pytest.mark.parametrize("method", [m if m == "cbf_decay" else pytest.param(m, marks=pytest.mark.slow) for m in PAPER_METHODS])
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
 def test_training_bits(backend, method, tmp_path, renew_golden):
     """Two seeds, 1,000 steps (950 updates), tiny networks: every snapshot and the training log."""

@@ -29,7 +29,8 @@ from guardrl.backends.jax_sac import (  # noqa: E402
 from guardrl.checkpoints import load_policy  # noqa: E402
 from guardrl.config import from_dict  # noqa: E402
 from guardrl.env import VecUnicycle, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
-from guardrl.methods import METHODS, guard, spec  # noqa: E402
+from guardrl.config import PAPER_METHODS  # noqa: E402
+from guardrl.methods import guard, spec  # noqa: E402
 
 TOL = dict(rtol=1e-9, atol=1e-12)
 
@@ -80,7 +81,7 @@ def test_updates_equal_sb3(net_arch, n, monkeypatch):
 # -- the environment and guard: the NumPy functions, traced -------------------------------
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", PAPER_METHODS)
 def test_jnp_env_and_guard_equal_numpy(method):
     """From every state of a NumPy rollout of 4 seeds (CBF zone visited, resets included), one
     traced step of guard + transition gives the NumPy one: values to 1e-12, flags exactly."""

@@ -6,7 +6,8 @@ import pytest
 
 from guardrl.cbf import CBFParams, safe_action
 from guardrl.env import ENV_ID, EnvConfig
-from guardrl.methods import METHODS, beta, spec
+from guardrl.config import PAPER_METHODS
+from guardrl.methods import beta, method_names, spec
 from guardrl.wrappers import Guardrail
 
 P = CBFParams()
@@ -28,13 +29,14 @@ def qp_action():
     return float(v), float(w)
 
 
-def test_the_four_methods():
-    assert METHODS == ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+def test_the_papers_four_methods_are_registered():
+    assert PAPER_METHODS == ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+    assert set(PAPER_METHODS) <= set(method_names())
     with pytest.raises(ValueError, match="ppo"):
         spec("ppo")
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", PAPER_METHODS)
 def test_outside_the_zone_every_method_applies_the_policy_action(method):
     reward, info, _ = one_step(method, OUT_OF_ZONE)
     assert info["in_cbf_zone"] is False or info["cbf_active"] is False
@@ -57,7 +59,7 @@ def test_inside_the_zone_the_applied_action_is_the_methods_blend(method, steps_d
     assert info["omega_rl"] == pytest.approx(OMEGA_RL, abs=1e-7)
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", PAPER_METHODS)
 def test_only_cbf_reward_shapes_the_reward(method):
     reward, info, _ = one_step(method, IN_ZONE)
     v_cbf, w_cbf = qp_action()
@@ -105,7 +107,8 @@ def test_a_fifth_method_is_one_registry_entry(monkeypatch, tmp_path):
     import pandas as pd
 
     from guardrl.cli import build_parser
-    from guardrl.config import ConfigError, from_dict, schema
+    from guardrl.config import ConfigError
+    from guardrl.registries import from_dict, schema
     from guardrl.methods import REGISTRY, MethodSpec, method_names
     from guardrl.plots import rew_ep_length
     from guardrl.plots.style import colour, in_order, label
@@ -115,7 +118,7 @@ def test_a_fifth_method_is_one_registry_entry(monkeypatch, tmp_path):
     monkeypatch.setitem(REGISTRY, "cbf_half", MethodSpec("cbf_half", "CBF Half", "tab:purple", weight=0.5))
     assert method_names()[-1] == "cbf_half" and "cbf_half" in schema()["$defs"]["method"]["enum"]
     assert from_dict({"methods": ["sac", "cbf_half"]}).methods == ("sac", "cbf_half")
-    assert from_dict({}).methods == method_names()
+    assert from_dict({}).methods == PAPER_METHODS  # the default is the paper's; a scale lists its own
     assert build_parser().parse_args(["train", "--method", "cbf_half", "--seed", "0", "--out", "x"]).method == "cbf_half"
     assert (label("cbf_half"), colour("cbf_half")) == ("CBF Half", "tab:purple")
     assert in_order(["cbf_half", "sac"]) == ["sac", "cbf_half"]

@@ -17,7 +17,7 @@ from stable_baselines3.sac.policies import SACPolicy
 from guardrl.cbf import CBFParams
 from guardrl.methods import guard, spec
 from guardrl.checkpoints import load_policy, save_policy
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.deploy import export_numpy_policy
 from guardrl.env import EnvConfig, observe
 from guardrl.onboard import STOP_REASONS, Controller, Limits, NumpyActor

@@ -9,7 +9,8 @@ import pytest
 
 from guardrl import plants
 from guardrl.checkpoints import load_policy
-from guardrl.config import ConfigError, from_dict
+from guardrl.config import ConfigError
+from guardrl.registries import from_dict
 from guardrl.demo import steer_at_obstacle
 from guardrl.env import ENV_ID, EnvConfig
 from guardrl.evaluate import COLUMNS, MODES, deterministic_act, evaluate_policies, scenarios

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from guardrl.checkpoints import snapshot_path
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.demo import steer_at_obstacle
 from guardrl.deploy import export_numpy_policy, export_policy, load_exported
 from guardrl.evaluate import load_policy

@@ -13,7 +13,9 @@ import torch
 import yaml
 
 from guardrl.checkpoints import RunConfigMismatch, latest_checkpoint, snapshot_path
-from guardrl.config import ConfigError, from_dict
+from guardrl.config import ConfigError
+from guardrl.registries import from_dict
+from guardrl.identity import run_identity
 from guardrl.evaluate import COLUMNS, evaluate_run
 from guardrl.train import make_training_env, train, train_seeds
 from guardrl.values import grid_states, run_values
@@ -54,7 +56,7 @@ def assert_same_snapshots(a: Path, b: Path, steps: list[int]) -> None:
 
 
 def test_run_folder_contents(reference_run, cfg):
-    assert yaml.safe_load((reference_run / "run.yaml").read_text()) == cfg.run_config("cbf_decay", 3)
+    assert yaml.safe_load((reference_run / "run.yaml").read_text()) == run_identity(cfg, "cbf_decay", 3)
     prov = (reference_run / "provenance.json").read_text()
     assert "stable_baselines3" in prov and "torch" in prov and "command" in prov
     for step in cfg.snapshot_steps():
@@ -155,7 +157,7 @@ def test_evaluation_needs_a_finished_run(cfg, tmp_path):
     run = train(cfg, "sac", 0, tmp_path / "short", progress=False)
     for name in ("outputs.json", "done.json"):  # as a run of the longer config still training
         (run / name).unlink()
-    (run / "run.yaml").write_text(yaml.safe_dump(longer.run_config("sac", 0)))
+    (run / "run.yaml").write_text(yaml.safe_dump(run_identity(longer, "sac", 0)))
     with pytest.raises(FileNotFoundError, match="2000"):
         evaluate_run(run, longer, progress=False)
 

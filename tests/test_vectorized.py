@@ -14,9 +14,10 @@ import torch
 
 from conftest import sb3_model, sb3_moments, sb3_stepper, sb3_update_batches
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.env import VecUnicycle
-from guardrl.methods import METHODS, guard, spec
+from guardrl.config import PAPER_METHODS
+from guardrl.methods import guard, spec
 from guardrl.wrappers import make_training_env
 
 
@@ -85,7 +86,7 @@ def test_initial_weights_are_sb3s():
 # -- the batched env and the methods' one implementation -----------------------------------
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", PAPER_METHODS)
 def test_batched_env_and_guard_follow_the_gym_wrapper(method):
     """VecUnicycle + guard on 4 seeds == 4 gym envs under Guardrail, step for step, resets included."""
     cfg = from_dict({"env": {"max_steps": 60}, "train": {"total_steps": 400, "eval_every": 400,

@@ -1,25 +1,34 @@
-"""guardrl: control barrier functions as safety instructors for SAC (a paper replication)."""
+"""guardrl: control barrier functions as safety instructors for SAC (a paper replication).
+
+Importing the package imports nothing but :mod:`guardrl.kernels` (the standard library only),
+which holds every numerical library to one instruction set before any of them loads: so
+``import guardrl.analysis.claims`` loads no gymnasium, env or torch. The env registers itself
+with gymnasium where it is defined (:mod:`guardrl.env`); the names below load on first use.
+"""
 
 from __future__ import annotations
 
-# First: hold every numerical library to one instruction set before any of them loads
-# (guardrl.kernels imports only the standard library).
+import logging
+from importlib import import_module
+from typing import Any
+
+# First: hold every numerical library to one instruction set before any of them loads.
 from guardrl.kernels import pin as _pin
 
 _pin()
 
-import logging  # noqa: E402
-
-from gymnasium.envs.registration import register, registry  # noqa: E402
-
-from guardrl.cbf import CBFParams, barrier, safe_action  # noqa: E402
-from guardrl.env import ENV_ID, UnicycleObstacleEnv  # noqa: E402
-
 __version__ = "0.1.0"
 
-__all__ = ["CBFParams", "ENV_ID", "UnicycleObstacleEnv", "barrier", "safe_action"]
+#: Names the package offers, loaded from their modules on first use.
+_LAZY = {"CBFParams": "guardrl.cbf", "barrier": "guardrl.cbf", "safe_action": "guardrl.cbf",
+         "ENV_ID": "guardrl.env", "UnicycleObstacleEnv": "guardrl.env"}
+
+__all__ = sorted(_LAZY)
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
-if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="guardrl.env:UnicycleObstacleEnv")
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'guardrl' has no attribute {name!r}")

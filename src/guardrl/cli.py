@@ -13,7 +13,8 @@ logger = logging.getLogger("guardrl")
 
 
 def _config(args: argparse.Namespace):
-    from guardrl.config import Config, load_config
+    from guardrl.config import Config
+    from guardrl.registries import load_config
 
     return load_config(args.config) if args.config else Config()
 
@@ -79,7 +80,8 @@ def _cmd_sim_limo(args: argparse.Namespace) -> None:
 
 
 def _cmd_supersede(args: argparse.Namespace) -> None:
-    from guardrl.config import ConfigError, from_dict, workflow_config
+    from guardrl.config import ConfigError, workflow_config
+    from guardrl.registries import from_dict
     from guardrl.layout import scale_of
     from guardrl.pipeline import run_folders, stale_runs, supersede
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -18,13 +18,13 @@ from typing import Any
 import yaml
 
 from guardrl.cbf import CBFParams
-from guardrl.env import MOVED_TO_ENV, EnvConfig
 from guardrl.layout import DEFAULT_SCALE, SCALE_FOLDERS
 from guardrl.robots.skid_steer import SkidSteerParams
 
 __all__ = [
+    "DEFAULT_PLANT",
     "DEFAULT_SCALE",
-    "METHODS",
+    "PAPER_METHODS",
     "RESERVED_VARIANT_NAMES",
     "Config",
     "ConfigError",
@@ -41,9 +41,12 @@ __all__ = [
 ]
 
 
-from guardrl.backends import backend_names, backend_spec
-from guardrl.methods import METHODS, method_names
-from guardrl.plants import plant_names
+
+#: The paper's four methods (names of :data:`guardrl.methods.REGISTRY`): a config's default.
+PAPER_METHODS = ("sac", "cbf_filter", "cbf_reward", "cbf_decay")
+
+#: The "real" plant of a config that names none (a name of :data:`guardrl.plants.PLANTS`).
+DEFAULT_PLANT = "skid_steer"
 
 
 #: The variant every scale has: the scale's own config.
@@ -54,11 +57,90 @@ BASE_VARIANT = "base"
 RESERVED_VARIANT_NAMES = (BASE_VARIANT, *SCALE_FOLDERS)
 
 #: What a variant may not change: they are the scale's, shared by every variant.
-_SCALE_KEYS = ("scale", "methods", "seeds", "variants")
+_SCALE_KEYS = ("scale", "methods", "seeds", "variants", "sweeps", "budgets")
 
 
 class ConfigError(ValueError):
     """A configuration that the schema or a cross-field rule refuses."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment's constants (Table I): the one place their defaults are written.
+
+    The env's constructor arguments, the ``env`` section of a config and the env's
+    :meth:`UnicycleObstacleEnv.describe` all read them from here. The batched functions of this
+    module (and so every backend and the rollout) take one; the CBF's QP takes its box
+    (``v_min``, ``v_des``, ``omega_max``) from it, since the box is the env's action space.
+    """
+
+    arena_half_size: float = 0.75
+    """Half the side (m) of the square arena centred at the origin (1.5 m x 1.5 m)."""
+    agent_radius: float = 0.2
+    """Radius (m) of the robot's disc."""
+    obstacle_radius: float = 0.2
+    """Radius (m) of the obstacle's disc."""
+    goal_radius: float = 0.05
+    """Radius (m) of the goal's disc."""
+    dt: float = 0.1
+    """Simulation time step (s)."""
+    goal_reward: float = 10.0
+    """Reward on reaching the goal (the episode terminates)."""
+    collision_reward: float = -10.0
+    """Reward on every step in collision (no termination)."""
+    max_steps: int = 1000
+    """Steps before truncation."""
+    v_des: float = 0.2
+    """Desired (fixed) linear velocity (m/s), Table I: the policy's v, and the upper bound of v."""
+    omega_max: float = 0.7
+    """Bound (rad/s) of the angular velocity, Table I: omega in [-omega_max, omega_max]."""
+    v_min: float = 0.0
+    """Lower bound (m/s) of the linear velocity (what the CBF's QP may brake to)."""
+
+    def __post_init__(self) -> None:
+        for name in ("arena_half_size", "agent_radius", "obstacle_radius", "goal_radius", "dt", "omega_max"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name in ("goal_reward", "collision_reward"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
+        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        if not (math.isfinite(self.v_min) and math.isfinite(self.v_des) and 0 <= self.v_min <= self.v_des):
+            raise ValueError(f"env needs 0 <= v_min <= v_des, got v_min={self.v_min!r}, v_des={self.v_des!r}")
+
+    @property
+    def goal_distance(self) -> float:
+        """Distance at which the goal counts as reached (agent and goal discs touch)."""
+        return self.agent_radius + self.goal_radius
+
+    @property
+    def collision_distance(self) -> float:
+        """Distance below which agent and obstacle discs overlap."""
+        return self.agent_radius + self.obstacle_radius
+
+    @property
+    def obs_bound(self) -> float:
+        """The observation Box's bound (m): the arena's diagonal plus the farthest an episode can drive."""
+        return float(2 * math.sqrt(2) * self.arena_half_size + self.max_steps * self.v_des * self.dt)
+
+
+#: The keys that moved from the ``cbf`` section to ``env`` (the speed and turn-rate limits are the
+#: env's action box). A config naming them under ``cbf`` is refused; a record made before the move
+#: (a run folder's ``run.yaml``, an exported policy's metadata) is read through :func:`upgrade_sections`.
+MOVED_TO_ENV = ("v_des", "omega_max", "v_min")
+
+
+def upgrade_sections(recorded: dict[str, Any]) -> dict[str, Any]:
+    """A recorded config (or policy metadata) in today's layout: :data:`MOVED_TO_ENV` moved from
+    ``cbf`` to ``env``. A record already in it comes back equal; the input is not changed."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in recorded.items()}
+    if isinstance(out.get("cbf"), dict) and isinstance(out.get("env"), dict):
+        for key in MOVED_TO_ENV:
+            if key in out["cbf"]:
+                out["env"][key] = out["cbf"].pop(key)
+    return out
 
 
 @dataclass(frozen=True)
@@ -154,7 +236,7 @@ class Config:
 
     scale: str = "custom"
     """Name of the scale; results live under results/<scale>/."""
-    methods: tuple[str, ...] = field(default_factory=method_names)
+    methods: tuple[str, ...] = PAPER_METHODS
     """Methods to train (names of :data:`guardrl.methods.REGISTRY`)."""
     seeds: tuple[int, ...] = tuple(range(10))
     """Seeds to train each method on."""
@@ -172,12 +254,19 @@ class Config:
     """Critic value heatmaps (and the fixed goal and obstacle of the figures)."""
     trajectories: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     """The trajectory figure."""
-    plant: str = field(default_factory=lambda: plant_names()[0])
+    plant: str = DEFAULT_PLANT
     """The "real" plant of the sim2real runs (a name of :data:`guardrl.plants.PLANTS`)."""
     robot: SkidSteerParams = field(default_factory=SkidSteerParams)
     """The skid-steer plant's parameters (the Limo)."""
+    plant_params: dict[str, Any] = field(default_factory=dict)
+    """Parameters of another plant than the skid-steer (its registry row, :class:`guardrl.plants.PlantSpec`,
+    says which; unknown ones are refused)."""
     variants: dict[str, dict[str, Any]] = field(default_factory=dict)
     """Named partial configs, each merged over this one (an ablation); "base" is this one."""
+    sweeps: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """The ablation: per swept key ("cbf.eps"), the variants that set it alone to another number."""
+    budgets: tuple[str, ...] = ()
+    """The budget sweep: variants (``base`` among them, if it is a point) training to different lengths."""
 
     def check(self) -> "Config":
         """Cross-field rules the schema cannot say; returns self."""
@@ -188,9 +277,6 @@ class Config:
                 raise ConfigError(f"cbf.{key} ({getattr(self.cbf, key):g} m) must be shorter than the arena's diagonal "
                                   f"({diagonal:g} m, 2 sqrt(2) x env.arena_half_size): the CBF's zone would cover "
                                   "every state")
-        if t.seed_axis == "vmap" and backend_spec(t.backend).framework != "jax":
-            raise ConfigError(f"train.seed_axis vmap is for a jax backend; train.backend {t.backend!r} is "
-                              f"{backend_spec(t.backend).framework}")
         if t.seed_axis == "vmap" and len(self.seeds) % t.seeds_per_job:
             raise ConfigError(f"train.seed_axis vmap: the {len(self.seeds)} seeds must split into jobs of exactly "
                               f"train.seeds_per_job ({t.seeds_per_job}): a seed's bits depend on its job's size")
@@ -206,16 +292,44 @@ class Config:
         for f, step in zip(self.values.fractions, self.value_steps()):
             if abs(f * t.total_steps - step) > 1e-6 or step % t.eval_every:
                 raise ConfigError(f"values.fractions: {f} x train.total_steps is not a snapshot step (a multiple of eval_every)")
-        if backend_spec(t.backend).framework == "jax" and not (t.device == "cpu" or t.device.startswith("cuda")):
-            raise ConfigError(f"train.device {t.device!r} is not one the {t.backend} backend (jax) runs on: use 'cpu' "
-                              "or 'cuda[:N]'")
         if self.trajectories.seed not in self.seeds:
             raise ConfigError(f"trajectories.seed ({self.trajectories.seed}) is not one of seeds {list(self.seeds)}")
         for name in self.variants:
             if name in RESERVED_VARIANT_NAMES:  # before variant(): variant("base") is the scale itself
                 raise ConfigError(f"variants.{name}: the name {name!r} is reserved ({', '.join(RESERVED_VARIANT_NAMES)})")
             self.variant(name)
+        self._check_sweeps()
         return self
+
+    def _check_sweeps(self) -> None:
+        """Every declared sweep's variants set its key alone, to a number; every budget is a variant
+        of its own length. A variant the ablation or the budget sweep cannot place is refused, named."""
+        names = self.variant_names()
+        for key, variants in self.sweeps.items():
+            section, _, leaf = key.partition(".")
+            if section not in SECTION_TYPES or leaf not in {f.name for f in fields(SECTION_TYPES[section])}:
+                raise ConfigError(f"sweeps.{key}: no such config key")
+            for v in variants:
+                if v == BASE_VARIANT or v not in names:
+                    raise ConfigError(f"sweeps.{key}: {v!r} is not a variant of this scale (the base is every "
+                                      f"sweep's own point; variants: {names[1:]})")
+                changes = self.variant_changes(v)
+                value = changes.get(key)
+                if set(changes) != {key} or isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise ConfigError(f"sweeps.{key}: variant {v!r} changes {changes}, not {key} alone to a number: "
+                                      "the ablation cannot place it")
+        lengths: dict[int, str] = {}
+        for v in self.budgets:
+            if v not in names:
+                raise ConfigError(f"budgets: {v!r} is not a variant of this scale ({names})")
+            changed = [k for k in self.variant_changes(v) if not k.startswith("train.")]
+            if changed:
+                raise ConfigError(f"budgets: variant {v!r} changes {changed}, not only the training section: "
+                                  "a budget point differs from the others in its training length alone")
+            t = self.variant(v).train.total_steps
+            if t in lengths:
+                raise ConfigError(f"budgets: variants {lengths[t]!r} and {v!r} both train {t} steps")
+            lengths[t] = v
 
     def variant_names(self) -> list[str]:
         """``base`` and the named variants, in the scale file's order."""
@@ -228,7 +342,7 @@ class Config:
         variants of its own), one that changes nothing, and one whose merged config is invalid.
         """
         if name == BASE_VARIANT:
-            return replace(self, variants={})
+            return replace(self, variants={}, sweeps={}, budgets=())
         if name not in self.variants:
             raise ConfigError(f"unknown variant {name!r}; expected one of {self.variant_names()}")
         overrides = self.variants[name]
@@ -236,7 +350,7 @@ class Config:
         for key in _SCALE_KEYS:
             if key in overrides:
                 raise ConfigError(f"{where}: a variant may not set {key!r} (every variant shares the scale's {key})")
-        base = replace(self, variants={}).to_dict()
+        base = replace(self, variants={}, sweeps={}, budgets=()).to_dict()
         merged = _merge(base, overrides)
         if merged == base:
             raise ConfigError(f"{where} changes nothing: every value it sets is already the scale's")
@@ -257,18 +371,14 @@ class Config:
         """Snapshot steps of the value heatmaps."""
         return [int(round(f * self.train.total_steps)) for f in self.values.fractions]
 
-    def run_config(self, method: str, seed: int) -> dict[str, Any]:
-        """What determines one training run (:func:`guardrl.identity.run_identity`): it is recorded
-        in, and checked against, its folder."""
-        from guardrl.identity import run_identity
-
-        return run_identity(self, method, seed)
-
     def to_dict(self) -> dict[str, Any]:
-        """A plain, YAML-ready dict of every field (``variants`` only where there are some)."""
-        out = _plain(asdict(self))
-        if not out["variants"]:
-            del out["variants"]
+        """A plain, YAML-ready dict of every field (``variants`` only where there are some; a
+        stage's config, :func:`guardrl.stages.config_of`, only its own sections)."""
+        out = {f.name: _plain(asdict(v) if is_dataclass(v) else v) for f in fields(self)
+               if not getattr(v := getattr(self, f.name), "absent_section", False)}
+        for key in ("variants", "sweeps", "budgets"):  # a scale's structure, only where it has some
+            if not out.get(key):
+                out.pop(key, None)
         return out
 
 
@@ -295,18 +405,14 @@ def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def schema() -> dict[str, Any]:
-    """The JSON schema of the configuration, with the names of the method and backend registries as enums.
+    """The JSON schema of the configuration's structure (``guardrl/schemas/config.schema.yaml``); the
+    registries' names join it as enums one layer above (:func:`guardrl.registries.schema`).
 
     The Snakefile validates the file's structure with Snakemake's ``validate`` against the same
-    file, then builds the config through :func:`from_dict`, which applies this full schema.
+    file, then builds the config through :func:`guardrl.registries.from_dict`.
     """
     text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
-    out = yaml.safe_load(text)
-    out["$defs"]["method"] = {**out["$defs"]["method"], "enum": list(method_names())}
-    out["properties"]["plant"] = {**out["properties"]["plant"], "enum": list(plant_names())}
-    backend = out["properties"]["train"]["properties"]["backend"]
-    out["properties"]["train"]["properties"]["backend"] = {**backend, "enum": list(backend_names())}
-    return out
+    return yaml.safe_load(text)
 
 
 def _plain(obj: Any) -> Any:
@@ -345,12 +451,13 @@ def _moved(data: dict[str, Any], prefix: str = "") -> list[str]:
     return lines
 
 
-def validate(data: dict[str, Any], source: str = "config") -> None:
-    """Validate ``data`` against the schema; raise :class:`ConfigError` naming the bad key."""
+def validate(data: dict[str, Any], source: str = "config", against: dict[str, Any] | None = None) -> None:
+    """Validate ``data`` against the schema (``against``, or :func:`schema`); raise :class:`ConfigError`
+    naming the bad key."""
     moved = _moved(data) if isinstance(data, dict) else []
     if moved:
         raise ConfigError(f"{source} is not a valid guardrl config:\n" + "\n".join(moved))
-    validator = _validator()(schema())
+    validator = _validator()(against or schema())
     errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
     if errors:
         lines = []
@@ -358,6 +465,28 @@ def validate(data: dict[str, Any], source: str = "config") -> None:
             where = ".".join(str(p) for p in e.absolute_path) or "<top level>"
             lines.append(f"  {where}: {e.message}")
         raise ConfigError(f"{source} is not a valid guardrl config:\n" + "\n".join(lines))
+
+
+#: The config's sections that are dataclasses, by name (``plant`` is a name, the rest are the scale's).
+SECTION_TYPES: dict[str, type] = {
+    "env": EnvConfig,
+    "cbf": CBFParams,
+    "sac": SACConfig,
+    "train": TrainConfig,
+    "evaluation": EvalConfig,
+    "values": ValuesConfig,
+    "trajectories": TrajectoryConfig,
+    "robot": SkidSteerParams,
+}
+
+
+def section_from_dict(name: str, value: Any) -> Any:
+    """One section, typed: a mapping (lists read as tuples) made into its dataclass; a typed one or
+    a plain value (``plant``) as it is."""
+    kind = SECTION_TYPES.get(name)
+    if kind is None or isinstance(value, kind):
+        return value
+    return kind(**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
 
 
 def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool = True) -> Config:
@@ -368,21 +497,13 @@ def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool =
     """
     data = dict(data or {})
     validate(data, source)
-    sections = {
-        "env": EnvConfig,
-        "cbf": CBFParams,
-        "sac": SACConfig,
-        "train": TrainConfig,
-        "evaluation": EvalConfig,
-        "values": ValuesConfig,
-        "trajectories": TrajectoryConfig,
-        "robot": SkidSteerParams,
-    }
     kwargs: dict[str, Any] = {}
     try:
         for key, value in data.items():
-            if key in sections:
-                kwargs[key] = sections[key](**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
+            if key in SECTION_TYPES:
+                kwargs[key] = section_from_dict(key, value)
+            elif key == "sweeps":
+                kwargs[key] = {k: tuple(v) for k, v in value.items()}
             elif isinstance(value, list):
                 kwargs[key] = tuple(value)
             else:

@@ -11,6 +11,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, barrier
+from guardrl.config import MOVED_TO_ENV, EnvConfig, upgrade_sections
 from guardrl.dynamics import unicycle_step
 from guardrl.xp import namespace
 
@@ -26,85 +27,7 @@ Control = Literal["omega", "twist"]
 MAX_RESET_TRIES = 10_000
 
 
-@dataclass(frozen=True)
-class EnvConfig:
-    """The environment's constants (Table I): the one place their defaults are written.
-
-    The env's constructor arguments, the ``env`` section of a config and the env's
-    :meth:`UnicycleObstacleEnv.describe` all read them from here. The batched functions of this
-    module (and so every backend and the rollout) take one; the CBF's QP takes its box
-    (``v_min``, ``v_des``, ``omega_max``) from it, since the box is the env's action space.
-    """
-
-    arena_half_size: float = 0.75
-    """Half the side (m) of the square arena centred at the origin (1.5 m x 1.5 m)."""
-    agent_radius: float = 0.2
-    """Radius (m) of the robot's disc."""
-    obstacle_radius: float = 0.2
-    """Radius (m) of the obstacle's disc."""
-    goal_radius: float = 0.05
-    """Radius (m) of the goal's disc."""
-    dt: float = 0.1
-    """Simulation time step (s)."""
-    goal_reward: float = 10.0
-    """Reward on reaching the goal (the episode terminates)."""
-    collision_reward: float = -10.0
-    """Reward on every step in collision (no termination)."""
-    max_steps: int = 1000
-    """Steps before truncation."""
-    v_des: float = 0.2
-    """Desired (fixed) linear velocity (m/s), Table I: the policy's v, and the upper bound of v."""
-    omega_max: float = 0.7
-    """Bound (rad/s) of the angular velocity, Table I: omega in [-omega_max, omega_max]."""
-    v_min: float = 0.0
-    """Lower bound (m/s) of the linear velocity (what the CBF's QP may brake to)."""
-
-    def __post_init__(self) -> None:
-        for name in ("arena_half_size", "agent_radius", "obstacle_radius", "goal_radius", "dt", "omega_max"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        for name in ("goal_reward", "collision_reward"):
-            if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"{name} must be a finite number, got {getattr(self, name)!r}")
-        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
-        if not (np.isfinite(self.v_min) and np.isfinite(self.v_des) and 0 <= self.v_min <= self.v_des):
-            raise ValueError(f"env needs 0 <= v_min <= v_des, got v_min={self.v_min!r}, v_des={self.v_des!r}")
-
-    @property
-    def goal_distance(self) -> float:
-        """Distance at which the goal counts as reached (agent and goal discs touch)."""
-        return self.agent_radius + self.goal_radius
-
-    @property
-    def collision_distance(self) -> float:
-        """Distance below which agent and obstacle discs overlap."""
-        return self.agent_radius + self.obstacle_radius
-
-    @property
-    def obs_bound(self) -> float:
-        """The observation Box's bound (m): the arena's diagonal plus the farthest an episode can drive."""
-        return float(2 * np.sqrt(2) * self.arena_half_size + self.max_steps * self.v_des * self.dt)
-
-
 _DEFAULT = EnvConfig()
-
-#: The keys that moved from the ``cbf`` section to ``env`` (the speed and turn-rate limits are the
-#: env's action box). A config naming them under ``cbf`` is refused; a record made before the move
-#: (a run folder's ``run.yaml``, an exported policy's metadata) is read through :func:`upgrade_sections`.
-MOVED_TO_ENV = ("v_des", "omega_max", "v_min")
-
-
-def upgrade_sections(recorded: dict[str, Any]) -> dict[str, Any]:
-    """A recorded config (or policy metadata) in today's layout: :data:`MOVED_TO_ENV` moved from
-    ``cbf`` to ``env``. A record already in it comes back equal; the input is not changed."""
-    out = {k: dict(v) if isinstance(v, dict) else v for k, v in recorded.items()}
-    if isinstance(out.get("cbf"), dict) and isinstance(out.get("env"), dict):
-        for key in MOVED_TO_ENV:
-            if key in out["cbf"]:
-                out["env"][key] = out["cbf"].pop(key)
-    return out
 
 
 def observe(pose: NDArray, goal: NDArray, obstacle: NDArray) -> NDArray:
@@ -466,3 +389,9 @@ def _pinned(key: str, value: Any, size: int) -> NDArray:
     if arr.shape != (size,) or not np.all(np.isfinite(arr)):
         raise ValueError(f"reset option {key!r} must be {size} finite numbers, got {value!r}")
     return arr
+
+
+# The env's gymnasium id, registered where the env is defined: ``gym.make(ENV_ID)`` works once this
+# module is imported (importing ENV_ID from it does that).
+if ENV_ID not in gym.registry:
+    gym.register(id=ENV_ID, entry_point="guardrl.env:UnicycleObstacleEnv")

@@ -23,7 +23,7 @@ import pandas as pd
 
 from guardrl.checkpoints import load_policy, load_snapshot, reading, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
-from guardrl.identity import TRAINED_BY, mismatch, recorded
+from guardrl.identity import TRAINED_BY, mismatch, recorded, run_identity
 from guardrl.layout import parse_run_dir
 from guardrl.rollout import MODES, Act, Rollout, Scenes, Unicycle, rollout
 
@@ -186,7 +186,7 @@ def read_run(run_dir: str | Path, cfg: Config) -> dict[str, Any]:
                           f"{place['method']} seed {place['seed']} as its folder says: a run folder copied or moved "
                           f"into another's place; remove it and let training make {place['method']} seed "
                           f"{place['seed']} (`snakemake` reruns it), or put it back where it came from")
-    differences = mismatch(found, cfg.run_config(found["method"], found["seed"]))
+    differences = mismatch(found, run_identity(cfg, found["method"], found["seed"]))
     if differences:
         raise ConfigError(f"{run_dir} was trained with another config than this one:\n  " + "\n  ".join(differences))
     return found

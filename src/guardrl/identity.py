@@ -1,21 +1,22 @@
-"""What decides each stage's numbers, stated once: a run's identity and its stages' inputs.
+"""What decides each stage's numbers: a run's identity and its stages' inputs, read from the stages' signatures.
 
 Every output of the pipeline is a function of some sections of the config (and of its upstream
-outputs). :data:`DECIDED_BY` names them per stage. The workflow hands a job exactly those
-sections as its params (so that changing one reruns the job, and nothing else does); two
-variants equal on a stage's sections share that stage's output (``owner`` in ``common.smk``);
-a run folder records :func:`run_identity` in its ``run.yaml``, and training, evaluation and
-``guardrl supersede`` all judge a folder by comparing that record with the config's
-(:func:`mismatch`, after :func:`guardrl.env.upgrade_sections` reads an older record).
+outputs). :mod:`guardrl.stages` states them once, as each stage's signature; :data:`DECIDED_BY`
+is read from there. The workflow hands a job exactly those sections as its params (so that
+changing one reruns the job, and nothing else does); two variants equal on a stage's sections
+share that stage's output (``owner`` in ``common.smk``); a run folder records
+:func:`run_identity` in its ``run.yaml``, and training, evaluation and ``guardrl supersede`` all
+judge a folder by comparing that record with the config's (:func:`mismatch`, after
+:func:`guardrl.config.upgrade_sections` reads an older record).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from guardrl.config import Config
+from guardrl.config import Config, ConfigError
+from guardrl.stages import STAGES, decided_sections
 
 __all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "VMAP_IDENTITY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
 
@@ -28,26 +29,15 @@ NOT_IN_IDENTITY = {"train": ("seeds_per_job", "seed_axis", "checkpoint_every")}
 #: The keys of :data:`NOT_IN_IDENTITY` that are in the identity with ``train.seed_axis: vmap``.
 VMAP_IDENTITY = ("seeds_per_job", "seed_axis")
 
+#: Per stage, the config's sections (top-level keys) that decide its output, upstream ones
+#: included: its signature's positional parameters (:func:`guardrl.stages.decided_sections`).
+DECIDED_BY: dict[str, tuple[str, ...]] = {name: decided_sections(name) for name in STAGES}
+
 #: What decides a training run: the env, the CBF, SAC and the training schedule.
-TRAINED_BY = ("env", "cbf", "sac", "train")
-
-#: Per stage, the config's sections (top-level keys) that decide its output, upstream ones included.
-DECIDED_BY: dict[str, tuple[str, ...]] = {
-    "train": TRAINED_BY,
-    "evaluate": TRAINED_BY + ("evaluation",),
-    "values": TRAINED_BY + ("values",),
-    "trajectories": TRAINED_BY + ("values", "trajectories", "plant", "robot"),
-    "export": TRAINED_BY,
-    "front_page_table": ("env", "cbf", "values"),
-    "robot_table": ("env", "cbf", "values"),
-    # figures: what the drawing reads besides its tables
-    "figure_curves": ("env", "train", "values"),
-    "figure_traj": ("env", "values"),
-    "figure_schematic": ("env", "cbf"),
-}
+TRAINED_BY = DECIDED_BY["train"]
 
 
-def resolved(cfg: "Config") -> dict[str, Any]:
+def resolved(cfg: Config) -> dict[str, Any]:
     """The config as a plain dict without :data:`NOT_IN_IDENTITY`."""
     return _without_unidentified(cfg.to_dict())
 
@@ -63,20 +53,16 @@ def _without_unidentified(data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def decided(cfg: "Config", stage: str) -> dict[str, Any]:
+def decided(cfg: Config, stage: str) -> dict[str, Any]:
     """The sections of ``cfg`` that decide ``stage`` (:data:`DECIDED_BY`), resolved."""
-    try:
-        names = DECIDED_BY[stage]
-    except KeyError:
-        raise ValueError(f"unknown stage {stage!r}; expected one of {list(DECIDED_BY)}") from None
+    names = decided_sections(stage)
     full = resolved(cfg)
     return {name: full[name] for name in names}
 
 
-def run_identity(cfg: "Config", method: str, seed: int) -> dict[str, Any]:
+def run_identity(cfg: Config, method: str, seed: int) -> dict[str, Any]:
     """What determines one training run (recorded in, and checked against, its folder's ``run.yaml``)."""
     from guardrl.methods import method_names
-    from guardrl.config import ConfigError
 
     if method not in method_names():
         raise ConfigError(f"unknown method {method!r}; expected one of {list(method_names())}")

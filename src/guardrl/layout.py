@@ -24,14 +24,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["DEFAULT_SCALE", "PAPER_FIGURES", "SCALE_FOLDERS", "SUPERSEDED", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
+__all__ = ["DEFAULT_SCALE", "SCALE_FOLDERS", "SUPERSEDED", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
 
 #: The scale the workflow runs when none is named; its figures go to figures/, others' to figures/<scale>/.
 DEFAULT_SCALE = "laptop"
-
-#: The paper's figures (one rule each, drawn from the base variant of a scale).
-PAPER_FIGURES = ("rew_ep_length", "value_func", "value_func_all", "traj", "traj_cbf", "unicycle", "front_page",
-                 "claims_along_run", "claims_seeds")
 
 #: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
 VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",

@@ -1,5 +1,5 @@
-"""Glue for the workflow: finding and superseding run folders, logging to a rule's log file,
-config from params. Where outputs live is :mod:`guardrl.layout`'s."""
+"""Glue for the workflow: finding and superseding run folders, logging to a rule's log file
+(a job's config from its params: :func:`guardrl.stages.config_of`). Where outputs live is :mod:`guardrl.layout`'s."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from guardrl.config import Config, from_dict
+from guardrl.config import Config
 from guardrl.layout import SUPERSEDED, parse_run_dir, superseded
 
-__all__ = ["config_from_params", "run_folders", "setup_logging", "stale_runs", "supersede"]
+__all__ = ["run_folders", "setup_logging", "stale_runs", "supersede"]
 
 def run_folders(root: Path) -> list[Path]:
     """Run folders at or under ``root`` (a run.yaml or training output), outside superseded/."""
@@ -33,14 +33,14 @@ def run_folders(root: Path) -> list[Path]:
 def stale_runs(root: str | Path, cfg: Config) -> list[Path]:
     """The run folders under ``root`` (laid out as ``results/<scale>/<variant>/runs/<method>/seed<N>``)
     that the scale's config ``cfg`` would not accept: another recorded config, or none readable."""
-    from guardrl.identity import recorded
+    from guardrl.identity import recorded, run_identity
 
     stale = []
     for run in run_folders(Path(root)):
         m = parse_run_dir(run)
         if not m or m["scale"] != cfg.scale or m["variant"] not in cfg.variant_names():
             continue
-        if recorded(run) != cfg.variant(m["variant"]).run_config(m["method"], m["seed"]):
+        if recorded(run) != run_identity(cfg.variant(m["variant"]), m["method"], m["seed"]):
             stale.append(run)
     return stale
 
@@ -88,8 +88,3 @@ def setup_logging(log_file: str | None, threads: int = 1) -> None:
     root.handlers[:] = [handler]
     root.setLevel(logging.INFO)
     logging.captureWarnings(True)
-
-
-def config_from_params(sections: dict[str, Any]) -> Config:
-    """The sections a rule gets as params (the whole config was checked when the DAG was parsed)."""
-    return from_dict(sections, source="workflow params", check=False)

@@ -27,6 +27,7 @@ from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfi
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
                                  verify_outputs)
 from guardrl.config import Config, ConfigError, validate
+from guardrl.identity import run_identity
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
 
@@ -77,7 +78,7 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
     refused = []
     for seed, out in zip(seeds, outs):  # every folder checked before any is written
         try:
-            check_run(Path(out), cfg.run_config(method, seed))
+            check_run(Path(out), run_identity(cfg, method, seed))
         except RunConfigMismatch as err:
             refused.append((Path(out), err))
     if len(refused) > 1:  # one refusal for the job, one command for all of its folders
@@ -86,7 +87,7 @@ def _train_locked(cfg: Config, method: str, seeds: list[int], outs: list[str | P
                                 f"first: {first.problem}", [o for o, _ in refused], first.advice)
     if refused:
         raise refused[0][1]
-    dirs = [open_run(Path(out), cfg.run_config(method, seed), command) for seed, out in zip(seeds, outs)]
+    dirs = [open_run(Path(out), run_identity(cfg, method, seed), command) for seed, out in zip(seeds, outs)]
     snapshots = cfg.snapshot_steps()
     total = cfg.train.total_steps
     todo = []

@@ -27,3 +27,7 @@ variants:
   eps_0.2: {cbf: {eps: 0.2}}
   gamma_0.3: {cbf: {gamma: 0.3}}
   gamma_3.0: {cbf: {gamma: 3.0}}
+# The sweeps the ablation draws: each key and the variants that set it alone (declared, never inferred).
+sweeps:
+  cbf.eps: [eps_0.1, eps_0.2]
+  cbf.gamma: [gamma_0.3, gamma_3.0]

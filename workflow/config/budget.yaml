@@ -28,3 +28,5 @@ variants:
   # steps), a checkpoint at each of them (a checkpoint must fall on a snapshot step: about 15 min of
   # a job at ~1,100 seed-steps/s), on the jax backend with the kernels pinned (guardrl.kernels).
   t1m: {train: {backend: jax, total_steps: 1000000, eval_every: 100000, checkpoint_every: 100000}}
+# The budget sweep's points, by variant (declared, never inferred): base trains 120,000 steps.
+budgets: [t30k, t60k, base, t240k, t1m]

@@ -3,10 +3,11 @@
 import re
 
 from guardrl.backends import backend_spec
-from guardrl.checkpoints import snapshot_path
-from guardrl.config import BASE_VARIANT, from_dict
+from guardrl.config import BASE_VARIANT
+from guardrl.registries import from_dict
 from guardrl.identity import decided as decided_by, resolved
-from guardrl.layout import PAPER_FIGURES, VARIANT_TABLES, Layout
+from guardrl.figures import FIGURES as FIGURE_ROWS
+from guardrl.layout import VARIANT_TABLES, Layout
 from guardrl.recordings import recording_files
 
 CFG = from_dict(config, source=CONFIG_SOURCE)
@@ -74,10 +75,6 @@ def trained(variant, method, seed):
     return run_done(owner("train", variant), method, seed)
 
 
-def trained_dir(variant, method, seed):
-    return run_dir(owner("train", variant), method, seed)
-
-
 # -- training jobs ----------------------------------------------------------------------------
 def chunks(items, size):
     return [items[i : i + size] for i in range(0, len(items), size)]
@@ -105,15 +102,7 @@ def train_runtime(variant, n_seeds):
     return max(30, int(seconds / 60))
 
 
-# -- what the figures and claims read ---------------------------------------------------------
-def value_panels(all_methods):
-    """(method, step) panels: the paper's three, or every method at every heatmap step."""
-    steps = CFG.value_steps()
-    if all_methods:
-        return [(m, s) for s in steps for m in METHOD_NAMES]
-    return [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
-
-
+# -- what the claims read ---------------------------------------------------------------------
 #: Methods whose value maps the claims read (F6).
 VALUE_CLAIM_METHODS = [m for m in ("cbf_decay", "cbf_filter") if m in METHOD_NAMES]
 
@@ -128,24 +117,7 @@ def claims_inputs(variant):
     }
 
 
-#: Figures and the methods each needs; one whose methods the scale lacks is not a target.
-FIGURE_NEEDS = {"value_func": ("cbf_decay", "cbf_filter"), "front_page": ()}
-FIGURES = [figure(n) for n in PAPER_FIGURES if set(FIGURE_NEEDS.get(n, ())) <= set(METHOD_NAMES)]
-TABLES = [table(v, name) for v in VARIANTS for name in VARIANT_TABLES]
-
-
-# -- the ablation: variants that change one key, grouped by that key --------------------------
-def _sweeps():
-    out = {}
-    for v in VARIANTS[1:]:
-        changes = CFG.variant_changes(v)
-        if len(changes) == 1:
-            (key, value), = changes.items()
-            if isinstance(value, (int, float)) and not isinstance(value, bool):
-                out.setdefault(key, {BASE: _base_value(key)})[v] = value
-    return out
-
-
+# -- the sweeps the scale declares ------------------------------------------------------------
 def _base_value(key):
     node = RESOLVED[BASE]
     for part in key.split("."):
@@ -153,20 +125,52 @@ def _base_value(key):
     return node
 
 
-#: Per swept key ("cbf.eps"), the variants on it and the key's value in each (base included).
-SWEEPS = _sweeps()
+#: Per swept key ("cbf.eps"), the variants on it and the key's value in each (base first), as the
+#: scale's ``sweeps:`` declares them (guardrl.config checked that each variant sets its key alone).
+SWEEPS = {key: {BASE: _base_value(key), **{v: CFG.variant_changes(v)[key] for v in variants}}
+          for key, variants in CFG.sweeps.items()}
 SWEPT_VARIANTS = sorted({v for points in SWEEPS.values() for v in points}, key=VARIANTS.index)
+
+#: The budget sweep, as the scale's ``budgets:`` declares it: each variant and its T (every run's
+#: schedules end at its own T), in increasing T.
+BUDGETS = dict(sorted(((v, VCFG[v].train.total_steps) for v in CFG.budgets), key=lambda kv: kv[1]))
+
+
+# -- the figures: one rule per row of guardrl.figures.FIGURES ---------------------------------
+def figure_names(fig):
+    """The figures a row makes at this scale: one per declared sweep key for ``ablation_{key}``,
+    none where the scale lacks a method it needs or the sweep it draws."""
+    if fig.when == "sweeps":
+        return [fig.name.format(key=k) for k in SWEEPS]
+    if fig.when == "budgets" and not BUDGETS:
+        return []
+    return [fig.name] if set(fig.methods) <= set(METHOD_NAMES) else []
+
+
+def figure_inputs(fig):
+    """The tables a row draws: the base variant's (``{method}``: one per method) or the scale's."""
+    if fig.level == "scale":
+        return [scale_table(t) for t in fig.tables]
+    return [table(BASE, t.format(method=m)) for t in fig.tables for m in (METHOD_NAMES if "{method}" in t else [None])]
+
+
+def figure_options(fig, name):
+    """The plot's options of one of a row's figures (the swept key of ``ablation_{key}``)."""
+    if "{key}" not in fig.name:
+        return {}
+    head, _, tail = fig.name.partition("{key}")
+    return {"key": name[len(head) : len(name) - len(tail)]}
+
+
+def figure_rule_name(name):
+    return "fig_" + re.sub(r"\W", "_", name)
+
+
+FIGURES = [figure(n) for f in FIGURE_ROWS if f.when != "on demand" for n in figure_names(f)]
+TABLES = [table(v, name) for v in VARIANTS for name in VARIANT_TABLES]
 if len(VARIANTS) > 1:
     TABLES += [scale_table("claims_by_variant.md")]
 if SWEEPS:
     TABLES += [scale_table("ablation.csv"), scale_table("ablation.md")]
-    FIGURES += [figure(f"ablation_{key}") for key in SWEEPS]
-
-#: The budget sweep: where the scale's variants train to different lengths, each variant and
-#: its T (every run's schedules end at its own T), in increasing T.
-BUDGETS = dict(sorted(((v, c.train.total_steps) for v, c in VCFG.items()), key=lambda kv: kv[1]))
-if len(set(BUDGETS.values())) < 2:
-    BUDGETS = {}
 if BUDGETS:
     TABLES += [scale_table("budget_sweep.csv")]
-    FIGURES += [figure("budget_sweep")]

@@ -1,5 +1,6 @@
 # Per-run jobs downstream of training: evaluation, value maps, the trajectory runs. A variant
-# that changes none of a job's sections reads the run it shares (trained(), trained_dir()).
+# that changes none of a job's sections reads the run it shares (trained()); a job finds its run
+# folder beside the done.json it reads.
 
 
 rule evaluate:
@@ -13,7 +14,6 @@ rule evaluate:
         bench("{variant}", "evaluate/{method}/seed{seed}")
     params:
         cfg=lambda wc: decided(wc.variant, "evaluate"),
-        run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
         mem_mb=1500,
@@ -35,7 +35,6 @@ rule values:
         bench("{variant}", "values/{method}/seed{seed}")
     params:
         cfg=lambda wc: decided(wc.variant, "values"),
-        run_dir=lambda wc: trained_dir(wc.variant, wc.method, wc.seed),
     threads: 1
     resources:
         mem_mb=1500,
@@ -58,7 +57,6 @@ rule trajectories:
         bench("{variant}", "trajectories/{mode}/{method}")
     params:
         cfg=lambda wc: decided(wc.variant, "trajectories"),
-        run_dir=lambda wc: trained_dir(wc.variant, wc.method, VCFG[wc.variant].trajectories.seed),
     threads: 1
     resources:
         mem_mb=1500,
@@ -99,8 +97,6 @@ rule export_policy:
     benchmark:
         bench("{variant}", "export_policy/{method}/seed{seed}")
     params:
-        snapshot=lambda wc: str(snapshot_path(run_dir(wc.variant, wc.method, wc.seed),
-                                              VCFG[wc.variant].train.total_steps)),
         cfg=lambda wc: decided(wc.variant, "export"),
     threads: 1
     resources:

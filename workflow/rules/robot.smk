@@ -26,24 +26,3 @@ rule robot_trajectory_table:
         "../envs/guardrl.yaml"
     script:
         "../scripts/robot_trajectory_table.py"
-
-
-rule fig_traj_robot:
-    input:
-        table(BASE, "traj_robot.csv"),
-    output:
-        pdf=figure("traj_robot"),
-        png=report(figure("traj_robot", "png"), caption="../report/figure.rst", category="Figures"),
-    log:
-        log(None, "figures/traj_robot"),
-    benchmark:
-        bench(None, "figures/traj_robot")
-    params:
-        plot="traj",
-        caption="Runs recorded on the robot (or on the simulated Limo through ROS), from the bags under recordings/<scale>/: solid, as the policy node saw them (one pose per control tick); dotted, the unicycle simulation of the same policy from each recording's first pose. One row per deployment mode (w/o and w/ the CBF on board), one column per method. Red: hit the obstacle; green: reached the goal; orange: left the arena or ran out of time.",
-        scale=SCALE,
-        cfg=decided(BASE, "figure_traj"),
-    conda:
-        "../envs/guardrl.yaml"
-    script:
-        "../scripts/figure.py"

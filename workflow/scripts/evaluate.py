@@ -1,7 +1,10 @@
-"""Rule evaluate: every snapshot of a run, w/ and w/o CBF, one row per episode."""
+"""Rule evaluate (stage guardrl.stages.evaluate): every snapshot of a run, with and without the CBF."""
+from pathlib import Path
+
 from guardrl.evaluate import evaluate_run
-from guardrl.pipeline import config_from_params, setup_logging
+from guardrl.pipeline import setup_logging
+from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])
-evaluate_run(snakemake.params.run_dir, config_from_params(snakemake.params.cfg), progress=False).to_csv(
+evaluate_run(Path(snakemake.input[0]).parent, config_of("evaluate", snakemake.params.cfg), progress=False).to_csv(
     snakemake.output[0], index=False)

@@ -1,9 +1,14 @@
-"""Rule export_policy: the final snapshot of the trajectory seed as NumPy arrays (the robot's) and TorchScript."""
+"""Rule export_policy (stage guardrl.stages.export): a run's final policy as NumPy weights and TorchScript."""
+from pathlib import Path
+
+from guardrl.checkpoints import snapshot_path
 from guardrl.deploy import export_numpy_policy, export_policy
-from guardrl.pipeline import config_from_params, setup_logging
+from guardrl.pipeline import setup_logging
+from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])
-cfg = config_from_params(snakemake.params.cfg)
-export_numpy_policy(snakemake.params.snapshot, snakemake.output.npz, cfg.env, cfg.cbf, method=snakemake.wildcards.method,
+cfg = config_of("export", snakemake.params.cfg)
+snapshot = str(snapshot_path(Path(snakemake.input[0]).parent, cfg.train.total_steps))
+export_numpy_policy(snapshot, snakemake.output.npz, cfg.env, cfg.cbf, method=snakemake.wildcards.method,
                     seed=int(snakemake.wildcards.seed), steps=cfg.train.total_steps)
-export_policy(snakemake.params.snapshot, snakemake.output.pt)
+export_policy(snapshot, snakemake.output.pt)

@@ -1,6 +1,7 @@
-"""Rule front_page_table: one rollout of the steering policy under each guardrail (no training)."""
+"""Rule front_page_table (stage guardrl.stages.front_page_table): the guardrails on a hand-written policy."""
 from guardrl.demo import front_page_rollouts
-from guardrl.pipeline import config_from_params, setup_logging
+from guardrl.pipeline import setup_logging
+from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])
-front_page_rollouts(config_from_params(snakemake.params.cfg)).to_csv(snakemake.output[0], index=False)
+front_page_rollouts(config_of("front_page_table", snakemake.params.cfg)).to_csv(snakemake.output[0], index=False)

@@ -1,4 +1,4 @@
-"""Rule train: one method on one seed (sb3) or a chunk of seeds (vectorized, jax); resumes from checkpoints.
+"""Rule train (stage guardrl.stages.train): one method on one seed (sb3) or a chunk of seeds (vectorized, jax).
 
 The job's seeds and run folders come from its outputs (each seed's done.json), and what changes no
 number (guardrl.identity.NOT_IN_IDENTITY: the grouping of seeds, the checkpoint interval) from the
@@ -7,15 +7,16 @@ workflow's config, not from params: so regrouping seeds or checkpointing more of
 from dataclasses import replace
 from pathlib import Path
 
-from guardrl.config import from_dict
+from guardrl.registries import from_dict
 from guardrl.identity import NOT_IN_IDENTITY
 from guardrl.layout import parse_run_dir
-from guardrl.pipeline import config_from_params, setup_logging
+from guardrl.pipeline import setup_logging
+from guardrl.stages import config_of
 from guardrl.train import train_seeds
 
 setup_logging(snakemake.log[0], threads=snakemake.threads)
 full = from_dict(dict(snakemake.config), source="workflow config").variant(snakemake.wildcards.variant)
-cfg = config_from_params(snakemake.params.cfg)
+cfg = config_of("train", snakemake.params.cfg)
 cfg = replace(cfg, train=replace(cfg.train, **{k: getattr(full.train, k) for k in NOT_IN_IDENTITY["train"]}))
 run_dirs = [Path(p).parent for p in snakemake.output]
 seeds = [parse_run_dir(d.resolve())["seed"] for d in run_dirs]

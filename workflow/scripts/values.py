@@ -1,6 +1,9 @@
-"""Rule values: the critic's value grids (facing the obstacle and the goal) at every snapshot."""
-from guardrl.pipeline import config_from_params, setup_logging
+"""Rule values (stage guardrl.stages.values): a run's critic value maps."""
+from pathlib import Path
+
+from guardrl.pipeline import setup_logging
+from guardrl.stages import config_of
 from guardrl.values import run_values
 
 setup_logging(snakemake.log[0])
-run_values(snakemake.params.run_dir, config_from_params(snakemake.params.cfg)).to_csv(snakemake.output[0], index=False)
+run_values(Path(snakemake.input[0]).parent, config_of("values", snakemake.params.cfg)).to_csv(snakemake.output[0], index=False)

@@ -47,7 +47,8 @@ def plot(table: pd.DataFrame, key: str, out: str | Path, base_value: float | Non
     save(fig, out, scale)
 
 
-def draw(job, cfg=None) -> None:
-    """The workflow's figure rule: the ablation table's rows of one swept key (``job.wildcards.key``)."""
-    plot(pd.read_csv(job.input[0]), job.wildcards.key, job.output.pdf, base_value=job.params.base_value,
-         scale=job.params.scale)
+def draw(tables: list[str], out: str, cfg=None, scale: str | None = None, key: str = "") -> None:
+    """The figure rule (:mod:`guardrl.figures`): the ablation table's rows of one swept key, the base's value dotted."""
+    table = pd.read_csv(tables[0])
+    base = table[(table["key"] == key) & (table["variant"] == "base")]["value"]
+    plot(table, key, out, base_value=float(base.iloc[0]) if len(base) else None, scale=scale)

@@ -41,6 +41,6 @@ def plot(table: pd.DataFrame, out: str | Path, scale: str | None = None) -> None
     save(fig, out, scale)
 
 
-def draw(job, cfg=None) -> None:
-    """The workflow's figure rule: the along-run verdict table in, the figure out."""
-    plot(pd.read_csv(job.input[0]), job.output.pdf, scale=job.params.scale)
+def draw(tables: list[str], out: str, cfg=None, scale: str | None = None) -> None:
+    """The figure rule (:mod:`guardrl.figures`): the along-run verdict table in, the figure out."""
+    plot(pd.read_csv(tables[0]), out, scale=scale)

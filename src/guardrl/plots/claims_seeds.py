@@ -60,6 +60,6 @@ def plot(table: pd.DataFrame, verdicts: pd.DataFrame | None, out: str | Path, sc
     save(fig, out, scale)
 
 
-def draw(job, cfg=None) -> None:
-    """The workflow's figure rule: the per-seed table and the verdicts in, the figure out."""
-    plot(pd.read_csv(job.input.seeds), pd.read_csv(job.input.claims), job.output.pdf, scale=job.params.scale)
+def draw(tables: list[str], out: str, cfg=None, scale: str | None = None) -> None:
+    """The figure rule (:mod:`guardrl.figures`): the per-seed table and the verdicts in, the figure out."""
+    plot(pd.read_csv(tables[0]), pd.read_csv(tables[1]), out, scale=scale)

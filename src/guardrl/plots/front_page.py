@@ -49,7 +49,7 @@ def plot(table: pd.DataFrame, out: str | Path, obstacle_radius: float, zone_radi
     save(fig, out, scale)
 
 
-def draw(job, cfg) -> None:
-    """The workflow's figure rule: the three guardrail rollouts in, the figure out."""
-    plot(pd.read_csv(job.input[0]), job.output.pdf, obstacle_radius=cfg.env.obstacle_radius,
-         zone_radius=cfg.cbf.zone_radius, scale=job.params.scale)
+def draw(tables: list[str], out: str, cfg, scale: str | None = None) -> None:
+    """The figure rule (:mod:`guardrl.figures`): the three guardrail rollouts in, the figure out."""
+    plot(pd.read_csv(tables[0]), out, obstacle_radius=cfg.env.obstacle_radius, zone_radius=cfg.cbf.zone_radius,
+         scale=scale)

@@ -47,8 +47,8 @@ def plot(table: pd.DataFrame, out: str | Path, goal: tuple[float, float], obstac
     save(fig, out, scale)
 
 
-def draw(job, cfg) -> None:
-    """The workflow's figure rule: a trajectory table in, the figure out, in the config's scene."""
-    plot(pd.read_csv(job.input[0]), job.output.pdf, goal=cfg.values.goal, obstacle=cfg.values.obstacle,
+def draw(tables: list[str], out: str, cfg, scale: str | None = None) -> None:
+    """The figure rule (:mod:`guardrl.figures`): a trajectory table in, the figure out."""
+    plot(pd.read_csv(tables[0]), out, goal=cfg.values.goal, obstacle=cfg.values.obstacle,
          obstacle_radius=cfg.env.obstacle_radius, collision_distance=cfg.env.collision_distance,
-         goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size, scale=job.params.scale)
+         goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size, scale=scale)

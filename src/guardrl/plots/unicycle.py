@@ -47,6 +47,6 @@ def figure(params: CBFParams, env: EnvConfig, pose: tuple[float, float, float] =
     return fig
 
 
-def draw(job, cfg) -> None:
-    """The workflow's figure rule: the schematic of the config's CBF and env."""
-    plot(cfg.cbf, cfg.env, job.output.pdf, scale=job.params.scale)
+def draw(tables: list[str], out: str, cfg, scale: str | None = None) -> None:
+    """The figure rule (:mod:`guardrl.figures`): no table, the config's CBF and env drawn."""
+    plot(cfg.cbf, cfg.env, out, scale=scale)

@@ -39,10 +39,19 @@ def plot(values: pd.DataFrame, panels: list[tuple[str, int]], out: str | Path, g
     save(fig, out, scale)
 
 
-def draw(job, cfg) -> None:
-    """The workflow's figure rule: the seed-averaged value grids in, the panels ``job.params.panels`` out."""
-    values = pd.concat([pd.read_csv(p) for p in job.input], ignore_index=True)
-    plot(values, [tuple(p) for p in job.params.panels], job.output.pdf, goal=cfg.values.goal,
-         obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
-         half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=job.params.scale,
-         columns=job.params.columns)
+def panel_list(methods: list[str], steps: list[int], which: str) -> list[tuple[str, int]]:
+    """(method, step) panels: the paper's three ("paper"), or every method at every heatmap step ("all")."""
+    if which == "all":
+        return [(m, s) for s in steps for m in methods]
+    return [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
+
+
+def draw(tables: list[str], out: str, cfg, scale: str | None = None, panels: str = "paper") -> None:
+    """The figure rule (:mod:`guardrl.figures`): the seed-averaged value grids in (one table per
+    method), the ``panels`` ("paper" or "all") at the config's heatmap steps out."""
+    values = pd.concat([pd.read_csv(p) for p in tables], ignore_index=True)
+    methods = list(dict.fromkeys(values["method"]))
+    chosen = panel_list(methods, cfg.value_steps(), panels)
+    plot(values, chosen, out, goal=cfg.values.goal, obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius,
+         goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps,
+         scale=scale, columns=len(methods) if panels == "all" else 3)

@@ -19,13 +19,33 @@ properties:
   seeds: {type: array, items: {$ref: "#/$defs/seed"}, minItems: 1, uniqueItems: true}
   # The names of guardrl.plants.PLANTS; guardrl.config.schema() adds them as an enum.
   plant: {type: string, description: "the sim2real runs' plant, a name of guardrl.plants.PLANTS"}
+  plant_params:
+    type: object
+    description: >
+      Parameters of a plant other than the skid-steer (whose are under robot), checked against
+      the plant's registry row (guardrl.plants.PlantSpec.params).
   variants:
     type: object
     description: >
       Named partial configs (an ablation), each merged over the scale's own config; each lives
-      under results/<scale>/<name>/. A variant may not set scale, methods, seeds or variants.
+      under results/<scale>/<name>/. A variant may not set scale, methods, seeds, variants, sweeps or budgets.
     propertyNames: {pattern: "^[a-z][a-z0-9_.-]*$"}
     additionalProperties: {$ref: "#"}
+  sweeps:
+    type: object
+    description: >
+      The ablation's sweeps: per config key ("cbf.eps"), the variants that each set that key alone
+      to another number (the scale's base is every sweep's base point). Declared, never inferred.
+    propertyNames: {pattern: "^[a-z_]+[.][a-z_]+$"}
+    additionalProperties: {type: array, items: {type: string}, minItems: 1, uniqueItems: true}
+  budgets:
+    type: array
+    description: >
+      The budget sweep: variants ("base" among them, if it is a point) that train to different
+      lengths (train.total_steps), each with its schedules ending at its own length.
+    items: {type: string}
+    minItems: 2
+    uniqueItems: true
   env:
     type: object
     additionalProperties: false

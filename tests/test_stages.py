@@ -1,0 +1,187 @@
+"""A stage's inputs are its signature: the identity, the rules' params and a job's config follow it."""
+
+from __future__ import annotations
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from guardrl.config import ConfigError
+from guardrl.identity import DECIDED_BY, decided
+from guardrl.registries import from_dict
+from guardrl.stages import SECTIONS, STAGES, SectionNotAnInput, config_of, decided_sections, stage
+
+ROOT = Path(__file__).resolve().parents[1]
+RULES = sorted((ROOT / "workflow" / "rules").glob("*.smk"))
+#: Names in the workflow that hold the config's sections (what a rule's params may carry only
+#: through ``decided(<variant>, <stage>)``); the scale's shape (methods, seeds, variants, sweeps,
+#: budgets) is the DAG's, not a stage's input.
+CONFIG_NAMES = re.compile(r"\b(CFG|VCFG|RESOLVED|config)\b(?!_)")
+
+
+def test_decided_by_is_the_stages_signatures():
+    assert set(DECIDED_BY) == set(STAGES) and len(STAGES) >= 12
+    for name, fn in STAGES.items():
+        assert DECIDED_BY[name] == tuple(list(__import__("inspect").signature(fn).parameters)), name
+    assert DECIDED_BY["trajectories"][-3:] == ("plant", "plant_params", "robot")
+    with pytest.raises(ValueError, match="unknown stage 'nope'"):
+        decided_sections("nope")
+
+
+def test_a_stage_whose_positional_parameter_is_not_a_section_is_refused():
+    def bogus(env, run_dir):  # noqa: ANN001
+        """Not a stage."""
+
+    with pytest.raises(TypeError, match="'run_dir' is not a config section"):
+        stage(bogus)
+    assert "bogus" not in STAGES
+
+
+def test_a_jobs_config_holds_its_stages_sections_only_and_refuses_the_others():
+    cfg = from_dict({"train": {"total_steps": 1000, "eval_every": 100, "checkpoint_every": 1000}})
+    job = config_of("claims", decided(cfg, "claims"))
+    assert job.train.total_steps == 1000 and job.snapshot_steps()[-1] == 1000
+    with pytest.raises(SectionNotAnInput, match="stage 'claims' read config section 'env'"):
+        job.env.dt
+    with pytest.raises(SectionNotAnInput, match="'plant'"):
+        {"skid_steer": 1}[job.plant]  # a plain section too: no default stands in
+    assert set(job.to_dict()) == {"scale", "methods", "seeds", "train"}  # what the job holds, nothing filled in
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda s: {k: v for k, v in s.items() if k != "cbf"}, r"missing \['cbf'\]"),
+    (lambda s: {**s, "robot": {}}, r"not its inputs \['robot'\]"),
+])
+def test_a_missing_or_an_extra_section_is_an_error(change, message):
+    sections = decided(from_dict({}), "evaluate")
+    with pytest.raises(ConfigError, match=message):
+        config_of("evaluate", change(sections))
+
+
+def _params_blocks(text: str) -> list[tuple[str, str]]:
+    """(rule, params text) of every rule of a .smk file."""
+    out, rule = [], None
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(r"\s*rule (\w+):|\s*rule:", line)
+        if m:
+            rule = m[1] or "<generated>"
+        if re.match(r"\s+params:\s*$", line):
+            indent = len(line) - len(line.lstrip())
+            block = []
+            for nxt in lines[i + 1:]:
+                if nxt.strip() and len(nxt) - len(nxt.lstrip()) <= indent:
+                    break
+                block.append(nxt)
+            out.append((rule, "\n".join(block)))
+    return out
+
+
+def test_every_rule_param_that_carries_config_comes_from_a_stage():
+    """A scan of the rules: every param line that reads the config's sections does so through
+    ``decided(<variant>, "<stage>")`` of a known stage; every rule with a ``cfg`` param names one."""
+    seen = 0
+    for smk in RULES:
+        for rule, block in _params_blocks(smk.read_text()):
+            for line in block.splitlines():
+                if not CONFIG_NAMES.search(line):
+                    continue
+                assert re.search(r'decided\([^,]+, "[a-z_]+"\)', line) or "fig.sections" in line, \
+                    f"{smk.name} rule {rule}: a param reads the config itself: {line.strip()}"
+            for stage_name in re.findall(r'decided\([^,]+, "([a-z_]+)"\)', block):
+                assert stage_name in STAGES, f"{smk.name} rule {rule}: unknown stage {stage_name!r}"
+                seen += 1
+    assert seen >= 10
+
+
+def test_each_jobs_script_builds_its_config_from_the_stage_its_rule_names():
+    """The rule hands ``decided(..., "<stage>")``; its script reads ``config_of("<stage>", ...)``."""
+    checked = 0
+    for smk in RULES:
+        text = smk.read_text()
+        for m in re.finditer(r'decided\([^,]+, "([a-z_]+)"\)(?:(?!\n\s*rule).)*?script:\s*\n\s*"\.\./scripts/([\w.]+)"',
+                             text, re.S):
+            script = (ROOT / "workflow" / "scripts" / m[2]).read_text()
+            named = set(re.findall(r'config_of\("([a-z_]+)"', script))
+            assert named == {m[1]}, f"{smk.name}: the rule gives stage {m[1]!r}, {m[2]} reads {named or 'none'}"
+            checked += 1
+    assert checked >= 9
+
+
+def _module_imports() -> dict[str, set[str]]:
+    """Every ``guardrl`` module and the ``guardrl`` modules it imports (at module level or in a
+    function; not those under ``if TYPE_CHECKING``)."""
+    src = ROOT / "src"
+    mods = {".".join(p.relative_to(src).with_suffix("").parts[:-1] if p.name == "__init__.py"
+                     else p.relative_to(src).with_suffix("").parts): p for p in (src / "guardrl").rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in mods.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found: set[str] = set()
+
+        def visit(node: ast.AST) -> None:
+            for child in ast.iter_child_nodes(node):
+                if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                    continue
+                targets: list[str] = []
+                if isinstance(child, ast.Import):
+                    targets = [a.name for a in child.names]
+                elif isinstance(child, ast.ImportFrom):
+                    base = child.module or ""
+                    if child.level:
+                        parts = package.split(".")
+                        base = ".".join(parts[: len(parts) - child.level + 1] + ([child.module] if child.module else []))
+                    targets = [base] + [f"{base}.{a.name}" for a in child.names]
+                for t in targets:
+                    while t and t not in mods:
+                        t = t.rpartition(".")[0]
+                    if t and t != name:
+                        found.add(t)
+                visit(child)
+
+        visit(ast.parse(path.read_text()))
+        graph[name] = found
+    return graph
+
+
+def test_no_import_circle_among_guardrls_modules():
+    graph = _module_imports()
+    assert "guardrl.config" in graph and graph["guardrl"] == {"guardrl.kernels"}
+    state: dict[str, int] = {}
+
+    def walk(node: str, path: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            assert state.get(nxt) != 1, "import circle: " + " -> ".join(path[path.index(nxt):] + [nxt]) \
+                if nxt in path else f"import circle through {nxt}"
+            if nxt not in state:
+                walk(nxt, path + [nxt])
+        state[node] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            walk(module, [module])
+    # the layers the design names: config imports no registry, the stages only config
+    assert graph["guardrl.stages"] == {"guardrl.config"}
+    assert not graph["guardrl.config"] & {"guardrl.methods", "guardrl.backends", "guardrl.plants", "guardrl.env",
+                                          "guardrl.identity"}
+
+
+@pytest.mark.parametrize("module, absent", [
+    ("guardrl.analysis.claims", ("gymnasium", "torch", "guardrl.env", "guardrl.cbf")),
+    ("guardrl.layout", ("gymnasium", "numpy", "guardrl.env")),
+    ("guardrl.config", ("gymnasium", "torch", "guardrl.env", "guardrl.methods", "guardrl.backends", "guardrl.plants")),
+    ("guardrl.figures", ("gymnasium", "numpy", "matplotlib")),
+])
+def test_importing_a_light_module_loads_nothing_heavy(module, absent):
+    code = f"import sys, {module}; print(sorted(m for m in {absent!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", f"import {module} loaded {out.strip()}"
+
+
+def test_the_sections_a_stage_may_name_are_the_configs():
+    assert "env" in SECTIONS and "plant_params" in SECTIONS and "scale" not in SECTIONS and "variants" not in SECTIONS
