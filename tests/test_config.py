@@ -188,3 +188,29 @@ def test_which_devices_a_backend_accepts_follows_its_framework(monkeypatch):
         with pytest.raises(ConfigError, match=rf"train.device 'mps' is not one the {name} backend \(jax\) runs on"):
             from_dict({"train": {"backend": name, "device": "mps"}})
     assert from_dict({"train": {"backend": "vectorized", "device": "mps"}}).train.device == "mps"  # torch: checked at run time
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"variants": {"both": {"cbf": {"eps": 0.1, "gamma": 2.0}}}, "sweeps": {"cbf.eps": ["both"]}},
+     r"sweeps.cbf.eps: variant 'both' changes .*not cbf.eps alone to a number: the ablation cannot place it"),
+    ({"variants": {"g": {"cbf": {"gamma": 2.0}}}, "sweeps": {"cbf.eps": ["g"]}}, r"variant 'g' changes \{'cbf.gamma'"),
+    ({"variants": {"g": {"cbf": {"gamma": 2.0}}}, "sweeps": {"cbf.eps": ["nope"]}}, r"'nope' is not a variant"),
+    ({"sweeps": {"cbf.epsilon": ["x"]}}, r"sweeps.cbf.epsilon: no such config key"),
+    ({"variants": {"t": {"train": {"total_steps": 2000, "eval_every": 200, "checkpoint_every": 2000}},
+                   "e": {"cbf": {"eps": 0.1}}}, "budgets": ["base", "e"]},
+     r"budgets: variant 'e' changes \['cbf.eps'\], not only the training section"),
+    ({"variants": {"t": {"train": {"eval_every": 50}}}, "budgets": ["base", "t"]}, r"both train 1000 steps"),
+    ({"variants": {"t": {"train": {"total_steps": 2000}}}, "budgets": ["base", "t", "t2"]}, r"budgets: 't2' is not"),
+])
+def test_sweeps_and_budgets_are_declared_and_a_variant_they_cannot_place_is_refused(extra, message):
+    base = {"train": {"total_steps": 1000, "eval_every": 100, "checkpoint_every": 1000}}
+    with pytest.raises(ConfigError, match=message):
+        from_dict({**base, **extra})
+
+
+def test_the_ablation_and_budget_scales_declare_their_sweeps():
+    ablation = load_config(ROOT / "workflow/config/ablation.yaml")
+    assert ablation.sweeps == {"cbf.eps": ("eps_0.1", "eps_0.2"), "cbf.gamma": ("gamma_0.3", "gamma_3.0")}
+    assert set(load_config(ROOT / "workflow/config/budget.yaml").budgets) == {"t30k", "t60k", "base", "t240k", "t1m"}
+    with pytest.raises(ConfigError, match="may not set 'sweeps'"):
+        from_dict({"variants": {"v": {"sweeps": {"cbf.eps": ["v"]}, "cbf": {"eps": 0.1}}}})

@@ -78,9 +78,10 @@ FIGURES: tuple[Figure, ...] = (
            "circle h = 0 (radius delta + eps), all drawn from the code's own CBFParams.",
            sections="figure_schematic"),
     Figure("front_page", "front_page", ("front_page.csv",),
-           "The three guardrails on one real rollout each of a hand-written policy that heads for the obstacle: CBF "
-           "Filter (green) overrides the action in the zone, CBF Reward (orange) leaves it and penalises the "
-           "deviation, CBF Decay (blue, beta = 0.5) blends the two. Bottom: the policy's omega and the applied one.",
+           "Every guardrail (each method that uses the QP) on one real rollout of a hand-written policy that heads "
+           "for the obstacle; the paper's three: CBF Filter (green) overrides the action in the zone, CBF Reward "
+           "(orange) leaves it and penalises the deviation, CBF Decay (blue, beta = 0.5) blends the two. Bottom: the "
+           "policy's omega and the applied one.",
            sections="figure_schematic"),
     Figure("claims_along_run", "claims_along_run", ("claims_along_run.csv",),
            "Verdicts along one run of length T: each finding's verdict at each evaluation step of the run, as if "

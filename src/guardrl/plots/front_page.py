@@ -1,4 +1,4 @@
-"""Fig. front_page: the three guardrails on one rollout each (filter green, reward orange, decay blue)."""
+"""Fig. front_page: every guardrail (a method that uses the QP) on one rollout each, in its colour."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.patches import Circle
 
+from guardrl.methods import spec
 from guardrl.plots.style import colour, in_order, label, plt, save
 
 
@@ -40,7 +41,7 @@ def plot(table: pd.DataFrame, out: str | Path, obstacle_radius: float, zone_radi
         ax = axes[1, col]
         ax.plot(part["t"], part["omega_rl"], color="0.4", label="policy omega")
         ax.plot(part["t"], part["omega"], color=tint, label="applied omega")
-        if method == "cbf_reward":
+        if spec(method).penalise_deviation:
             ax.plot(part["t"], part["shaping"], color=tint, ls="--", label="reward shaping")
         ax.set_xlabel("step")
         ax.legend(fontsize=6)
