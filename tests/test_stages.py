@@ -185,3 +185,16 @@ def test_importing_a_light_module_loads_nothing_heavy(module, absent):
 
 def test_the_sections_a_stage_may_name_are_the_configs():
     assert "env" in SECTIONS and "plant_params" in SECTIONS and "scale" not in SECTIONS and "variants" not in SECTIONS
+
+
+def test_the_rules_and_the_figure_table_build_no_path_of_their_own():
+    """Every output's path (a table's name, a run's done.json) comes from guardrl.layout: no rule and
+    no figure row spells a file name; the train rule's output is written in one place."""
+    for path in [*RULES, ROOT / "src/guardrl/figures.py"]:
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("#")[0]
+            literal = re.search(r'"[^"]*\.(?:csv|md|npz|json|pdf|png|tsv)"', code)
+            assert not literal, f"{path.name}:{n}: a file name outside guardrl.layout: {line.strip()}"
+    writers = [p.relative_to(ROOT) for p in (ROOT / "src/guardrl").rglob("*.py")
+               if re.search(r"\bDONE\b\)|/ DONE\b", p.read_text()) and "replace(run_dir / DONE)" in p.read_text()]
+    assert writers == [Path("src/guardrl/train.py")]

@@ -35,6 +35,8 @@ from typing import Any, Iterator
 
 import yaml
 
+from guardrl.layout import DONE
+
 __all__ = [
     "POLICY_FORMAT",
     "RunConfigMismatch",
@@ -97,7 +99,7 @@ class NoSpace(OSError):
 
 
 #: What a run folder holds once training has written to it (besides run.yaml).
-TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "outputs.json", "done.json")
+TRAINING_OUTPUT = ("snapshots", "checkpoint", "checkpoint.old", "train_log.csv", "outputs.json", DONE)
 
 #: A finished run's manifest: not a Snakemake output, so that Snakemake's deleting ``done.json``
 #: before it reruns a train job (a changed config, later refused) loses none of it.

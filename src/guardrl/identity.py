@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from guardrl.config import Config, ConfigError
+from guardrl.config import Config, ConfigError, upgrade_sections
 from guardrl.stages import STAGES, decided_sections
 
 __all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "VMAP_IDENTITY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
@@ -73,8 +73,6 @@ def recorded(run_dir: str | Path) -> dict[str, Any] | None | str:
     """A run folder's recorded identity in today's layout; None if it has no ``run.yaml``,
     ``"unreadable"`` if it is not a YAML mapping."""
     import yaml
-
-    from guardrl.env import upgrade_sections
 
     path = Path(run_dir) / "run.yaml"
     if not path.exists():

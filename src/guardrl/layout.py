@@ -24,14 +24,52 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["DEFAULT_SCALE", "SCALE_FOLDERS", "SUPERSEDED", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
+__all__ = ["DEFAULT_SCALE", "DONE", "SCALE_FOLDERS", "SUPERSEDED", "T", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
 
 #: The scale the workflow runs when none is named; its figures go to figures/, others' to figures/<scale>/.
 DEFAULT_SCALE = "laptop"
 
+
+@dataclass(frozen=True)
+class _Tables:
+    """Every table's file name: a variant's (under ``<variant>/tables/``) or a scale's (under
+    ``results/<scale>/tables/``: ablation, budget_sweep, claims_by_variant); ``{method}`` and
+    ``{mode}`` are filled per method and deployment mode (``with_cbf``, ``without_cbf``)."""
+
+    eval_runs: str = "eval_runs.csv"
+    eval_summary: str = "eval_summary.csv"
+    final_summary: str = "final_summary.csv"
+    final_summary_md: str = "final_summary.md"
+    claims: str = "claims.csv"
+    claims_md: str = "claims.md"
+    claims_seeds: str = "claims_seeds.csv"
+    claims_samples: str = "claims_samples.npz"
+    claims_along_run: str = "claims_along_run.csv"
+    front_page: str = "front_page.csv"
+    traj_robot: str = "traj_robot.csv"
+    robot_gap: str = "robot_gap.csv"
+    robot_gap_md: str = "robot_gap.md"
+    sim2real_gap: str = "sim2real_gap.csv"
+    sim2real_gap_md: str = "sim2real_gap.md"
+    traj_with_cbf: str = "traj_with_cbf.csv"
+    traj_without_cbf: str = "traj_without_cbf.csv"
+    traj: str = "traj_{mode}.csv"
+    values: str = "values_{method}.csv"
+    ablation: str = "ablation.csv"
+    ablation_md: str = "ablation.md"
+    budget_sweep: str = "budget_sweep.csv"
+    claims_by_variant: str = "claims_by_variant.md"
+
+
+#: The tables' file names (:class:`_Tables`): rules, figures and checks name a table through it.
+T = _Tables()
+
 #: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
-VARIANT_TABLES = ("eval_runs.csv", "eval_summary.csv", "final_summary.csv", "final_summary.md", "sim2real_gap.csv",
-                  "sim2real_gap.md", "claims.csv", "claims.md", "claims_along_run.csv")
+VARIANT_TABLES = (T.eval_runs, T.eval_summary, T.final_summary, T.final_summary_md, T.sim2real_gap, T.sim2real_gap_md,
+                  T.claims, T.claims_md, T.claims_along_run)
+
+#: The file a finished training run writes last (the train rule's output; :func:`guardrl.train` writes it).
+DONE = "done.json"
 
 #: The folder, under a scale's results, that run folders are moved aside into.
 SUPERSEDED = "superseded"
@@ -65,6 +103,9 @@ class Layout:
 
     def run_dir(self, variant: str, method: str, seed: int | str) -> str:
         return f"{self.variant(variant)}/runs/{method}/seed{seed}"
+
+    def done_file(self, variant: str, method: str, seed: int | str) -> str:
+        return f"{self.run_dir(variant, method, seed)}/{DONE}"
 
     def eval_csv(self, variant: str, method: str, seed: int | str) -> str:
         return f"{self.variant(variant)}/eval/{method}/seed{seed}.csv"

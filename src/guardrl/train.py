@@ -28,6 +28,7 @@ from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfi
                                  verify_outputs)
 from guardrl.config import Config, ConfigError, validate
 from guardrl.identity import run_identity
+from guardrl.layout import DONE
 from guardrl.env import make_env
 from guardrl.wrappers import make_training_env
 
@@ -258,7 +259,8 @@ def _store_log(run_dir: Path, table: pd.DataFrame) -> None:
 
 
 def _finish(run_dir: Path, snapshots: list[int]) -> None:
-    """Drop the resume state (a finished run needs none) and write ``done.json``, the train rule's output."""
+    """Drop the resume state (a finished run needs none) and write :data:`guardrl.layout.DONE`, the train
+    rule's output: the one place it is written."""
     for name in ("checkpoint", "checkpoint.old"):
         if (run_dir / name).exists():
             shutil.rmtree(run_dir / name)
@@ -268,6 +270,6 @@ def _finish(run_dir: Path, snapshots: list[int]) -> None:
         tmp.write_text(json.dumps(outputs_manifest(run_dir, snapshots), indent=2))
         tmp.replace(manifest)
     done = {"snapshots": [snapshot_path(run_dir, s).name for s in snapshots], "steps": snapshots[-1]}
-    tmp = run_dir / "done.json.tmp"
+    tmp = run_dir / f"{DONE}.tmp"
     tmp.write_text(json.dumps(done, indent=2))
-    tmp.replace(run_dir / "done.json")
+    tmp.replace(run_dir / DONE)

@@ -6,8 +6,8 @@ rule ablation_table:
     input:
         [eval_csv(owner("evaluate", v), m, s) for v in SWEPT_VARIANTS for m in METHOD_NAMES for s in SEEDS],
     output:
-        csv=scale_table("ablation.csv"),
-        md=report(scale_table("ablation.md"), caption="../report/ablation.rst", category="Ablation"),
+        csv=scale_table(T.ablation),
+        md=report(scale_table(T.ablation_md), caption="../report/ablation.rst", category="Ablation"),
     log:
         log(None, "ablation_table"),
     benchmark:

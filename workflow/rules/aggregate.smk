@@ -5,10 +5,10 @@ rule aggregate_eval:
     input:
         lambda wc: per_seed(lambda m, s: eval_csv(owner("evaluate", wc.variant), m, s)),
     output:
-        runs=table("{variant}", "eval_runs.csv"),
-        summary=table("{variant}", "eval_summary.csv"),
-        final=table("{variant}", "final_summary.csv"),
-        final_md=table("{variant}", "final_summary.md"),
+        runs=table("{variant}", T.eval_runs),
+        summary=table("{variant}", T.eval_summary),
+        final=table("{variant}", T.final_summary),
+        final_md=table("{variant}", T.final_summary_md),
     log:
         log("{variant}", "aggregate_eval"),
     benchmark:
@@ -27,7 +27,7 @@ rule aggregate_values:
     input:
         lambda wc: per_seed(lambda m, s: values_csv(owner("values", wc.variant), m, s), methods=[wc.method]),
     output:
-        table("{variant}", "values_{method}.csv"),
+        table("{variant}", T.values),
     log:
         log("{variant}", "aggregate_values/{method}"),
     benchmark:
@@ -46,7 +46,7 @@ rule trajectory_table:
     input:
         lambda wc: [trajectory_csv(owner("trajectories", wc.variant), wc.mode, m) for m in METHOD_NAMES],
     output:
-        table("{variant}", "traj_{mode}.csv"),
+        table("{variant}", T.traj),
     log:
         log("{variant}", "trajectory_table_{mode}"),
     benchmark:
@@ -63,11 +63,11 @@ rule trajectory_table:
 
 rule sim2real_gap:
     input:
-        table("{variant}", "traj_without_cbf.csv"),
-        table("{variant}", "traj_with_cbf.csv"),
+        table("{variant}", T.traj_without_cbf),
+        table("{variant}", T.traj_with_cbf),
     output:
-        csv=table("{variant}", "sim2real_gap.csv"),
-        md=table("{variant}", "sim2real_gap.md"),
+        csv=table("{variant}", T.sim2real_gap),
+        md=table("{variant}", T.sim2real_gap_md),
     log:
         log("{variant}", "sim2real_gap"),
     benchmark:

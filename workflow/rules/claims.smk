@@ -6,11 +6,11 @@ rule claims:
     input:
         unpack(lambda wc: claims_inputs(wc.variant)),
     output:
-        csv=table("{variant}", "claims.csv"),
-        md=report(table("{variant}", "claims.md"), caption="../report/claims.rst", category="Claims",
+        csv=table("{variant}", T.claims),
+        md=report(table("{variant}", T.claims_md), caption="../report/claims.rst", category="Claims",
                   subcategory="{variant}"),
-        seeds=table("{variant}", "claims_seeds.csv"),
-        samples=table("{variant}", "claims_samples.npz"),
+        seeds=table("{variant}", T.claims_seeds),
+        samples=table("{variant}", T.claims_samples),
     log:
         log("{variant}", "claims"),
     benchmark:
@@ -31,7 +31,7 @@ rule claims_along_run:
     input:
         episodes=lambda wc: claims_inputs(wc.variant)["episodes"],
     output:
-        table("{variant}", "claims_along_run.csv"),
+        table("{variant}", T.claims_along_run),
     log:
         log("{variant}", "claims_along_run"),
     benchmark:
@@ -51,9 +51,9 @@ rule claims_along_run:
 # The budget sweep: variants that differ in T (train.total_steps), each trained to its own T.
 rule budget_sweep_table:
     input:
-        [table(v, "claims.csv") for v in BUDGETS],
+        [table(v, T.claims) for v in BUDGETS],
     output:
-        report(scale_table("budget_sweep.csv"), caption="../report/budget_sweep_table.rst", category="Claims"),
+        report(scale_table(T.budget_sweep), caption="../report/budget_sweep_table.rst", category="Claims"),
     log:
         log(None, "budget_sweep_table"),
     benchmark:
@@ -72,9 +72,9 @@ rule budget_sweep_table:
 
 rule claims_by_variant:
     input:
-        [table(v, "claims.csv") for v in VARIANTS],
+        [table(v, T.claims) for v in VARIANTS],
     output:
-        report(scale_table("claims_by_variant.md"), caption="../report/claims_by_variant.rst", category="Claims"),
+        report(scale_table(T.claims_by_variant), caption="../report/claims_by_variant.rst", category="Claims"),
     log:
         log(None, "claims_by_variant"),
     benchmark:

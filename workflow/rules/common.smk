@@ -7,7 +7,7 @@ from guardrl.config import BASE_VARIANT
 from guardrl.registries import from_dict
 from guardrl.identity import decided as decided_by, resolved
 from guardrl.figures import FIGURES as FIGURE_ROWS
-from guardrl.layout import VARIANT_TABLES, Layout
+from guardrl.layout import VARIANT_TABLES, Layout, T
 from guardrl.recordings import recording_files
 
 CFG = from_dict(config, source=CONFIG_SOURCE)
@@ -61,8 +61,7 @@ bench = LAYOUT.bench
 figure = LAYOUT.figure
 
 
-def run_done(variant, method, seed):
-    return f"{run_dir(variant, method, seed)}/done.json"
+run_done = LAYOUT.done_file
 
 
 def per_seed(path, methods=None):
@@ -113,7 +112,7 @@ def claims_inputs(variant):
     return {
         "episodes": per_seed(lambda m, s: eval_csv(ev, m, s)),
         "values": per_seed(lambda m, s: values_csv(va, m, s), methods=VALUE_CLAIM_METHODS),
-        "traj": table(variant, "traj_without_cbf.csv"),
+        "traj": table(variant, T.traj_without_cbf),
     }
 
 
@@ -169,8 +168,8 @@ def figure_rule_name(name):
 FIGURES = [figure(n) for f in FIGURE_ROWS if f.when != "on demand" for n in figure_names(f)]
 TABLES = [table(v, name) for v in VARIANTS for name in VARIANT_TABLES]
 if len(VARIANTS) > 1:
-    TABLES += [scale_table("claims_by_variant.md")]
+    TABLES += [scale_table(T.claims_by_variant)]
 if SWEEPS:
-    TABLES += [scale_table("ablation.csv"), scale_table("ablation.md")]
+    TABLES += [scale_table(T.ablation), scale_table(T.ablation_md)]
 if BUDGETS:
-    TABLES += [scale_table("budget_sweep.csv")]
+    TABLES += [scale_table(T.budget_sweep)]

@@ -69,7 +69,7 @@ rule trajectories:
 
 rule front_page_table:
     output:
-        table(BASE, "front_page.csv"),
+        table(BASE, T.front_page),
     log:
         log(BASE, "front_page_table"),
     benchmark:

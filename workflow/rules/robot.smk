@@ -8,9 +8,9 @@ rule robot_trajectory_table:
         recordings=recording_files(RECORDINGS),
         policies=[policy_file(owner("train", BASE), m, VCFG[BASE].trajectories.seed) for m in METHOD_NAMES],
     output:
-        traj=table(BASE, "traj_robot.csv"),
-        csv=table(BASE, "robot_gap.csv"),
-        md=table(BASE, "robot_gap.md"),
+        traj=table(BASE, T.traj_robot),
+        csv=table(BASE, T.robot_gap),
+        md=table(BASE, T.robot_gap_md),
     log:
         log(BASE, "robot_trajectory_table"),
     benchmark:
