@@ -9,16 +9,17 @@ from pathlib import Path
 from snakemake.utils import min_version, validate
 
 from guardrl.config import DEFAULT_SCALE, workflow_config
+from guardrl.layout import scale_file
 
 min_version("9.0")
 
 # The scale's file, found from the Snakefile's folder (any working directory works), then the
 # --configfile files and --config values over it (a nested or list value read as YAML).
-CONFIG_DIR = Path(workflow.basedir) / "workflow" / "config"
+CONFIG_DIR = scale_file(DEFAULT_SCALE, workflow.basedir).parent
 SCALES = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
 if config.get("scale", DEFAULT_SCALE) not in SCALES:
     raise ValueError(f"unknown scale {config['scale']!r}; expected one of {SCALES} ({CONFIG_DIR}/*.yaml)")
-_merged, CONFIG_SOURCE = workflow_config(CONFIG_DIR / f"{config.get('scale', DEFAULT_SCALE)}.yaml",
+_merged, CONFIG_SOURCE = workflow_config(scale_file(config.get("scale", DEFAULT_SCALE), workflow.basedir),
                                          workflow.config_settings.configfiles, workflow.config_settings.config)
 config.clear()
 config.update(_merged)

@@ -90,8 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     rew_ep_length.plot(pd.read_csv(tables / "eval_summary.csv"), args.out / f"rew_ep_length_{name}.pdf", scale=scale)
     values = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("values_*.csv"))], ignore_index=True)
     steps = cfg.value_steps()  # the heatmap steps (values.fractions of T), as the claims read them
-    panels = [("cbf_decay", steps[0]), ("cbf_filter", steps[-1]), ("cbf_decay", steps[-1])]
-    value_func.plot(values, panels, args.out / f"value_func_{name}.pdf", goal=cfg.values.goal,
+    value_func.plot(values, value_func.panel_list(["cbf_decay", "cbf_filter"], steps, "paper"), args.out / f"value_func_{name}.pdf", goal=cfg.values.goal,
                     obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius,
                     goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size,
                     total_steps=cfg.train.total_steps, scale=scale, columns=3)

@@ -27,7 +27,7 @@ from guardrl.backends.jax_sac import (  # noqa: E402
     to_sb3,
 )
 from guardrl.checkpoints import load_policy  # noqa: E402
-from guardrl.config import from_dict  # noqa: E402
+from guardrl.registries import from_dict  # noqa: E402
 from guardrl.env import VecUnicycle, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.config import PAPER_METHODS  # noqa: E402
 from guardrl.methods import guard, spec  # noqa: E402

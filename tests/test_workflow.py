@@ -115,9 +115,9 @@ def test_bad_config_fails_at_parse_time_naming_it(override, named, tmp_path):
     assert "train" not in job_counts(out)
 
 
-def variant_file(tmp_path: Path, variants: dict) -> Path:
+def variant_file(tmp_path: Path, variants: dict, **declared) -> Path:
     path = tmp_path / "variants.yaml"
-    path.write_text(yaml.safe_dump({"variants": variants}))
+    path.write_text(yaml.safe_dump({"variants": variants, **declared}))
     return path
 
 
@@ -125,9 +125,12 @@ def test_a_cbf_variant_trains_only_itself_and_an_evaluation_variant_trains_nothi
     rc, out = dry_run("--forceall", config=["scale=smoke"])
     assert rc == 0, out
     base = job_counts(out)
+    variants = {"gamma_3": {"cbf": {"gamma": 3.0}}, "ep5": {"evaluation": {"episodes": 5}}}
+    rc, undeclared = dry_run("--forceall", "--quiet", "all", config=["scale=smoke"], quiet=False,
+                             configfile=variant_file(tmp_path, variants))
+    assert rc == 0 and "ablation_" not in undeclared  # a sweep is declared, never inferred from a variant
     rc, out = dry_run("--forceall", "--quiet", "all", config=["scale=smoke"], quiet=False,
-                      configfile=variant_file(tmp_path, {"gamma_3": {"cbf": {"gamma": 3.0}},
-                                                         "ep5": {"evaluation": {"episodes": 5}}}))
+                      configfile=variant_file(tmp_path, variants, sweeps={"cbf.gamma": ["gamma_3"]}))
     assert rc == 0, out
     jobs = job_counts(out)
     assert jobs["train_seeds0_1"] == 2 * base["train_seeds0_1"]  # base and gamma_3, not ep5

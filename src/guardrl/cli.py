@@ -82,7 +82,7 @@ def _cmd_sim_limo(args: argparse.Namespace) -> None:
 def _cmd_supersede(args: argparse.Namespace) -> None:
     from guardrl.config import ConfigError, workflow_config
     from guardrl.registries import from_dict
-    from guardrl.layout import scale_of
+    from guardrl.layout import scale_file as scale_file_of, scale_of
     from guardrl.pipeline import run_folders, stale_runs, supersede
 
     runs = []
@@ -94,7 +94,7 @@ def _cmd_supersede(args: argparse.Namespace) -> None:
             continue
         scale = scale_of(root)
         scale_file = Path(args.config) if args.config else (
-            Path("workflow/config") / f"{scale}.yaml" if scale is not None else None)
+            scale_file_of(scale) if scale is not None else None)
         if scale_file is None:
             raise ConfigError(f"{root} is not under results/<scale>/: name the scale's file with --config, or use --all")
         overrides = {}

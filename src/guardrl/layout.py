@@ -24,7 +24,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["DEFAULT_SCALE", "DONE", "SCALE_FOLDERS", "SUPERSEDED", "T", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_of", "superseded"]
+__all__ = ["DEFAULT_SCALE", "DONE", "SCALE_FOLDERS", "SUPERSEDED", "T", "VARIANT_TABLES", "Layout", "parse_run_dir", "scale_file", "scale_of", "superseded"]
 
 #: The scale the workflow runs when none is named; its figures go to figures/, others' to figures/<scale>/.
 DEFAULT_SCALE = "laptop"
@@ -133,6 +133,11 @@ class Layout:
 
     def figure(self, name: str, ext: str = "pdf") -> str:
         return f"{self.figures}/{name}.{ext}"
+
+
+def scale_file(scale: str, root: str | Path = ".") -> Path:
+    """A scale's config file in a checkout: ``<root>/workflow/config/<scale>.yaml``."""
+    return Path(root) / "workflow" / "config" / f"{scale}.yaml"
 
 
 def parse_run_dir(path: str | Path) -> dict[str, str | int] | None:

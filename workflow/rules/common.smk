@@ -162,7 +162,8 @@ def figure_options(fig, name):
 
 
 def figure_rule_name(name):
-    return "fig_" + re.sub(r"\W", "_", name)
+    safe = re.sub(r"\W", "_", name)
+    return f"fig_{safe}"
 
 
 FIGURES = [figure(n) for f in FIGURE_ROWS if f.when != "on demand" for n in figure_names(f)]
