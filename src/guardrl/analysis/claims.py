@@ -943,7 +943,7 @@ def budget_sweep(tables: dict[str, pd.DataFrame], budgets: dict[str, int]) -> pd
 def _cell(value: float, low: float, high: float) -> str:
     if not np.isfinite(value):
         return "n/a"
-    return f"{value:.3g} [{low:.3g}, {high:.3g}]" if np.isfinite(low) else f"{value:.3g} [no interval]"
+    return f"{value:.3g} [no interval]" if np.isnan(low) or np.isnan(high) else f"{value:.3g} [{low:.3g}, {high:.3g}]"
 
 
 def markdown(table: pd.DataFrame) -> str:
