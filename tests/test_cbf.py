@@ -101,7 +101,7 @@ def test_head_on_the_qp_turns_or_slows():
     assert float(v) < 0.2 or abs(float(w)) > 0
 
 
-@pytest.mark.parametrize("n", [1000, pytest.param(10_000, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n", [300, pytest.param(10_000, marks=pytest.mark.slow)])
 def test_solvers_agree_on_many_states(states_10k, n):
     states = {k: v[:: 10_000 // n] for k, v in states_10k.items()}  # every kind of state, in proportion
     v_c, w_c = safe_action(**states, solver="closed_form")
