@@ -184,7 +184,8 @@ def test_importing_a_light_module_loads_nothing_heavy(module, absent):
 
 
 def test_the_sections_a_stage_may_name_are_the_configs():
-    assert "env" in SECTIONS and "plant_params" in SECTIONS and "scale" not in SECTIONS and "variants" not in SECTIONS
+    assert "env" in SECTIONS and "plant_params" in SECTIONS
+    assert not set(SECTIONS) & {"scale", "methods", "seeds", "variants", "sweeps", "budgets"}
 
 
 def test_the_rules_and_the_figure_table_build_no_path_of_their_own():

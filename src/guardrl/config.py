@@ -56,8 +56,9 @@ BASE_VARIANT = "base"
 #: variants' folders in results/<scale>/.
 RESERVED_VARIANT_NAMES = (BASE_VARIANT, *SCALE_FOLDERS)
 
-#: What a variant may not change: they are the scale's, shared by every variant.
-_SCALE_KEYS = ("scale", "methods", "seeds", "variants", "sweeps", "budgets")
+#: A scale's shape, not a section: what a variant may not change (every variant shares them) and
+#: what no stage reads (the DAG's methods, seeds, variants and declared sweeps).
+SCALE_KEYS = ("scale", "methods", "seeds", "variants", "sweeps", "budgets")
 
 
 class ConfigError(ValueError):
@@ -347,7 +348,7 @@ class Config:
             raise ConfigError(f"unknown variant {name!r}; expected one of {self.variant_names()}")
         overrides = self.variants[name]
         where = f"variants.{name}"
-        for key in _SCALE_KEYS:
+        for key in SCALE_KEYS:
             if key in overrides:
                 raise ConfigError(f"{where}: a variant may not set {key!r} (every variant shares the scale's {key})")
         base = replace(self, variants={}, sweeps={}, budgets=()).to_dict()

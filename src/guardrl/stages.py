@@ -1,10 +1,10 @@
 """The pipeline's stages: what each job computes, as a function whose signature names the config
 sections it reads.
 
-A stage's positional parameters are config sections, named and typed as :class:`~guardrl.config.Config`
-names and types them (``env: EnvConfig``, ``train: TrainConfig``, ``plant: str``, ...); its
-keyword-only parameters are the job's files and wildcards. That signature is the one statement
-of what decides a stage's numbers: :data:`guardrl.identity.DECIDED_BY` is read from it, the
+A stage's parameters are config sections, named and typed as :class:`~guardrl.config.Config`
+names and types them (``env: EnvConfig``, ``train: TrainConfig``, ``plant: str``, ...); its body is
+its docstring (the job's script does the work). That signature is the one statement of what
+decides a stage's numbers: :data:`guardrl.identity.DECIDED_BY` is read from it, the
 workflow hands a job exactly those sections as its params (so changing one reruns the job and
 nothing else does), and a run folder's record is checked against the train stage's.
 
@@ -24,15 +24,15 @@ from dataclasses import fields, replace
 from typing import Any, Callable
 
 from guardrl.config import (CBFParams, Config, ConfigError, EnvConfig, EvalConfig, SACConfig, SkidSteerParams, TrainConfig,
-                            TrajectoryConfig, ValuesConfig, section_from_dict)
+                            SCALE_KEYS, TrajectoryConfig, ValuesConfig, section_from_dict)
 
 __all__ = ["SECTIONS", "STAGES", "SectionNotAnInput", "config_of", "decided_sections", "stage"]
 
 #: Every stage, by name (filled by :func:`stage`).
 STAGES: dict[str, Callable[..., Any]] = {}
 
-#: The config sections a stage may name (every field of :class:`Config` but the scale's own keys).
-SECTIONS = tuple(f.name for f in fields(Config) if f.name not in ("scale", "methods", "seeds", "variants"))
+#: The config sections a stage may name (every field of :class:`Config` but the scale's shape, :data:`SCALE_KEYS`).
+SECTIONS = tuple(f.name for f in fields(Config) if f.name not in SCALE_KEYS)
 
 
 class SectionNotAnInput(ConfigError):
