@@ -15,13 +15,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from guardrl.layout import Layout
+
 
 def main(results: str) -> None:
     root = Path(results)
     rows = []
-    for tsv in sorted(root.glob("benchmarks/**/*.tsv")) + sorted(root.glob("*/benchmarks/**/*.tsv")):
-        parts = tsv.relative_to(root).parts
-        rule = parts[parts.index("benchmarks") + 1].removesuffix(".tsv")
+    for rule, tsv in Layout(root.name).bench_files(root):
         table = pd.read_csv(tsv, sep="\t")
         rows.append({"rule": rule, "max_rss_mb": pd.to_numeric(table["max_rss"], errors="coerce").max(),
                      "s": table["s"].max()})

@@ -131,6 +131,17 @@ class Layout:
     def bench(self, variant: str | None, name: str) -> str:
         return f"{self.variant(variant) if variant else self.results}/benchmarks/{name}.tsv"
 
+    def bench_files(self, root: str | Path | None = None) -> list[tuple[str, Path]]:
+        """Every benchmark file of the scale (under ``root``, the scale's results by default), with
+        the rule's name it was written for (its first folder under ``benchmarks/``)."""
+        root = Path(root if root is not None else self.results)
+        found = sorted(root.glob("benchmarks/**/*.tsv")) + sorted(root.glob("*/benchmarks/**/*.tsv"))
+        out = []
+        for tsv in found:
+            parts = tsv.relative_to(root).parts
+            out.append((parts[parts.index("benchmarks") + 1].removesuffix(".tsv"), tsv))
+        return out
+
     def figure(self, name: str, ext: str = "pdf") -> str:
         return f"{self.figures}/{name}.{ext}"
 
