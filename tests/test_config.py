@@ -214,3 +214,22 @@ def test_the_ablation_and_budget_scales_declare_their_sweeps():
     assert set(load_config(ROOT / "workflow/config/budget.yaml").budgets) == {"t30k", "t60k", "base", "t240k", "t1m"}
     with pytest.raises(ConfigError, match="may not set 'sweeps'"):
         from_dict({"variants": {"v": {"sweeps": {"cbf.eps": ["v"]}, "cbf": {"eps": 0.1}}}})
+
+
+def test_plant_params_are_checked_against_the_plants_row(monkeypatch):
+    from dataclasses import dataclass
+
+    from guardrl.plants import PLANTS, PlantSpec
+
+    with pytest.raises(ConfigError, match=r"plant_params: \['gain'\] are not parameters of plant 'skid_steer'"):
+        from_dict({"plant_params": {"gain": 1.0}})
+
+    @dataclass(frozen=True)
+    class Gain:
+        gain: float = 1.0
+
+    monkeypatch.setitem(PLANTS, "toy", PlantSpec("toy", lambda cfg, seed: None, params=Gain))
+    cfg = from_dict({"plant": "toy", "plant_params": {"gain": 0.5}})
+    assert PLANTS["toy"].params_of(cfg) == Gain(0.5) and PLANTS["toy"].param_names() == ("gain",)
+    with pytest.raises(ConfigError, match=r"variants.v: plant_params: \['gian'\]"):
+        from_dict({"plant": "toy", "variants": {"v": {"plant_params": {"gian": 0.5}}}})
