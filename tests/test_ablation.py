@@ -68,6 +68,12 @@ def test_ablation_table_orders_values_and_intervals_cover_the_mean(tmp_path):
     assert text.startswith("## cbf.eps") and "eps_0.2" in text and METRICS["steer_share"] in text
     ablation_plot.plot(out, "cbf.eps", tmp_path / "ablation.pdf", base_value=0.05, scale="test")
     assert (tmp_path / "ablation.pdf").read_bytes().startswith(b"%PDF") and (tmp_path / "ablation.png").exists()
+    # the workflow's way: the figure row's draw, the key from the figure's name, the base value from the table
+    out.to_csv(tmp_path / "ablation.csv", index=False)
+    from guardrl.figures import draw
+
+    draw("ablation_cbf.eps", [str(tmp_path / "ablation.csv")], str(tmp_path / "drawn.pdf"), {}, "test")
+    assert (tmp_path / "drawn.png").read_bytes() == (tmp_path / "ablation.png").read_bytes()
     with pytest.raises(ValueError, match="cbf.gamma"):
         ablation_plot.plot(out, "cbf.gamma", tmp_path / "none.pdf")
 

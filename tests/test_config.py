@@ -162,7 +162,7 @@ def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
     """A run folder whose run.yaml has the limits under cbf (made before they moved) is accepted as
     this config's run, and one with another limit is still refused, naming it."""
     from guardrl.checkpoints import RunConfigMismatch, check_run
-    from guardrl.env import upgrade_sections
+    from guardrl.config import upgrade_sections
 
     cfg = from_dict({})
     now = run_identity(cfg, "sac", 0)

@@ -30,6 +30,8 @@ def test_every_row_names_a_plot_module_its_tables_and_a_stage(fig):
 def test_rows_are_found_by_name_and_a_swept_key_by_its_pattern():
     assert by_name("traj").tables == (T.traj_without_cbf,)
     assert by_name("ablation_cbf.eps").name == "ablation_{key}"
+    assert by_name("ablation_cbf.eps").key_of("ablation_cbf.eps") == "cbf.eps"  # what its plot gets as key
+    assert by_name("traj").key_of("traj") == "" and by_name("traj").key_of("traj_cbf") is None
     with pytest.raises(ValueError, match="unknown figure 'nope'"):
         by_name("nope")
     assert T.claims in VARIANT_TABLES and T.claims_samples not in VARIANT_TABLES

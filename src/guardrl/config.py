@@ -490,14 +490,16 @@ def section_from_dict(name: str, value: Any) -> Any:
     return kind(**{k: tuple(v) if isinstance(v, list) else v for k, v in value.items()})
 
 
-def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool = True) -> Config:
+def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool = True,
+              against: dict[str, Any] | None = None) -> Config:
     """Build a :class:`Config` from a (partial) dict, validated; missing fields take defaults.
 
-    ``check=False`` skips the cross-field rules (for a rule that gets only the sections it
-    uses, the whole config having been checked once when the workflow was parsed).
+    ``against``: the schema to validate with (default :func:`schema`, the structure; the entry
+    points pass the registries' full one through :func:`guardrl.registries.from_dict`).
+    ``check=False`` skips the cross-field rules.
     """
     data = dict(data or {})
-    validate(data, source)
+    validate(data, source, against)
     kwargs: dict[str, Any] = {}
     try:
         for key, value in data.items():

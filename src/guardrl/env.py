@@ -11,13 +11,12 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams, barrier
-from guardrl.config import MOVED_TO_ENV, EnvConfig, upgrade_sections
+from guardrl.config import EnvConfig  # defined with the config's sections; offered here too
 from guardrl.dynamics import unicycle_step
 from guardrl.xp import namespace
 
-__all__ = ["ENV_ID", "MAX_RESET_TRIES", "MOVED_TO_ENV", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs",
-           "draw_scenario", "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition",
-           "upgrade_sections"]
+__all__ = ["ENV_ID", "MAX_RESET_TRIES", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs",
+           "draw_scenario", "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition"]
 
 ENV_ID = "guardrl/UnicycleObstacle-v0"
 

@@ -48,6 +48,16 @@ class Figure:
     category: str = "Figures"
     """The report's category."""
 
+    def key_of(self, name: str) -> str | None:
+        """The swept key in ``name`` if it is one of this row's figures (``ablation_{key}``: one per
+        key), "" for the row's own name, else None."""
+        if name == self.name:
+            return ""
+        head, found, tail = self.name.partition("{key}")
+        if found and name.startswith(head) and name.endswith(tail) and len(name) > len(head + tail):
+            return name[len(head) : len(name) - len(tail)]
+        return None
+
 
 FIGURES: tuple[Figure, ...] = (
     Figure("rew_ep_length", "rew_ep_length", (T.eval_summary,),
@@ -129,17 +139,18 @@ def by_name(name: str) -> Figure:
     if name in _BY_NAME:
         return _BY_NAME[name]
     for f in FIGURES:
-        head, _, tail = f.name.partition("{key}")
-        if "{key}" in f.name and name.startswith(head) and name.endswith(tail) and len(name) > len(head + tail):
+        if f.key_of(name) is not None:
             return f
     raise ValueError(f"unknown figure {name!r}; expected one of {[f.name for f in FIGURES]}")
 
 
-def draw(name: str, tables: list[str], out: str, sections: dict[str, Any] | None, scale: str,
-         **options: Any) -> None:
+def draw(name: str, tables: list[str], out: str, sections: dict[str, Any] | None, scale: str) -> None:
     """Draw figure ``name`` from its tables into ``out`` (a PDF; its PNG beside it) with its plot
-    module, given its stage's config sections (checked: a missing or an extra one is refused)."""
+    module, given its stage's config sections (checked: a missing or an extra one is refused);
+    a swept figure's plot gets its key (``ablation_cbf.eps``: ``key="cbf.eps"``)."""
     fig = by_name(name)
+    key = fig.key_of(name)
+    options = {**fig.options, **({"key": key} if key else {})}
     cfg = None
     if fig.sections is not None:
         from guardrl.stages import config_of
@@ -147,4 +158,4 @@ def draw(name: str, tables: list[str], out: str, sections: dict[str, Any] | None
         cfg = config_of(fig.sections, sections or {})
     elif sections:
         raise ValueError(f"figure {name!r} reads no config section, got {sorted(sections)}")
-    import_module(f"guardrl.plots.{fig.plot}").draw(list(tables), out, cfg=cfg, scale=scale, **{**fig.options, **options})
+    import_module(f"guardrl.plots.{fig.plot}").draw(list(tables), out, cfg=cfg, scale=scale, **options)

@@ -28,7 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from guardrl.cbf import CBFParams
 from guardrl.dynamics import wrap_angle
-from guardrl.env import EnvConfig, observe, upgrade_sections
+from guardrl.config import EnvConfig, upgrade_sections
+from guardrl.env import observe
 from guardrl.methods import guard, spec
 from guardrl.robots.skid_steer import SkidSteerParams
 

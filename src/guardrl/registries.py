@@ -4,8 +4,7 @@
 The registries (:mod:`guardrl.methods`, :mod:`guardrl.backends`, :mod:`guardrl.plants`) sit
 above it, and this module above them all: the schema with their names as enums, the rules that
 need a registry (a backend's framework, a plant's parameters), and the loaders every entry point
-uses (the workflow, the CLI, the benchmarks): :func:`from_dict`, :func:`load_config`,
-:func:`validate`.
+uses (the workflow, the CLI, the benchmarks): :func:`from_dict` and :func:`load_config`.
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ from guardrl.config import Config, ConfigError
 from guardrl.methods import method_names
 from guardrl.plants import PLANTS, plant_names
 
-__all__ = ["check", "from_dict", "load_config", "schema", "validate"]
+__all__ = ["check", "from_dict", "load_config", "schema"]
 
 
 def schema() -> dict[str, Any]:
@@ -30,11 +29,6 @@ def schema() -> dict[str, Any]:
     backend = out["properties"]["train"]["properties"]["backend"]
     out["properties"]["train"]["properties"]["backend"] = {**backend, "enum": list(backend_names())}
     return out
-
-
-def validate(data: dict[str, Any], source: str = "config") -> None:
-    """:func:`guardrl.config.validate` against :func:`schema`: a bad key or an unregistered name is refused, named."""
-    _config.validate(data, source, schema())
 
 
 def _check_one(cfg: Config, where: str = "") -> None:
@@ -60,17 +54,13 @@ def check(cfg: Config) -> Config:
     return cfg
 
 
-def from_dict(data: dict[str, Any] | None, source: str = "config", check_rules: bool = True) -> Config:
+def from_dict(data: dict[str, Any] | None, source: str = "config") -> Config:
     """:func:`guardrl.config.from_dict` with the registries' names and rules: the loader of every entry point."""
-    data = dict(data or {})
-    validate(data, source)
-    cfg = _config.from_dict(data, source, check=check_rules)
-    if check_rules:
-        try:
-            check(cfg)
-        except ConfigError as err:
-            raise ConfigError(f"{source}: {err}") from None
-    return cfg
+    cfg = _config.from_dict(data, source, against=schema())
+    try:
+        return check(cfg)
+    except ConfigError as err:
+        raise ConfigError(f"{source}: {err}") from None
 
 
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:

@@ -153,14 +153,6 @@ def figure_inputs(fig):
     return [table(BASE, t.format(method=m)) for t in fig.tables for m in (METHOD_NAMES if "{method}" in t else [None])]
 
 
-def figure_options(fig, name):
-    """The plot's options of one of a row's figures (the swept key of ``ablation_{key}``)."""
-    if "{key}" not in fig.name:
-        return {}
-    head, _, tail = fig.name.partition("{key}")
-    return {"key": name[len(head) : len(name) - len(tail)]}
-
-
 def figure_rule_name(name):
     safe = re.sub(r"\W", "_", name)
     return f"fig_{safe}"

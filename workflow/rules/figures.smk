@@ -21,7 +21,6 @@ for fig in FIGURE_ROWS:
                 caption=fig.caption,
                 scale=SCALE,
                 cfg=decided(BASE, fig.sections) if fig.sections else {},
-                options=figure_options(fig, name),
             conda:
                 "../envs/guardrl.yaml"
             script:

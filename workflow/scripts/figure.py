@@ -4,4 +4,4 @@ from guardrl.pipeline import setup_logging
 
 setup_logging(snakemake.log[0])
 p = snakemake.params
-draw(p.name, list(snakemake.input), snakemake.output.pdf, p.cfg, p.scale, **p.options)
+draw(p.name, list(snakemake.input), snakemake.output.pdf, p.cfg, p.scale)
