@@ -161,3 +161,24 @@ def test_the_vmap_layout_is_a_pseudo_backend_of_jax():
     assert (vmap.train.backend, vmap.train.seed_axis) == ("jax", "vmap")
     assert (mapped.train.backend, mapped.train.seed_axis) == ("jax", "map")
     assert vmap.sac == mapped.sac and "jax-vmap" in bench.STACKED
+
+
+def test_rule_resources_reads_every_benchmark_file_through_the_layout(tmp_path, capsys):
+    """Benchmarks of a variant's and of the scale's rules, found by Layout.bench_files, one row per rule."""
+    import importlib.util
+
+    from guardrl.layout import Layout
+
+    layout = Layout("demo")
+    root = tmp_path / layout.results
+    for path in (layout.bench("base", "evaluate/sac/seed0"), layout.bench("base", "evaluate/sac/seed1"),
+                 layout.bench(None, "claims_by_variant")):
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text("s\tmax_rss\n1.5\t100\n")
+    assert [r for r, _ in layout.bench_files(root)] == ["claims_by_variant", "evaluate", "evaluate"]
+    spec = importlib.util.spec_from_file_location("rule_resources", ROOT / "bench" / "rule_resources.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(str(root))
+    out = capsys.readouterr().out
+    assert "| evaluate" in out and "| claims_by_variant" in out

@@ -201,9 +201,10 @@ def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded_and_say_how_many_
     assert "unbounded below" in j.note and f"{share:.1%}" in j.note
     n = samples_needed("F2a", (x,))
     assert flat_share((x,), n) <= 0.025 < flat_share((x,), n - 1) and n == {9: 36, 8: 17}[at_cap]
-    row = claims(*tables(**scenario("F2a", "true")), T, ids=("F2a",),
-                 samples={"F2a": (x,)}).iloc[0]
+    table = claims(*tables(**scenario("F2a", "true")), T, ids=("F2a",), samples={"F2a": (x,)})
+    row = table.iloc[0]
     assert row["verdict"] == "inconclusive" and row["n_needed"] == str(n) and np.isfinite(row["p_value"])
+    assert "[-inf, " in markdown(table)  # the unbounded side shown, not "no interval"
 
 
 def test_missing_tables_and_methods_are_not_computed():
