@@ -1,16 +1,18 @@
 """Calibration of the verdict machinery on synthetic runs of known truth (SPEC section 6).
 
-    python bench/claims_calibration.py [--run results/laptop/base] [--reps 10000] [--out results/calibration]
+    python bench/claims_calibration.py [--run results/laptop/base ...] [--reps 10000] [--out results/calibration]
 
-For every one of the 17 rules, synthetic per-seed data with a real run's per-seed spreads (by
-default the stored run's, ``bench/claims_calibration_shapes.npz``, the claims rule's
-``claims_samples.npz`` of a laptop run; ``--run`` reads another run's, ``--save-shapes`` stores
-them), at the truths of :mod:`guardrl.analysis.calibration`.
+For every one of the 17 rules, synthetic per-seed data with real runs' per-seed spreads, at the
+truths of :mod:`guardrl.analysis.calibration`. The reference runs are every stored set of shapes
+(``bench/calibration_shapes/<name>.npz``, each the claims rule's ``claims_samples.npz`` of one
+published run), or the runs given by ``--run`` (repeatable); ``--save-shapes NAME`` stores the one
+``--run`` as ``<NAME>.npz``. Every population below is drawn for each reference run, and a rule is
+held to the worst of them: a rule chosen on one run's skew must hold on the next run's too.
 
 1. **Where each rule decides** (the targets): the boundary rate of "reproduced" as judged, at the
    rule's own ``reproduced_from`` and at the run's n (where the rule may say "reproduced" there),
-   on every population: ``smooth`` (normal, or gamma for a share), ``empirical`` (the run's own
-   per-seed values, their skew and ties), and for a share (F5, F7) gamma at the low and high end
+   on every population of every reference run: ``smooth`` (normal, or gamma for a share),
+   ``empirical`` (the run's own per-seed values, their skew and ties), and for a share (F5, F7) gamma at the low and high end
    of the bootstrap range of the run's CV; for F8 the run's per-policy rates and one rate for all.
    --reps runs per cell (F6a: --map-reps), each rate's one-sided 95% Clopper-Pearson upper bound.
    A cell misses when that bound is above 5%; the script exits 1 if any cell misses.
@@ -42,7 +44,7 @@ from guardrl.analysis.calibration import SCALED, calibrate, cv_range, upper_boun
 from guardrl.analysis.claims import CLAIMS, F8_MIN_STARTS, MIN_SAMPLES, Claim, load_samples, save_samples
 
 ROOT = Path(__file__).resolve().parent
-SHAPES = ROOT / "claims_calibration_shapes.npz"
+SHAPES = ROOT / "calibration_shapes"
 CHOICE_N = (5, 10, 15, 20, 30, 40)
 TARGET = 0.05
 log = logging.getLogger("claims_calibration")
@@ -71,7 +73,7 @@ def candidates(claim: Claim) -> tuple[str, ...]:
 
 
 def populations(claim: Claim, samples: tuple[np.ndarray, ...]) -> list[dict]:
-    """The populations a rule is held to (keyword arguments of ``calibrate``)."""
+    """The populations a rule is held to on one reference run (keyword arguments of ``calibrate``)."""
     if claim.kind == "correlation":
         return [{"shape": "smooth"}]
     out = [{"shape": "smooth"}, {"shape": "empirical"}]
@@ -86,33 +88,45 @@ def boundary(claim, samples, n, method, reps, pops) -> list[dict]:
             for p in pops]
 
 
-def decide_table(samples, reps: int, map_reps: int) -> pd.DataFrame:
+def run_n(claim: Claim, samples) -> int:
+    """A reference run's n for a rule: its smallest group."""
+    return min(len(a) for a in samples[claim.id])
+
+
+def decide_table(sets: dict[str, dict], reps: int, map_reps: int) -> pd.DataFrame:
+    """Every rule's boundary rate as judged, at its minimum and at each reference run's n (``sets``:
+    name -> that run's samples), on each run's populations."""
     rows = []
     for claim in tqdm(CLAIMS, desc="where each rule decides"):
-        n_run = min(len(a) for a in samples[claim.id])
-        pops = populations(claim, samples[claim.id])
-        for n in sorted({claim.reproduced_from, n_run}):
-            r = reps if claim.kind != "correlation" else map_reps
-            for row in boundary(claim, samples, n, claim.interval, r, pops):
-                row["where"] = ("reproduced_from" if n == claim.reproduced_from else "") + \
-                               (" run's n" if n == n_run else "")
-                row["decides"] = n >= claim.reproduced_from
-                row["misses"] = bool(row["decides"] and row["judged_ucb"] > TARGET)
-                rows.append(row)
+        r = reps if claim.kind != "correlation" else map_reps
+        for name, samples in sets.items():
+            n_run = run_n(claim, samples)
+            pops = populations(claim, samples[claim.id])
+            for n in sorted({claim.reproduced_from, n_run}):
+                for row in boundary(claim, samples, n, claim.interval, r, pops):
+                    row["run"] = name
+                    row["where"] = ("reproduced_from" if n == claim.reproduced_from else "") + \
+                                   (" run's n" if n == n_run else "")
+                    row["decides"] = n >= claim.reproduced_from
+                    row["misses"] = bool(row["decides"] and row["judged_ucb"] > TARGET)
+                    rows.append(row)
     return pd.DataFrame(rows)
 
 
-def choice_table(samples, reps: int) -> pd.DataFrame:
+def choice_table(sets: dict[str, dict], reps: int) -> pd.DataFrame:
+    """Every candidate interval of every rule at each n: its worst bound over every reference run's
+    populations."""
     rows = []
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="the choice"):
-        pops = populations(claim, samples[claim.id])
         for method in candidates(claim):
             for n in (CHOICE_N if claim.kind != "proportion" else (F8_MIN_STARTS, 20, 30, 40)):
-                cells = boundary(claim, samples, n, method, reps, pops)
+                cells = [dict(c, run=name) for name, samples in sets.items()
+                         for c in boundary(claim, samples, n, method, reps, populations(claim, samples[claim.id]))]
+                worst = max(cells, key=_interval_ucb)
                 rows.append({"id": claim.id, "method": method, "n": n,
                              "worst_rate": max(c["reproduced"] for c in cells),
-                             "worst_ucb": max(_interval_ucb(c) for c in cells),
-                             "worst_population": max(cells, key=_interval_ucb)["shape"]})
+                             "worst_ucb": _interval_ucb(worst),
+                             "worst_population": f"{worst['shape']}, {worst['run']}"})
     return pd.DataFrame(rows)
 
 
@@ -136,11 +150,13 @@ def recommend(choice: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def margins_table(samples, reps: int, map_reps: int) -> pd.DataFrame:
+def margins_table(sets: dict[str, dict], reps: int, map_reps: int) -> pd.DataFrame:
     rows = []
     for claim in tqdm(CLAIMS, desc="margins"):
         r = reps if claim.kind != "correlation" else map_reps
-        rows += calibrate(claim, samples[claim.id], reps=r, state_names=("true", "false"))
+        for name, samples in sets.items():
+            rows += [dict(row, run=name) for row in calibrate(claim, samples[claim.id], reps=r,
+                                                              state_names=("true", "false"))]
     return pd.DataFrame(rows)
 
 
@@ -150,12 +166,20 @@ def family(decide: pd.DataFrame) -> tuple[float, float]:
     return float(1 - np.prod(1 - worst)), float(worst.sum())
 
 
-def save_shapes(samples: dict[str, tuple[np.ndarray, ...]], path: Path) -> None:
+def save_shapes(samples: dict[str, tuple[np.ndarray, ...]], name: str, folder: Path = SHAPES) -> Path:
+    """Store one run's shapes as a reference run ``<folder>/<name>.npz``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.npz"
     save_samples(samples, path)
+    return path
 
 
-def load_shapes(path: Path) -> dict[str, tuple[np.ndarray, ...]]:
-    return load_samples(path)
+def load_shapes(folder: Path = SHAPES) -> dict[str, dict[str, tuple[np.ndarray, ...]]]:
+    """Every stored reference run's shapes, by name (sorted); none stored is an error."""
+    paths = sorted(folder.glob("*.npz"))
+    if not paths:
+        raise SystemExit(f"{folder}: no stored shapes (--run <run folder> --save-shapes <name> stores one)")
+    return {p.stem: load_samples(p) for p in paths}
 
 
 def to_markdown(table: pd.DataFrame, path: Path) -> str:
@@ -176,12 +200,14 @@ def summary(decide: pd.DataFrame, margins: pd.DataFrame) -> pd.DataFrame:
     for claim in CLAIMS:
         d = decide[(decide["id"] == claim.id) & decide["decides"]]
         worst = d.loc[d["judged_ucb"].idxmax()] if len(d) else None
-        m = margins[margins["id"] == claim.id].set_index("state")
-        true, false = (m.loc[s] if s in m.index else pd.Series(dtype=float) for s in ("true", "false"))
+        m = margins[margins["id"] == claim.id]
+        true, false = (m[m["state"] == s].min(numeric_only=True) if (m["state"] == s).any()
+                       else pd.Series(dtype=float) for s in ("true", "false"))
         rows.append({"id": claim.id, "interval": claim.interval, "reproduced_from": claim.reproduced_from,
                      "worst_rate": np.nan if worst is None else worst["judged_reproduced"],
                      "worst_ucb": np.nan if worst is None else worst["judged_ucb"],
-                     "at": "" if worst is None else f"n={int(worst['n'])}, {worst['shape']}",
+                     "at": "" if worst is None else f"n={int(worst['n'])}, {worst['shape']}"
+                           + (f", {worst['run']}" if "run" in worst else ""),
                      "power_true": true.get("judged_reproduced", np.nan), "coverage_true": true.get("coverage", np.nan),
                      "not_reproduced_false": false.get("not_reproduced", np.nan),
                      "coverage_false": false.get("coverage", np.nan),
@@ -191,8 +217,9 @@ def summary(decide: pd.DataFrame, margins: pd.DataFrame) -> pd.DataFrame:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--run", type=Path, help="a run folder whose shapes to use (default: the stored run's)")
-    parser.add_argument("--save-shapes", action="store_true", help=f"store --run's shapes in {SHAPES.name}")
+    parser.add_argument("--run", type=Path, action="append",
+                        help="a run folder whose shapes to use (repeatable; default: every stored reference run's)")
+    parser.add_argument("--save-shapes", metavar="NAME", help=f"store the one --run's shapes as {SHAPES.name}/NAME.npz")
     parser.add_argument("--reps", type=int, default=10000, help="synthetic runs per deciding cell")
     parser.add_argument("--map-reps", type=int, default=1000, help="F6a's synthetic runs per cell (maps: slow)")
     parser.add_argument("--choice-reps", type=int, default=4000, help="synthetic runs per cell of the choice")
@@ -202,30 +229,31 @@ def main() -> int:
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t0 = time.time()
-    samples = run_samples(args.run) if args.run else load_shapes(SHAPES)
+    if args.save_shapes and len(args.run or ()) != 1:
+        raise SystemExit("--save-shapes needs exactly one --run")
+    sets = {str(run): run_samples(run) for run in args.run} if args.run else load_shapes(SHAPES)
     if args.save_shapes:
-        if not args.run:
-            raise SystemExit("--save-shapes needs --run")
-        save_shapes(samples, SHAPES)
+        log.info("stored %s", save_shapes(next(iter(sets.values())), args.save_shapes))
     args.out.mkdir(parents=True, exist_ok=True)
-    sizes = {cid: " + ".join(str(len(a)) for a in parts[:1 if cid == "F8" else None]) for cid, parts in samples.items()}
-    log.info("shapes: %s (%s per rule)", args.run or SHAPES.name, ", ".join(f"{k} {v}" for k, v in sizes.items()))
+    for name, samples in sets.items():
+        sizes = {cid: " + ".join(str(len(a)) for a in parts[:1 if cid == "F8" else None]) for cid, parts in samples.items()}
+        log.info("shapes: %s (%s per rule)", name, ", ".join(f"{k} {v}" for k, v in sizes.items()))
 
-    decide = decide_table(samples, args.reps, args.map_reps)
+    decide = decide_table(sets, args.reps, args.map_reps)
     decide.to_csv(args.out / "calibration_decides.csv", index=False)
-    margins = margins_table(samples, args.margin_reps, max(100, args.map_reps // 4))
+    margins = margins_table(sets, args.margin_reps, max(100, args.map_reps // 4))
     margins.to_csv(args.out / "calibration_margins.csv", index=False)
     wide = summary(decide, margins)
     wide.to_csv(args.out / "calibration.csv", index=False)
     print(f"\n## Where each rule decides ({args.reps} synthetic runs a cell, F6a {args.map_reps}): the worst "
           "boundary rate of \"reproduced\" as judged, its 95% upper bound, and where\n")
     print(to_markdown(wide, args.out / "calibration.md"))
-    cells = decide[["id", "interval" if "interval" in decide else "method", "n", "where", "shape", "reps",
+    cells = decide[["id", "interval" if "interval" in decide else "method", "n", "where", "run", "shape", "reps",
                     "reproduced", "judged_reproduced", "judged_ucb", "decides", "misses"]]
     to_markdown(cells, args.out / "calibration_cells.md")
 
     if not args.no_choice:
-        choice = choice_table(samples, args.choice_reps)
+        choice = choice_table(sets, args.choice_reps)
         choice.to_csv(args.out / "calibration_choice.csv", index=False)
         grid = choice.pivot_table(index=["id", "method"], columns="n", values="worst_ucb", sort=False)
         grid.columns = [f"n={n}" for n in grid.columns]
@@ -248,7 +276,7 @@ def main() -> int:
     print(f"targets: {len(missed)} deciding cells above {TARGET:.0%} (upper bound); worst coverage at the margins "
           f"{cov:.3f}; {time.time() - t0:.0f} s")
     for r in missed.itertuples():
-        print(f"  MISSED {r.id} n={r.n} {r.shape}: {r.judged_reproduced:.4f} (bound {r.judged_ucb:.4f})")
+        print(f"  MISSED {r.id} n={r.n} {r.shape} ({r.run}): {r.judged_reproduced:.4f} (bound {r.judged_ucb:.4f})")
     return 1 if len(missed) else 0
 
 

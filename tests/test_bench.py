@@ -132,6 +132,42 @@ def test_claims_calibration_reads_only_the_claims_rules_samples(tmp_path):
     assert load_samples(run / "tables" / "claims_samples.npz").keys() == got.keys()
 
 
+def test_claims_calibration_holds_each_rule_on_every_reference_run(monkeypatch, tmp_path):
+    """Each population is drawn for every reference run, and a rule is held to the worst of them
+    (its summary names the run); stored shapes load back by name."""
+    bench = _load("claims_calibration")
+    claim = next(c for c in CLAIMS if c.id == "F1b")
+    monkeypatch.setattr(bench, "CLAIMS", [claim])
+    rng = np.random.default_rng(0)
+    sets = {"even": {"F1b": (rng.normal(size=10),)}, "tied": {"F1b": (np.r_[np.zeros(8), 1.0, 40.0],)}}
+    decide = bench.decide_table(sets, reps=600, map_reps=10)
+    assert set(decide["run"]) == {"even", "tied"} and set(decide["shape"]) == {"smooth", "empirical"}
+    assert len(decide) == 2 * 2 * len({claim.reproduced_from, 10})  # runs x populations x n
+    worst = decide[decide["decides"]].loc[lambda d: d["judged_ucb"].idxmax()]
+    wide = bench.summary(decide, bench.margins_table(sets, 50, 10)).iloc[0]
+    assert wide["worst_ucb"] == worst["judged_ucb"] and wide["at"].endswith(f"{worst['shape']}, {worst['run']}")
+    # the tied run's own values (eight equal seeds) are the harsher population here
+    assert worst["run"] == "tied" and worst["shape"] == "empirical"
+    choice = bench.choice_table(sets, reps=300)
+    assert set(choice["id"]) == {"F1b"} and choice["worst_population"].str.endswith(", tied").any()
+
+    with pytest.raises(SystemExit, match="no stored shapes"):
+        bench.load_shapes(tmp_path)
+    bench.save_shapes(sets["tied"], "tied", tmp_path)
+    bench.save_shapes(sets["even"], "even", tmp_path)
+    got = bench.load_shapes(tmp_path)
+    assert list(got) == ["even", "tied"] and np.array_equal(got["tied"]["F1b"][0], sets["tied"]["F1b"][0])
+
+
+def test_the_stored_reference_runs_hold_every_rule():
+    """The published calibration's reference runs are stored, each with every rule's samples."""
+    bench = _load("claims_calibration")
+    sets = bench.load_shapes()
+    assert len(sets) >= 2
+    for name, samples in sets.items():
+        assert all(c.id in samples and bench.run_n(c, samples) >= 10 for c in CLAIMS), name
+
+
 def test_the_thread_probe_reads_this_process_threads_and_switches():
     """bench/jax_threads.py's /proc readings: every thread's CPU ticks, and context switches that grow."""
     import os
