@@ -168,6 +168,19 @@ def test_the_stored_reference_runs_hold_every_rule():
         assert all(c.id in samples and bench.run_n(c, samples) >= 10 for c in CLAIMS), name
 
 
+def test_the_rules_follow_the_published_choice():
+    """claims.CLAIMS is what the published calibration chose (docs/figures/calibration/
+    calibration_recommended.md): each rule's interval and the seeds from which it says "reproduced"."""
+    from guardrl.analysis.claims import MIN_SAMPLES
+
+    rows = [[cell.strip() for cell in line.strip("|").split("|")]
+            for line in (ROOT / "docs/figures/calibration/calibration_recommended.md").read_text().splitlines()
+            if line.startswith("| F")]
+    chosen = {cid: (interval, int(n)) for cid, interval, n in rows}
+    rules = {c.id: (c.interval, max(c.reproduced_from, MIN_SAMPLES)) for c in CLAIMS if c.kind != "correlation"}
+    assert chosen == rules
+
+
 def test_the_thread_probe_reads_this_process_threads_and_switches():
     """bench/jax_threads.py's /proc readings: every thread's CPU ticks, and context switches that grow."""
     import os
