@@ -15,8 +15,12 @@ SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 
 
 def dry_run(*targets: str, config: list[str] = (), configfile: Path | None = None, quiet: bool = True,
-            env: dict | None = None) -> tuple[int, str]:
+            env: dict | None = None, workdir: Path | None = None) -> tuple[int, str]:
+    """A dry run of the repository's workflow; ``workdir``: in an empty folder instead of the checkout,
+    so that results already made there (a user's finished runs) do not change what is planned."""
     cmd = [*SNAKEMAKE, "-n", "--nolock", *targets, *(["--quiet", "rules"] if quiet else [])]
+    if workdir:
+        cmd += ["-s", str(ROOT / "Snakefile"), "-d", str(workdir)]
     if configfile:
         cmd += ["--configfile", str(configfile)]
     if config:
@@ -205,10 +209,11 @@ def test_nested_and_list_config_overrides_work_and_a_bad_one_is_named():
     assert rc != 0 and "--config train=" in out and "total_steps" in out
 
 
-def test_the_budget_sweep_trains_each_T_and_draws_the_sweep():
+def test_the_budget_sweep_trains_each_T_and_draws_the_sweep(tmp_path):
     """Each T of the budget scale is its own set of runs (Decay's beta ends at its T), evaluated as
-    the laptop scale is; the sweep's figure needs every variant's claims and nothing else's."""
-    rc, out = dry_run("figures/budget/budget_sweep.pdf", config=["scale=budget"], quiet=False)
+    the laptop scale is; the sweep's figure needs every variant's claims and nothing else's. Planned
+    from nothing (an empty folder): a checkout with some T already trained plans fewer jobs."""
+    rc, out = dry_run("figures/budget/budget_sweep.pdf", config=["scale=budget"], quiet=False, workdir=tmp_path)
     assert rc == 0, out
     jobs = job_counts(out)
     assert jobs["train_seeds0_9"] == 10 and jobs["claims"] == 5 and jobs["budget_sweep_table"] == 1  # 5 T x 2 methods
