@@ -79,19 +79,19 @@ def test_claims_calibration_summary_holds_each_rule_to_its_worst_deciding_cell()
     bench = _load("claims_calibration")
     decide, margins = [], []
     for c in CLAIMS:
-        for n, ucb in ((c.reproduced_from, 0.03), (10, 0.04 if c.id != "F2a" else 0.07)):
+        for n, ucb in ((c.reproduced_from, 0.03), (10, 0.04 if c.id != "F2c" else 0.07)):
             decide.append({"id": c.id, "n": n, "shape": "smooth", "judged_reproduced": ucb - 0.005, "judged_ucb": ucb,
                            "decides": n >= c.reproduced_from})
         margins += [{"id": c.id, "state": "true", "judged_reproduced": 0.8, "coverage": 0.93},
                     {"id": c.id, "state": "false", "not_reproduced": 0.7, "coverage": 0.95}]
     wide = bench.summary(pd.DataFrame(decide), pd.DataFrame(margins)).set_index("id")
-    assert not wide.loc["F2a", "met"] and wide.loc["F2a", "worst_ucb"] == 0.07 and wide.loc["F2a", "at"] == "n=10, smooth"
+    assert not wide.loc["F2c", "met"] and wide.loc["F2c", "worst_ucb"] == 0.07 and wide.loc["F2c", "at"] == "n=10, smooth"
     assert wide.loc["F1b", "met"] and wide.loc["F1b", "worst_ucb"] == 0.04
     # a rule whose minimum is above the run's 10 seeds is held only from its minimum
     f5 = wide.loc["F5"]
     assert f5["reproduced_from"] > 10 and f5["met"] and f5["worst_ucb"] == 0.03
     fwer, bonf = bench.family(pd.DataFrame(decide))
-    assert 0 < fwer < bonf and bonf == pytest.approx(sum(0.03 if c.reproduced_from > 10 else (0.07 if c.id == "F2a" else 0.04)
+    assert 0 < fwer < bonf and bonf == pytest.approx(sum(0.03 if c.reproduced_from > 10 else (0.07 if c.id == "F2c" else 0.04)
                                                           for c in CLAIMS))
 
 

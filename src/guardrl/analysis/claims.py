@@ -25,7 +25,7 @@ Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) and the
 documented in ``docs/paper-to-code.md``: SPEC's BCa missed the calibration's targets at 10 seeds,
 so means and differences use ``t-se`` (the estimate +- Student's t x the bootstrap standard error)
 or, where a reference run's own skewed values defeat it, ``boot-t`` (the bootstrap-t: F1a from 40
-seeds, F2a and F2b from 10, F3a from 15, F4b); F4d says "reproduced" from 10 seeds; the share F7 ``log-t`` (the same on
+seeds, F2a and F2b from 30, F3a from 15, F4b); F4d says "reproduced" from 10 seeds; the share F7 ``log-t`` (the same on
 log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a "reproduced" only
 from :data:`SHARE_MIN_SAMPLES` seeds; F6a's correlation ``fisher-t`` (t-se on Fisher's z); F8 the
 exact Clopper-Pearson interval from :data:`F8_MIN_STARTS` starts. A sample without variation gives
@@ -137,9 +137,9 @@ CLAIMS = (
           reproduced_from=40),
     Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0),
     Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0,
-          interval="boot-t", reproduced_from=10),
+          interval="boot-t", reproduced_from=30),
     Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0,
-          kind="difference", interval="boot-t", reproduced_from=10),
+          kind="difference", interval="boot-t", reproduced_from=30),
     Claim("F2c", "... but collides once the CBF is removed",
           "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0),
     Claim("F3a", "CBF Reward fails to reach the goal", "cbf_reward w/ CBF return, final window", "<", 2.0,
