@@ -199,8 +199,10 @@ def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded_and_say_how_many_
     j = judge("F2a", (x,))
     assert j.low == -np.inf and np.isfinite(j.high) and j.verdict == "inconclusive"
     assert "unbounded below" in j.note and f"{share:.1%}" in j.note
-    n = samples_needed("F2a", (x,))
-    assert flat_share((x,), n) <= 0.025 < flat_share((x,), n - 1) and n == {9: 36, 8: 17}[at_cap]
+    n, n_ties = samples_needed("F2a", (x,)), {9: 36, 8: 17}[at_cap]
+    assert flat_share((x,), n_ties) <= 0.025 < flat_share((x,), n_ties - 1)
+    f2a = next(c for c in CLAIMS if c.id == "F2a")
+    assert n == max(n_ties, f2a.reproduced_from)  # the ties' n, or the rule's minimum where that is more
     table = claims(*tables(**scenario("F2a", "true")), T, ids=("F2a",), samples={"F2a": (x,)})
     row = table.iloc[0]
     assert row["verdict"] == "inconclusive" and row["n_needed"] == str(n) and np.isfinite(row["p_value"])
@@ -216,20 +218,20 @@ def test_missing_tables_and_methods_are_not_computed():
 
 
 def test_final_window_is_the_last_fifth():
-    kw = mode_returns("F2a", "true")
+    kw = mode_returns("F4a", "true")
     episodes, values, traj = tables(**kw)
-    episodes.loc[(episodes["method"] == "cbf_filter") & (episodes["step"] == 800), "return"] = -100.0
-    assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "verdict"] == "reproduced"
-    episodes.loc[(episodes["method"] == "cbf_filter") & (episodes["step"] == 900), "return"] = -100.0
-    assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "verdict"] == "not reproduced"
+    episodes.loc[(episodes["method"] == "cbf_decay") & (episodes["step"] == 800), "return"] = -100.0
+    assert claims(episodes, values, traj, T).set_index("id").loc["F4a", "verdict"] == "reproduced"
+    episodes.loc[(episodes["method"] == "cbf_decay") & (episodes["step"] == 900), "return"] = -100.0
+    assert claims(episodes, values, traj, T).set_index("id").loc["F4a", "verdict"] == "not reproduced"
 
 
 def test_along_run_study_keeps_the_rules_that_do_not_depend_on_T_and_markdown():
-    episodes, values, traj = tables(**scenario("F2a", "true"))
+    episodes, values, traj = tables(**scenario("F2c", "true"))
     table = along_run_claims(episodes, values, traj, [500, 1000], T)
     assert set(table["step"]) == {500, 1000} and set(table["total_steps"]) == {T}
     assert set(table["id"]) == {"F1a", "F1b", "F2a", "F2b", "F2c", "F3a", "F3b"}  # no Decay rule, no F8
-    assert (table.set_index(["step", "id"]).loc[(500, "F2a"), "verdict"]) == "reproduced"
+    assert (table.set_index(["step", "id"]).loc[(500, "F2c"), "verdict"]) == "reproduced"
     text = markdown(claims(episodes, values, traj, T))
     assert text.count("\n") >= len(CLAIMS) + 2 and "F4d" in text and "reproduced" in text and "seeds needed" in text
 
@@ -306,7 +308,7 @@ def test_the_rules_interval_method_decides_a_skewed_sample(method):
         lows[m] = res.confidence_interval.low
     assert abs(lows["BCa"] - lows["percentile"]) > 0.02
     shifted = x + 5.0 - 0.5 * (lows["BCa"] + lows["percentile"])  # intervals move with the sample
-    claim = replace(next(c for c in CLAIMS if c.id == "F2a"), interval=method)
+    claim = replace(next(c for c in CLAIMS if c.id == "F2a"), interval=method, reproduced_from=MIN_SAMPLES)
     j = judge(claim, (shifted,))
     assert j.interval == method and j.low == pytest.approx(lows[method] + shifted[0] - x[0])
     assert j.verdict == ("reproduced" if lows[method] > min(lows.values()) else "inconclusive")
@@ -390,9 +392,9 @@ def test_p_values_agree_with_the_verdicts_and_holm_steps_down():
     assert holm({"a": 0.001, "b": 0.012, "c": 0.03}) == {"a": True, "b": True, "c": False}
     assert holm({"a": 0.001, "b": 0.013, "c": 0.02}) == {"a": True, "b": False, "c": False}  # b > 0.025 / 2: stop
     assert holm({"a": 0.009, "b": 0.009, "c": 0.009}) == {"a": False, "b": False, "c": False}  # 0.009 > 0.025 / 3
-    table = run(**scenario("F2a", "true"))
+    table = run(**scenario("F2c", "true"))
     assert set(table["holm"]) <= {"survives", "does not survive", ""}
-    assert table.loc["F2a", "holm"] == "survives" and table.loc["F4a", "holm"] == ""
+    assert table.loc["F2c", "holm"] == "survives" and table.loc["F4a", "holm"] == ""
     assert "Holm" in markdown(table.reset_index())
 
 
