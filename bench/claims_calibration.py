@@ -118,10 +118,11 @@ def choice_table(sets: dict[str, dict], reps: int) -> pd.DataFrame:
     populations."""
     rows = []
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="the choice"):
+        pops = {name: populations(claim, samples[claim.id]) for name, samples in sets.items()}
         for method in candidates(claim):
             for n in (CHOICE_N if claim.kind != "proportion" else (F8_MIN_STARTS, 20, 30, 40)):
                 cells = [dict(c, run=name) for name, samples in sets.items()
-                         for c in boundary(claim, samples, n, method, reps, populations(claim, samples[claim.id]))]
+                         for c in boundary(claim, samples, n, method, reps, pops[name])]
                 worst = max(cells, key=_interval_ucb)
                 rows.append({"id": claim.id, "method": method, "n": n,
                              "worst_rate": max(c["reproduced"] for c in cells),
