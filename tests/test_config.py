@@ -216,6 +216,18 @@ def test_the_ablation_and_budget_scales_declare_their_sweeps():
         from_dict({"variants": {"v": {"sweeps": {"cbf.eps": ["v"]}, "cbf": {"eps": 0.1}}}})
 
 
+@pytest.mark.parametrize("method", ["cbf_decay", "cbf_filter"])
+def test_the_budget_sweeps_base_trains_what_the_laptop_scale_trains(method):
+    """The budget's base is the laptop scale's T (README "Budget sweep"): same run identity, so a
+    laptop run of these methods is the budget's base run, and the sweep's T share one backend."""
+    from guardrl.identity import run_identity
+
+    laptop = load_config(ROOT / "workflow/config/laptop.yaml")
+    budget = load_config(ROOT / "workflow/config/budget.yaml")
+    assert run_identity(budget.variant("base"), method, 0) == run_identity(laptop, method, 0)
+    assert {budget.variant(v).train.backend for v in budget.budgets} == {laptop.train.backend}
+
+
 def test_plant_params_are_checked_against_the_plants_row(monkeypatch):
     from dataclasses import dataclass
 

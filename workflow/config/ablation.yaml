@@ -2,7 +2,7 @@
 # which the paper does not give (SPEC section 2 takes 0.05 m and 1.0 /s), swept one at a time
 # around those defaults. Each variant trains all four methods; results/ablation/<variant>/.
 # Sized to run in about an hour on 2 cores: the laptop scale's settings ([64, 64] networks,
-# the vectorized backend) with 5 seeds instead of 10 and 40k steps instead of 120k, so that
+# the jax backend, kernels pinned) with 5 seeds instead of 10 and 40k steps instead of 120k, so that
 # five variants cost what one laptop run does (README "Ablation").
 scale: ablation
 methods: [sac, cbf_filter, cbf_reward, cbf_decay]
@@ -10,7 +10,7 @@ seeds: [0, 1, 2, 3, 4]
 sac:
   net_arch: [64, 64]
 train:
-  backend: vectorized
+  backend: jax
   seeds_per_job: 5
   total_steps: 40000
   eval_every: 4000
