@@ -7,7 +7,9 @@ truths of :mod:`guardrl.analysis.calibration`. The reference runs are every stor
 (``bench/calibration_shapes/<name>.npz``, each the claims rule's ``claims_samples.npz`` of one
 published run), or the runs given by ``--run`` (repeatable); ``--save-shapes NAME`` stores the one
 ``--run`` as ``<NAME>.npz``. Every population below is drawn for each reference run, and a rule is
-held to the worst of them: a rule chosen on one run's skew must hold on the next run's too.
+held to the worst of them: a rule chosen on one run's skew must hold on the next run's too. A run
+that lacks some rules' samples (the budget sweep trains two methods) holds the rules it has: each
+rule is drawn from the runs that hold it, and one that no run holds is an error.
 
 1. **Where each rule decides** (the targets): the boundary rate of "reproduced" as judged, at the
    rule's own ``reproduced_from`` and at the run's n (where the rule may say "reproduced" there),
@@ -57,10 +59,20 @@ def run_samples(run: Path) -> dict[str, tuple[np.ndarray, ...]]:
     if not path.exists():
         raise SystemExit(f"{path}: not there; `snakemake {path} -c2` makes it (the claims rule)")
     got = load_samples(path)
+    if not got:
+        raise SystemExit(f"{path}: holds no rule's samples")
     missing = [c.id for c in CLAIMS if c.id not in got]
     if missing:
-        raise SystemExit(f"{run}: the run lacks what these rules need: {missing}")
+        log.info("%s holds no samples for %s: those rules are not drawn from it", run, ", ".join(missing))
     return got
+
+
+def holding(sets: dict[str, dict], claim: Claim) -> dict[str, dict]:
+    """The reference runs that hold a rule's samples; none is an error, naming the rule."""
+    held = {name: samples for name, samples in sets.items() if claim.id in samples}
+    if not held:
+        raise SystemExit(f"{claim.id}: no reference run holds its samples ({', '.join(sets)})")
+    return held
 
 
 def candidates(claim: Claim) -> tuple[str, ...]:
@@ -99,7 +111,7 @@ def decide_table(sets: dict[str, dict], reps: int, map_reps: int) -> pd.DataFram
     rows = []
     for claim in tqdm(CLAIMS, desc="where each rule decides"):
         r = reps if claim.kind != "correlation" else map_reps
-        for name, samples in sets.items():
+        for name, samples in holding(sets, claim).items():
             n_run = run_n(claim, samples)
             pops = populations(claim, samples[claim.id])
             for n in sorted({claim.reproduced_from, n_run}):
@@ -118,10 +130,11 @@ def choice_table(sets: dict[str, dict], reps: int) -> pd.DataFrame:
     populations."""
     rows = []
     for claim in tqdm([c for c in CLAIMS if c.kind != "correlation"], desc="the choice"):
-        pops = {name: populations(claim, samples[claim.id]) for name, samples in sets.items()}
+        held = holding(sets, claim)
+        pops = {name: populations(claim, samples[claim.id]) for name, samples in held.items()}
         for method in candidates(claim):
             for n in (CHOICE_N if claim.kind != "proportion" else (F8_MIN_STARTS, 20, 30, 40)):
-                cells = [dict(c, run=name) for name, samples in sets.items()
+                cells = [dict(c, run=name) for name, samples in held.items()
                          for c in boundary(claim, samples, n, method, reps, pops[name])]
                 worst = max(cells, key=_interval_ucb)
                 rows.append({"id": claim.id, "method": method, "n": n,
@@ -155,7 +168,7 @@ def margins_table(sets: dict[str, dict], reps: int, map_reps: int) -> pd.DataFra
     rows = []
     for claim in tqdm(CLAIMS, desc="margins"):
         r = reps if claim.kind != "correlation" else map_reps
-        for name, samples in sets.items():
+        for name, samples in holding(sets, claim).items():
             rows += [dict(row, run=name) for row in calibrate(claim, samples[claim.id], reps=r,
                                                               state_names=("true", "false"))]
     return pd.DataFrame(rows)

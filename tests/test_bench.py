@@ -123,9 +123,11 @@ def test_claims_calibration_reads_only_the_claims_rules_samples(tmp_path):
                for c in CLAIMS}
     samples["F6a"] = (np.ones((2, 3)), np.ones((2, 3)))
     (run / "tables").mkdir()
-    save_samples({**samples, "F7": "no cbf_decay runs"}, run / "tables" / "claims_samples.npz")
-    with pytest.raises(SystemExit, match="F7"):
+    save_samples({c: "not computed" for c in samples}, run / "tables" / "claims_samples.npz")
+    with pytest.raises(SystemExit, match="holds no rule's samples"):
         bench.run_samples(run)
+    save_samples({**samples, "F7": "no cbf_decay runs"}, run / "tables" / "claims_samples.npz")
+    assert "F7" not in bench.run_samples(run)  # a partial run holds the rules it has
     save_samples(samples, run / "tables" / "claims_samples.npz")
     got = bench.run_samples(run)
     assert all(len(got[c.id][0]) == 2 for c in CLAIMS) and got["F6a"][0].shape == (2, 3)
@@ -150,6 +152,12 @@ def test_claims_calibration_holds_each_rule_on_every_reference_run(monkeypatch, 
     assert worst["run"] == "tied" and worst["shape"] == "empirical"
     choice = bench.choice_table(sets, reps=300)
     assert set(choice["id"]) == {"F1b"} and choice["worst_population"].str.endswith(", tied").any()
+
+    # a run that lacks a rule (the budget sweep has no SAC) is not drawn for it; no run at all is an error
+    partial = {**sets, "no_sac": {"F4a": (rng.normal(size=10),)}}
+    assert set(bench.decide_table(partial, reps=200, map_reps=10)["run"]) == {"even", "tied"}
+    with pytest.raises(SystemExit, match=r"F1b: no reference run holds its samples \(no_sac\)"):
+        bench.decide_table({"no_sac": partial["no_sac"]}, reps=200, map_reps=10)
 
     with pytest.raises(SystemExit, match="no stored shapes"):
         bench.load_shapes(tmp_path)
