@@ -31,6 +31,8 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+ROOT = Path(__file__).resolve().parents[1]
+
 #: The claims rules this checkout judges with (README "Verdicts, round two").
 RULES = "round two"
 
@@ -66,6 +68,25 @@ def provenance(variant_dir: Path) -> pd.DataFrame:
     return pd.DataFrame(rows).sort_values(["method", "seed"], ignore_index=True)
 
 
+def variant_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "config"):
+    """The variant's config, from its scale's file (``results/<scale>/<variant>``): the heatmap
+    steps, the value grid and the lengths the figures draw are the scale's, not the defaults. A run
+    folder that this config would not train (the scale file changed since) is refused, naming it."""
+    from guardrl.identity import mismatch, recorded, run_identity
+    from guardrl.registries import load_config
+
+    scale_file = configs / f"{variant_dir.parent.name}.yaml"
+    if not scale_file.exists():
+        raise SystemExit(f"{variant_dir}: no scale file {scale_file} for it")
+    cfg = load_config(scale_file).variant(variant_dir.name)
+    for run in sorted(variant_dir.glob("runs/*/seed*")):
+        found = recorded(run)
+        differ = mismatch(found, run_identity(cfg, found["method"], found["seed"])) if isinstance(found, dict) else [str(found)]
+        if differ:
+            raise SystemExit(f"{run} was not trained by {scale_file.name}'s {variant_dir.name}: {'; '.join(differ)}")
+    return cfg
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("variant_dir", type=Path, help="results/<scale>/<variant>")
@@ -81,11 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
     (args.out / f"provenance_{name}.md").write_text(shown.to_markdown(index=False) + "\n")
 
-    from guardrl.registries import from_dict
     from guardrl.plots import rew_ep_length, value_func
 
-    first = yaml.safe_load(sorted(variant_dir.glob("runs/*/seed*/run.yaml"))[0].read_text())
-    cfg = from_dict({k: v for k, v in first.items() if k not in ("method", "seed")})  # the runs' env and CBF
+    cfg = variant_config(variant_dir)
     scale = f"{variant_dir.parent.name}/{name}"
     rew_ep_length.plot(pd.read_csv(tables / "eval_summary.csv"), args.out / f"rew_ep_length_{name}.pdf", scale=scale)
     values = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("values_*.csv"))], ignore_index=True)

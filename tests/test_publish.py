@@ -44,3 +44,30 @@ def test_an_unfinished_run_is_refused_naming_it(tmp_path):
     _run(tmp_path, "cbf_decay", 1, ["a"], finished=False)
     with pytest.raises(SystemExit, match="seed1 has no outputs.json"):
         publish.provenance(tmp_path)
+
+
+def test_the_variants_config_is_its_scales_and_a_run_it_would_not_train_is_refused(tmp_path):
+    """The figures read the scale's config (its heatmap steps, checkpoints: not the defaults, which
+    refused every budget T but 1e6), and a run folder made by another config is refused."""
+    from guardrl.identity import run_identity
+    from guardrl.registries import load_config
+
+    configs = tmp_path / "config"
+    configs.mkdir()
+    (configs / "toy.yaml").write_text(yaml.safe_dump({
+        "scale": "toy", "methods": ["cbf_decay"], "seeds": [0],
+        "train": {"total_steps": 3000, "eval_every": 300, "checkpoint_every": 600},
+        "values": {"fractions": [0.5, 1.0]},
+        "variants": {"t6k": {"train": {"total_steps": 6000, "eval_every": 600, "checkpoint_every": 1200}}}}))
+    variant = tmp_path / "results" / "toy" / "t6k"
+    run = variant / "runs" / "cbf_decay" / "seed0"
+    run.mkdir(parents=True)
+    wanted = run_identity(load_config(configs / "toy.yaml").variant("t6k"), "cbf_decay", 0)
+    (run / "run.yaml").write_text(yaml.safe_dump(wanted))
+    cfg = publish.variant_config(variant, configs)
+    assert cfg.train.total_steps == 6000 and cfg.value_steps() == [3000, 6000]
+    (run / "run.yaml").write_text(yaml.safe_dump({**wanted, "cbf": {**wanted["cbf"], "gamma": 3.0}}))
+    with pytest.raises(SystemExit, match=r"seed0 was not trained by toy.yaml's t6k: cbf.gamma: 3.0"):
+        publish.variant_config(variant, configs)
+    with pytest.raises(SystemExit, match="no scale file"):
+        publish.variant_config(tmp_path / "results" / "other" / "t6k", configs)
