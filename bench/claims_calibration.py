@@ -9,7 +9,8 @@ published run), or the runs given by ``--run`` (repeatable); ``--save-shapes NAM
 ``--run`` as ``<NAME>.npz``. Every population below is drawn for each reference run, and a rule is
 held to the worst of them: a rule chosen on one run's skew must hold on the next run's too. A run
 that lacks some rules' samples (the budget sweep trains two methods) holds the rules it has: each
-rule is drawn from the runs that hold it, and one that no run holds is an error.
+rule is drawn from the runs that hold it, and one that no run holds is not drawn (the summary
+says so; ``claims.CLAIMS`` is compared with a choice only where every rule was drawn).
 
 1. **Where each rule decides** (the targets): the boundary rate of "reproduced" as judged, at the
    rule's own ``reproduced_from`` and at the run's n (where the rule may say "reproduced" there),
@@ -68,11 +69,9 @@ def run_samples(run: Path) -> dict[str, tuple[np.ndarray, ...]]:
 
 
 def holding(sets: dict[str, dict], claim: Claim) -> dict[str, dict]:
-    """The reference runs that hold a rule's samples; none is an error, naming the rule."""
-    held = {name: samples for name, samples in sets.items() if claim.id in samples}
-    if not held:
-        raise SystemExit(f"{claim.id}: no reference run holds its samples ({', '.join(sets)})")
-    return held
+    """The reference runs that hold a rule's samples (none: the rule is not drawn, and the summary
+    says so)."""
+    return {name: samples for name, samples in sets.items() if claim.id in samples}
 
 
 def candidates(claim: Claim) -> tuple[str, ...]:
@@ -212,6 +211,10 @@ def summary(decide: pd.DataFrame, margins: pd.DataFrame) -> pd.DataFrame:
     """One row per rule: its deciding cells' worst bound (and where), coverage and power at the margins."""
     rows = []
     for claim in CLAIMS:
+        if decide.empty or not (decide["id"] == claim.id).any():
+            rows.append({"id": claim.id, "interval": claim.interval, "reproduced_from": claim.reproduced_from,
+                         "at": "not drawn: no run holds its samples", "met": None})
+            continue
         d = decide[(decide["id"] == claim.id) & decide["decides"]]
         worst = d.loc[d["judged_ucb"].idxmax()] if len(d) else None
         m = margins[margins["id"] == claim.id]
@@ -254,6 +257,8 @@ def main() -> int:
         log.info("shapes: %s (%s per rule)", name, ", ".join(f"{k} {v}" for k, v in sizes.items()))
 
     decide = decide_table(sets, args.reps, args.map_reps)
+    if decide.empty:
+        raise SystemExit(f"no rule's samples in {', '.join(sets)}")
     decide.to_csv(args.out / "calibration_decides.csv", index=False)
     margins = margins_table(sets, args.margin_reps, max(100, args.map_reps // 4))
     margins.to_csv(args.out / "calibration_margins.csv", index=False)
@@ -281,9 +286,12 @@ def main() -> int:
                   f"{by[r.id].reproduced_from})" for r in rec.itertuples()
                   if (r.interval, r.reproduced_from) != (by[r.id].interval, max(by[r.id].reproduced_from, MIN_SAMPLES))]
         print("\nCLAIMS follow the choice" if not differ else "\nCLAIMS differ from the choice: " + "; ".join(differ))
+        undrawn = [c.id for c in CLAIMS if c.kind != "correlation" and c.id not in set(rec["id"])]
+        if undrawn:
+            print(f"  (on the rules drawn only: no run holds {', '.join(undrawn)})")
 
     fwer, bonferroni = family(decide)
-    print(f"\nfamily of {len(CLAIMS)}: if every rule sat at its boundary, P(at least one false \"reproduced\") "
+    print(f"\nfamily of {decide['id'].nunique()}: if every rule sat at its boundary, P(at least one false \"reproduced\") "
           f"<= {fwer:.3f} (independent rules; Bonferroni sum {bonferroni:.3f})")
     missed = decide[decide["misses"]]
     cov = margins["coverage"].min()

@@ -153,11 +153,13 @@ def test_claims_calibration_holds_each_rule_on_every_reference_run(monkeypatch, 
     choice = bench.choice_table(sets, reps=300)
     assert set(choice["id"]) == {"F1b"} and choice["worst_population"].str.endswith(", tied").any()
 
-    # a run that lacks a rule (the budget sweep has no SAC) is not drawn for it; no run at all is an error
+    # a run that lacks a rule (the budget sweep has no SAC) is not drawn for it; with no run, the
+    # rule is not drawn at all and its summary says so
     partial = {**sets, "no_sac": {"F4a": (rng.normal(size=10),)}}
     assert set(bench.decide_table(partial, reps=200, map_reps=10)["run"]) == {"even", "tied"}
-    with pytest.raises(SystemExit, match=r"F1b: no reference run holds its samples \(no_sac\)"):
-        bench.decide_table({"no_sac": partial["no_sac"]}, reps=200, map_reps=10)
+    alone = {"no_sac": partial["no_sac"]}
+    undrawn = bench.summary(bench.decide_table(alone, reps=200, map_reps=10), bench.margins_table(alone, 50, 10))
+    assert undrawn.iloc[0]["at"].startswith("not drawn") and undrawn.iloc[0]["met"] is None
 
     with pytest.raises(SystemExit, match="no stored shapes"):
         bench.load_shapes(tmp_path)
