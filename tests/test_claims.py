@@ -343,6 +343,19 @@ def test_seeds_needed_grows_as_the_effect_shrinks():
     assert (table.loc[table["verdict"] != "inconclusive", "n_needed"] == "").all()
 
 
+@pytest.mark.parametrize("cid, value, needed", [
+    ("F2c", -10.0, "minimum"),  # t-se, every seed tied away from 0: any n has the power
+    ("F2c", 0.0, None),  # tied on the threshold: no effect to plan on
+    ("F2a", 3.0, None),  # boot-t: ties this complete leave its quantile infinite at any n
+])
+def test_seeds_needed_with_every_seed_tied(cid, value, needed):
+    """The ablation's 5-seed eps = 0.2 run had a rule whose seeds were all equal: the planned seeds
+    divided by a zero spread (ZeroDivisionError in the claims rule)."""
+    claim = next(c for c in CLAIMS if c.id == cid)
+    got = samples_needed(cid, (np.full(5, value),))
+    assert got == (max(claim.reproduced_from, MIN_SAMPLES) if needed == "minimum" else needed)
+
+
 def _power(d: float, n: int) -> float:
     """The true power of the one-sided t test at the rules' level, standardized effect d, n seeds."""
     return float(stats.nct.sf(stats.t.isf(0.025, n - 1), n - 1, d * np.sqrt(n)))

@@ -612,7 +612,13 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
     else:
         if claim.kind in ("mean", "difference") and claim.interval in ("t-se", "boot-t"):
             # Student's (Welch's) t itself: the bootstrap's plug-in SE is sqrt((n - 1) / n) of it
-            t_obs = abs(value - claim.threshold) / float(_plug_in_se(claim.kind, samples, "identity", None))
+            se, gap0 = float(_plug_in_se(claim.kind, samples, "identity", None)), abs(value - claim.threshold)
+            if se == 0:  # every seed tied: an effect without spread (any n has the power), or none at all
+                if gap0 == 0:
+                    return None
+                t_obs = np.inf
+            else:
+                t_obs = gap0 / se
         else:  # the rule's own pivot on its scale (log, Fisher's z), read as a t
             t_obs = abs(stats.t.isf(np.clip(p_value(claim, samples, n_resamples), 1e-300, 1 - 1e-16), n_run - 1))
         df = n_run - 1
