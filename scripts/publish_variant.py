@@ -72,7 +72,8 @@ def variant_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "confi
     """The variant's config, from its scale's file (``results/<scale>/<variant>``): the heatmap
     steps, the value grid and the lengths the figures draw are the scale's, not the defaults. A run
     folder that this config would not train (the scale file changed since) is refused, naming it."""
-    from guardrl.identity import mismatch, recorded, run_identity
+    from guardrl.config import ConfigError
+    from guardrl.evaluate import read_run
     from guardrl.registries import load_config
 
     scale_file = configs / f"{variant_dir.parent.name}.yaml"
@@ -80,10 +81,10 @@ def variant_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "confi
         raise SystemExit(f"{variant_dir}: no scale file {scale_file} for it")
     cfg = load_config(scale_file).variant(variant_dir.name)
     for run in sorted(variant_dir.glob("runs/*/seed*")):
-        found = recorded(run)
-        differ = mismatch(found, run_identity(cfg, found["method"], found["seed"])) if isinstance(found, dict) else [str(found)]
-        if differ:
-            raise SystemExit(f"{run} was not trained by {scale_file.name}'s {variant_dir.name}: {'; '.join(differ)}")
+        try:
+            read_run(run, cfg)  # the check evaluation makes: the recorded identity is this config's
+        except ConfigError as err:
+            raise SystemExit(f"{scale_file.name}'s {variant_dir.name}: {err}") from None
     return cfg
 
 

@@ -67,7 +67,7 @@ def test_the_variants_config_is_its_scales_and_a_run_it_would_not_train_is_refus
     cfg = publish.variant_config(variant, configs)
     assert cfg.train.total_steps == 6000 and cfg.value_steps() == [3000, 6000]
     (run / "run.yaml").write_text(yaml.safe_dump({**wanted, "cbf": {**wanted["cbf"], "gamma": 3.0}}))
-    with pytest.raises(SystemExit, match=r"seed0 was not trained by toy.yaml's t6k: cbf.gamma: 3.0"):
+    with pytest.raises(SystemExit, match=r"toy.yaml's t6k: .*seed0 was trained with another config than this one:\s+cbf.gamma: 3.0"):
         publish.variant_config(variant, configs)
     with pytest.raises(SystemExit, match="no scale file"):
         publish.variant_config(tmp_path / "results" / "other" / "t6k", configs)
