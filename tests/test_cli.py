@@ -43,8 +43,7 @@ def test_slurm_profile_dry_run_at_paper_scale():
 
 #: README "Budget sweep": CBF Decay and CBF Filter at the paper's T (the budget scale trains on jax), through SLURM.
 PAPER_T_COMMAND = ["--profile", "workflow/profiles/slurm", "--config", "scale=budget",
-                   "variants={t5m: {train: {total_steps: 5000000, eval_every: 100000, "
-                   "checkpoint_every: 100000}}}", "--set-resources", "train_seeds0_9:runtime=1500",
+                   "--set-resources", "train_seeds0_9:runtime=1500",
                    "--", "results/budget/t5m/tables/claims.md"]
 
 

@@ -211,7 +211,7 @@ def test_sweeps_and_budgets_are_declared_and_a_variant_they_cannot_place_is_refu
 def test_the_ablation_and_budget_scales_declare_their_sweeps():
     ablation = load_config(ROOT / "workflow/config/ablation.yaml")
     assert ablation.sweeps == {"cbf.eps": ("eps_0.1", "eps_0.2"), "cbf.gamma": ("gamma_0.3", "gamma_3.0")}
-    assert set(load_config(ROOT / "workflow/config/budget.yaml").budgets) == {"t30k", "t60k", "base", "t240k", "t1m"}
+    assert set(load_config(ROOT / "workflow/config/budget.yaml").budgets) == {"t30k", "t60k", "base", "t240k", "t1m", "t5m"}
     with pytest.raises(ConfigError, match="may not set 'sweeps'"):
         from_dict({"variants": {"v": {"sweeps": {"cbf.eps": ["v"]}, "cbf": {"eps": 0.1}}}})
 

@@ -216,9 +216,9 @@ def test_the_budget_sweep_trains_each_T_and_draws_the_sweep(tmp_path):
     rc, out = dry_run("figures/budget/budget_sweep.pdf", config=["scale=budget"], quiet=False, workdir=tmp_path)
     assert rc == 0, out
     jobs = job_counts(out)
-    assert jobs["train_seeds0_9"] == 10 and jobs["claims"] == 5 and jobs["budget_sweep_table"] == 1  # 5 T x 2 methods
-    assert jobs["evaluate"] == 100  # 5 T x 2 methods x 10 seeds
-    for variant, steps in (("t30k", 30000), ("base", 120000), ("t240k", 240000), ("t1m", 1000000)):
+    assert jobs["train_seeds0_9"] == 12 and jobs["claims"] == 6 and jobs["budget_sweep_table"] == 1  # 6 T x 2 methods
+    assert jobs["evaluate"] == 120  # 6 T x 2 methods x 10 seeds
+    for variant in ("t30k", "base", "t240k", "t1m", "t5m"):
         assert f"results/budget/{variant}/tables/claims.csv" in out
     assert "fig_rew_ep_length" not in jobs and "claims_along_run" not in jobs
     rc, out = dry_run(config=["scale=laptop"])
