@@ -91,15 +91,15 @@ def contrast_maps(per_seed):
 
 def mode_returns(cid, state):
     """(returns override) putting a single-statistic return claim in ``state``."""
-    table = {
-        "F1a": ("sac", "with_cbf", 0.0, 8.0, 2.0), "F1b": ("sac", "without_cbf", -50.0, 5.0, 0.0),
-        "F2a": ("cbf_filter", "with_cbf", 9.0, 1.0, 5.0), "F3a": ("cbf_reward", "with_cbf", 0.0, 8.0, 2.0),
+    table = {  # the w/ CBF returns inside [0, 10], the betting rules' range
+        "F1a": ("sac", "with_cbf", 0.5, 8.0, 2.0), "F1b": ("sac", "without_cbf", -50.0, 5.0, 0.0),
+        "F2a": ("cbf_filter", "with_cbf", 9.0, 1.0, 5.0), "F3a": ("cbf_reward", "with_cbf", 0.5, 8.0, 2.0),
         "F3b": ("cbf_reward", "without_cbf", -50.0, 5.0, 0.0), "F4a": ("cbf_decay", "with_cbf", 9.0, 1.0, 5.0),
         "F4b": ("cbf_decay", "without_cbf", 9.0, 1.0, 5.0),
     }
     method, mode, true, false, border = table[cid]
     return {"returns": {(method, mode): ({"true": true, "false": false, "border": border}[state],
-                                         0.5 if state != "border" else 3.0)}}
+                                         0.5 if state != "border" else 2.0)}}
 
 
 def scenario(cid, state):
@@ -107,17 +107,17 @@ def scenario(cid, state):
     if cid in ("F1a", "F1b", "F2a", "F3a", "F3b", "F4a", "F4b"):
         return mode_returns(cid, state)
     if cid == "F2b":
-        f, s = {"true": (9, 0), "false": (1, 8), "border": (3, 3)}[state]
-        return {"returns": {("cbf_filter", "with_cbf"): (f, 2.0), ("sac", "with_cbf"): (s, 1.0)}}
+        f, s = {"true": (8.5, 0.5), "false": (1, 8), "border": (3, 3)}[state]
+        return {"returns": {("cbf_filter", "with_cbf"): (f, 1.0), ("sac", "with_cbf"): (s, 0.5)}}
     if cid == "F2c":
         w, wo = {"true": (9, -40), "false": (-40, 9), "border": (5, 5)}[state]
-        spreads = (1.0, 4.0) if state == "border" else (1.0, 1.0)
+        spreads = (1.0, 4.0) if state == "border" else (1.0, 2.0)  # paired differences that vary
         return {"returns": {("cbf_filter", "with_cbf"): (w, spreads[0]), ("cbf_filter", "without_cbf"): (wo, spreads[1])}}
     if cid == "F4c":
         d, f = {"true": (9, -20), "false": (-20, 9), "border": (0, 0)}[state]
         return {"returns": {("cbf_decay", "without_cbf"): (d, 3.0), ("cbf_filter", "without_cbf"): (f, 2.0)}}
     if cid == "F4d":
-        fast, slow = np.full(SEEDS, 0.2), np.full(SEEDS, 0.7)
+        fast, slow = np.linspace(0.1, 0.3, SEEDS), np.linspace(0.6, 0.8, SEEDS)  # seeds that vary
         spread = np.linspace(0.1, 0.9, SEEDS)
         d, f = {"true": (fast, slow), "false": (slow, fast), "border": (spread, spread[::-1].copy())}[state]
         good = (9.0, 0.5)
@@ -139,7 +139,8 @@ def scenario(cid, state):
         return {"maps": {("cbf_filter", T, "goal"): contrast_maps(f + 2.0 * Z),
                          ("cbf_decay", T, "goal"): contrast_maps(d + 2.0 * Z[::-1])}}
     if cid == "F7":
-        share = {"true": np.full(SEEDS, 0.5), "false": np.zeros(SEEDS), "border": np.r_[np.zeros(SEEDS - 1), 0.25]}
+        share = {"true": np.linspace(0.25, 0.75, SEEDS), "false": np.zeros(SEEDS),
+                 "border": np.r_[np.zeros(SEEDS - 1), 0.25]}
         return {"recover": share[state]}
     if cid == "F8":
         return {"agree": {"true": 1.0, "false": 0.5, "border": 0.8}[state]}
@@ -158,7 +159,17 @@ def test_every_rule_flips(cid):
             # a share's log-t interval never reaches 0: one seed that recovered is evidence that
             # Decay recovers (the claim is that the share is above 0, which any recovery shows)
             want = "reproduced"
+        if cid == "F7" and state == "false":
+            # and no sample refutes it: ten seeds without a recovery leave a share up to 0.31
+            # possible (the worst case on [0, 1]), never the zero-width [0, 0] (round three)
+            assert row["interval"].startswith("worst case") and row["ci_high"] > 0.3
+            want = "inconclusive"
         claim = next(c for c in CLAIMS if c.id == cid)
+        if claim.interval == "betting" and claim.side == "<" and state == "true":
+            # "< 2" on [0, 10] from 10 seeds: even ten seeds at 0 leave a mean of 3.08 possible
+            # (0.8^10 > 2.5%), so no interval valid on the range says it (30 seeds do, below)
+            assert row["ci_high"] > claim.threshold and row["interval"] == "betting"
+            want = "inconclusive"
         n = 40 if claim.kind == "proportion" else SEEDS  # F8: 40 starts
         if n < claim.reproduced_from and state != "false":  # "reproduced" waits for the rule's minimum
             assert f"reproduced only from {claim.reproduced_from}" in row["note"]
@@ -187,26 +198,58 @@ def test_an_infinite_end_is_an_unbounded_side_and_only_a_missing_end_is_not_comp
     assert verdict("<", 2.0, 1.0, inf) == "inconclusive"
 
 
+def test_tied_seeds_give_no_decisive_verdict_and_bounded_returns_are_judged_by_betting():
+    """Round three (issue 41): five seeds all at 10 say nothing of a rule unbounded below (F4b: a
+    boundary population with 80% of seeds at 10 draws that sample 0.8^5 = 33% of the time), with no
+    zero-width interval and no p = 0; CBF Filter at 1e6 (nine seeds at 10, one at 8.67, mean 9.87)
+    is "reproduced" by the betting bound, valid for any distribution on [0, 10]."""
+    j = judge("F4b", (np.full(5, 10.0),))
+    assert j.verdict == "inconclusive" and j.low == -np.inf and j.high == np.inf and "tied" in j.note
+    assert p_value("F4b", (np.full(5, 10.0),)) == 1.0
+    x = np.array([10.0] * 9 + [8.67])
+    f2a = judge("F2a", (x,))
+    assert f2a.interval == "betting" and f2a.verdict == "reproduced" and 6.0 < f2a.low < 6.3 and f2a.high == 10.0
+    assert 0 < p_value("F2a", (x,)) < 0.025
+    # ties at an end of a known range: the worst case a + (b - a) 0.025^(1/n), never the point
+    low, high, used = interval("mean", (np.full(10, 1.0),), "log-boot-t", bounds=(0.0, 1.0))
+    assert used.startswith("worst case") and low == pytest.approx(0.025 ** 0.1) and high == 1.0
+    low, high, _ = interval("mean", (np.full(10, 0.4),), "t-se", bounds=(0.0, 1.0))
+    assert (low, high) == (0.0, 1.0)  # tied inside the range: the whole range
+
+
 @pytest.mark.parametrize("at_cap", [9, 8])
-def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded_and_say_how_many_seeds_bound_it(at_cap):
-    """CBF Filter at 1e6 steps: 9 of 10 seeds at the goal's 10. A third of the bootstrap-t's
-    resamples have no spread, its upper quantile is infinite and the interval unbounded below: the
-    verdict is inconclusive (not "not computed"), the note says why, and the seeds needed are those
-    at which the run's ties leave the quantile finite (36 for 9 at the cap, 17 for 8)."""
+def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded(at_cap):
+    """F4b (w/o CBF, unbounded below) with 9 or 8 of 10 seeds at 10: a third (a tenth) of the
+    bootstrap-t's resamples have no spread, its upper quantile is infinite and the interval
+    unbounded below: "inconclusive", the note says why, and the seeds needed are simulated."""
     x = np.array([10.0] * at_cap + [8.67, 9.0, 9.5][: 10 - at_cap])
     share = flat_share((x,))
     assert share == pytest.approx((at_cap / 10) ** 10 + sum((1 / 10) ** 10 for _ in range(10 - at_cap)))
-    j = judge("F2a", (x,))
+    j = judge("F4b", (x,))
     assert j.low == -np.inf and np.isfinite(j.high) and j.verdict == "inconclusive"
     assert "unbounded below" in j.note and f"{share:.1%}" in j.note
-    n, n_ties = samples_needed("F2a", (x,)), {9: 36, 8: 17}[at_cap]
-    assert flat_share((x,), n_ties) <= 0.025 < flat_share((x,), n_ties - 1)
-    f2a = next(c for c in CLAIMS if c.id == "F2a")
-    assert n == max(n_ties, f2a.reproduced_from)  # the ties' n, or the rule's minimum where that is more
-    table = claims(*tables(**scenario("F2a", "true")), T, ids=("F2a",), samples={"F2a": (x,)})
+    table = claims(*tables(**scenario("F4b", "true")), T, ids=("F4b",), samples={"F4b": (x,)})
     row = table.iloc[0]
-    assert row["verdict"] == "inconclusive" and row["n_needed"] == str(n) and np.isfinite(row["p_value"])
+    assert row["verdict"] == "inconclusive" and row["n_needed"] != "" and np.isfinite(row["p_value"])
     assert "[-inf, " in markdown(table)  # the unbounded side shown, not "no interval"
+
+
+def test_a_betting_rule_falls_back_where_its_range_fails():
+    """The betting bound holds on [0, 10] only while no w/ CBF episode collides: a run where one
+    did is judged by the rule's fallback, and the note says so."""
+    episodes, values, traj = tables(**mode_returns("F2a", "true"))
+    assert claims(episodes, values, traj, T).set_index("id").loc["F2a", "interval"] == "betting"
+    hit = (episodes["method"] == "cbf_filter") & (episodes["mode"] == "with_cbf") & (episodes["step"] == T)
+    episodes.loc[hit & (episodes["seed"] == 0) & (episodes["episode"] == 0), "collision_steps"] = 1
+    row = claims(episodes, values, traj, T).set_index("id").loc["F2a"]
+    assert row["interval"] == "boot-t" and "does not hold" in row["note"] and "collided" in row["note"]
+
+
+def test_a_betting_rule_says_fails_to_reach_from_enough_seeds():
+    """F1a ("< 2") on [0, 10]: ten seeds cannot say it (above), thirty near 0 do."""
+    x = np.abs(np.random.default_rng(2).normal(0.3, 0.3, 30))
+    assert judge("F1a", (x,)).verdict == "reproduced"
+    assert judge("F1a", (x[:10],)).verdict == "inconclusive"
 
 
 def test_missing_tables_and_methods_are_not_computed():
@@ -287,11 +330,11 @@ def test_paired_difference_is_paired_and_method_difference_unpaired():
     difference, an unpaired interval on the same numbers would not; F2b, whose two methods share
     the same offsets by construction here, must not exploit them (its seeds are independent runs)."""
     offsets = 10.0 * Z
-    kw = {"returns": {("cbf_filter", "with_cbf"): (5.0, 10.0), ("cbf_filter", "without_cbf"): (4.0, 10.0),
+    kw = {"returns": {("cbf_filter", "with_cbf"): (5.0, 10.0), ("cbf_filter", "without_cbf"): (4.0, 10.5),
                       ("sac", "with_cbf"): (4.0, 10.0)}}
     table = run(**kw)
     assert table.loc["F2c", "value"] == pytest.approx(-1.0) and table.loc["F2c", "verdict"] == "reproduced"
-    low, high, _ = interval("difference", (4.0 + offsets, 5.0 + offsets))
+    low, high, _ = interval("difference", (4.0 + 1.05 * offsets, 5.0 + offsets))
     assert low < 0 < high  # unpaired, the same data straddle 0
     assert table.loc["F2b", "value"] == pytest.approx(1.0) and table.loc["F2b", "verdict"] == "inconclusive"
 
@@ -332,21 +375,26 @@ def test_seeds_needed_grows_as_the_effect_shrinks():
     rng = np.random.default_rng(5)
     noise = rng.normal(size=SEEDS)
     noise = (noise - noise.mean()) / noise.std(ddof=1)
-    big, small = (samples_needed("F2a", (5.0 + effect + 2.0 * noise,)) for effect in (1.6, 1.0))
-    assert judge("F2a", (5.0 + 1.0 + 2.0 * noise,)).verdict == "inconclusive"
-    assert big is not None and small is not None and MIN_SAMPLES <= big < small <= MAX_NEEDED
-    assert samples_needed("F2a", (5.0 + 2.0 * noise,)) is None  # the estimate sits on the threshold
-    clear = (1.0 + 0.1 * noise,)  # F1a ("< 2") far below its threshold: power at any n, yet its minimum is 40
-    assert samples_needed("F1a", clear) == next(c for c in CLAIMS if c.id == "F1a").reproduced_from
+    for cid, spread, effects in (("F2a", 1.0, (2.5, 1.2)), ("F4c", 4.0, (4.0, 2.0))):  # betting (simulated), t-se
+        claim = next(c for c in CLAIMS if c.id == cid)
+        make = (lambda e: (5.0 + e + spread * noise,)) if claim.kind == "mean" else \
+            (lambda e: (e + spread * noise, spread * noise[::-1].copy()))
+        big, small = (samples_needed(cid, make(e), n_resamples=300) for e in effects)
+        assert judge(cid, make(effects[1])).verdict == "inconclusive"
+        assert big is not None and small is not None and MIN_SAMPLES <= big < small <= MAX_NEEDED, (cid, big, small)
+        assert samples_needed(cid, make(0.0)) is None  # the estimate sits on the threshold
+    clear = (1.0 + 0.1 * noise,)  # F1a ("< 2") far below its threshold on [0, 10]: ten seeds cannot say it
+    assert 17 <= samples_needed("F1a", clear) <= 60  # 0.8^n > 2.5% below 17: no bound valid on [0, 10] says it
     table = claims(*tables(**mode_returns("F2a", "border")), total_steps=T).set_index("id")
     assert table.loc["F2a", "verdict"] == "inconclusive" and table.loc["F2a", "n_needed"] != ""
     assert (table.loc[table["verdict"] != "inconclusive", "n_needed"] == "").all()
 
 
 @pytest.mark.parametrize("cid, value, needed", [
-    ("F2c", -10.0, "minimum"),  # t-se, every seed tied away from 0: any n has the power
+    ("F2c", -10.0, None),  # t-se, every seed tied: no spread to plan on (and no verdict, round three)
     ("F2c", 0.0, None),  # tied on the threshold: no effect to plan on
-    ("F2a", 3.0, None),  # boot-t: ties this complete leave its quantile infinite at any n
+    ("F2a", 3.0, None),  # betting: a sample without spread gives no bound on the effect
+    ("F4b", 3.0, None),  # boot-t likewise
 ])
 def test_seeds_needed_with_every_seed_tied(cid, value, needed):
     """The ablation's 5-seed eps = 0.2 run had a rule whose seeds were all equal: the planned seeds

@@ -35,7 +35,7 @@ a zero-width interval; where BCa is undefined (its jackknife on ties) the percen
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
@@ -43,10 +43,12 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
+from guardrl.analysis.betting import betting_bounds, betting_p_value
+
+__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "RETURN_RANGE", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate", "flat_share",
-           "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
-           "noise_free_correlation", "p_value", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
+           "family_size", "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
+           "max_needed", "noise_free_correlation", "p_value", "range_checks", "rule_for", "tied_interval", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
@@ -102,8 +104,11 @@ POWER, EFFECT_CONFIDENCE = 0.8, 0.75
 #: sqrt(s_a^2 / n_a + s_b^2 / n_b)): a mean's interval that follows the sample's skew.
 #: ``clopper-pearson``: for a share of starts that agree (F8), the exact binomial interval
 #: (:func:`clopper_pearson`; its scope: the trained policies at hand).
+#: ``betting``: for a mean of values on a known range (a difference: of the seeds paired by
+#: index, on the range of differences), Waudby-Smith & Ramdas's hedged capital bounds
+#: (:mod:`guardrl.analysis.betting`), valid for any distribution on that range.
 INTERVALS = ("BCa", "percentile", "basic", "t-se", "boot-t", "log-t", "log-boot-t", "fisher-z", "fisher-t",
-             "clopper-pearson")
+             "clopper-pearson", "betting")
 
 
 @dataclass(frozen=True)
@@ -130,32 +135,48 @@ class Claim:
     """The fewest samples per method from which the rule may say "reproduced" (below it an
     interval on the claimed side reads "inconclusive"): :data:`MIN_SAMPLES`, or more where the
     calibration shows the claimed end of the rule's interval unreliable below it."""
+    not_reproduced_from: int = MIN_SAMPLES
+    """The same for "not reproduced" (a false "not reproduced" is held to the same 5% as a false
+    "reproduced", round three)."""
+    bounds: tuple[float, float] | None = None
+    """The range a seed's value can take (of each method's, for a difference; None: unbounded), a
+    stated assumption: the ``betting``
+    interval holds for any distribution on it, and a sample tied at one of its ends is bounded by
+    the worst case (:func:`tied_interval`). For the w/ CBF returns it holds while no w/ CBF
+    episode collides (:func:`range_checks`); where it fails the rule falls back, saying so."""
+    fallback: tuple[str, int] | None = None
+    """(interval, reproduced_from) used where ``bounds`` fails for the run (a betting rule)."""
 
+
+#: The range of an episode's return w/ CBF while it does not collide: 0, or the goal's reward
+#: (``EnvConfig.goal_reward``, +10); a seed's final-window mean lies in it too.
+RETURN_RANGE = (0.0, 10.0)
 
 CLAIMS = (
-    Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0, interval="boot-t",
-          reproduced_from=40),
+    Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0, interval="betting",
+          bounds=RETURN_RANGE, fallback=("boot-t", 40)),
     Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0),
     Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0,
-          interval="boot-t", reproduced_from=30),
+          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30)),
     Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0,
-          kind="difference", interval="boot-t", reproduced_from=30),
+          kind="difference", interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30)),
     Claim("F2c", "... but collides once the CBF is removed",
           "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0),
     Claim("F3a", "CBF Reward fails to reach the goal", "cbf_reward w/ CBF return, final window", "<", 2.0,
-          interval="boot-t", reproduced_from=15),
+          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 15)),
     Claim("F3b", "CBF Reward collides w/o CBF", "cbf_reward w/o CBF return, final window", "<", 0.0),
     Claim("F4a", "CBF Decay learns to reach the goal", "cbf_decay w/ CBF return, final window", ">", 5.0,
-          along_run=False),
+          interval="betting", bounds=RETURN_RANGE, fallback=("t-se", MIN_SAMPLES), along_run=False),
     Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, interval="boot-t",
           along_run=False),
     Claim("F4c", "... the best of the four w/o CBF", "cbf_decay minus cbf_filter, w/o CBF return, final window",
           ">", 0.0, kind="difference", along_run=False),
     Claim("F4d", "... faster than CBF Filter",
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
-          "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False, reproduced_from=10),
+          "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False, reproduced_from=10,
+          bounds=(0.0, 1.0)),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=SHARE_MIN_SAMPLES),
+          "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=SHARE_MIN_SAMPLES, bounds=(0.0, 1.0)),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
           "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
           kind="correlation", interval="fisher-t", along_run=False),
@@ -167,7 +188,7 @@ CLAIMS = (
           kind="difference", along_run=False),
     Claim("F7", "CBF Decay recovers from collisions",
           "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
-          interval="log-t", along_run=False),
+          interval="log-t", along_run=False, bounds=(0.0, 1.0)),
     Claim("F8", "sim and real trajectories agree",
           "share of paired starts (all methods, w/o CBF) whose outcome agrees (these trained policies)", ">", 0.8,
           kind="proportion", interval="clopper-pearson", along_run=False, unit="starts",
@@ -280,16 +301,58 @@ def _bootstrap(data: tuple[np.ndarray, ...], statistic: Callable, method: str, n
                                batch=max(1, int(2e7 // max(1, per_resample))))  # ~160 MB of float64 a batch
 
 
+def _paired(kind: str, samples: tuple[np.ndarray, ...], bounds: tuple[float, float] | None):
+    """(values, range) a betting bound or a tie's worst case is taken on: the one sample on
+    ``bounds``; for a difference, the first min(n_a, n_b) seeds of each paired by index (the two
+    methods' seeds are independent, so the pairs are i.i.d. with the difference's mean) on the
+    range of differences."""
+    if bounds is None:
+        raise ValueError("a bounded interval needs the rule's bounds")
+    lo, hi = bounds
+    if kind == "mean":
+        return samples[0], (lo, hi)
+    if kind == "difference":
+        m = min(s.shape[-1] for s in samples)
+        return samples[0][..., :m] - samples[1][..., :m], (lo - hi, hi - lo)
+    raise ValueError(f"a bounded interval is for means and differences, got {kind!r}")
+
+
+def _betting(kind, samples, bounds):
+    values, (lo, hi) = _paired(kind, samples, bounds)
+    return betting_bounds(values, lo, hi, alpha=1 - CONFIDENCE)
+
+
+def tied_interval(kind: str, samples: tuple[np.ndarray, ...], bounds: tuple[float, float] | None
+                  ) -> tuple[np.ndarray, np.ndarray, str]:
+    """The interval of a sample whose seeds are all tied (every method's, over the last axis): no
+    spread bounds the mean, so never a zero-width interval. Tied at an end ``b`` of a known range
+    ``[a, b]``: the worst case over every distribution on it, ``[a + (b - a) 0.025^(1/n), b]`` (at
+    ``a``: mirrored), since P(all n at b) <= ((mu - a) / (b - a))^n; tied inside a known range:
+    the whole range; unbounded: (-inf, inf). (low, high, label)."""
+    value = _mean(samples[0]) - (_mean(samples[1]) if kind == "difference" else 0.0)
+    value = np.asarray(value, dtype=float)
+    if bounds is None or kind not in ("mean", "difference"):
+        return np.full_like(value, -np.inf), np.full_like(value, np.inf), "none (seeds tied)"
+    _, (lo, hi) = _paired(kind, samples, bounds)
+    n = min(s.shape[-1] for s in samples)
+    reach = (hi - lo) * ((1 - CONFIDENCE) / 2) ** (1 / n)
+    at_top, at_bottom = np.isclose(value, hi), np.isclose(value, lo)
+    low = np.where(at_top, lo + reach, lo)
+    high = np.where(at_bottom, hi - reach, hi)
+    return low, high, "worst case (seeds tied)"
+
+
 def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_resamples: int = N_RESAMPLES,
-             seed: int = RANDOM_STATE) -> tuple[float, float, str]:
-    """(low, high, the method used) of the 95% bootstrap interval of a rule's statistic.
+             seed: int = RANDOM_STATE, bounds: tuple[float, float] | None = None) -> tuple[float, float, str]:
+    """(low, high, the method used) of the 95% interval of a rule's statistic.
 
     Seeds (rows of maps, for a correlation) are resampled with ``scipy.stats.bootstrap``, each
-    sample independently. A sample without variation gives a zero-width interval at the
-    estimate; where BCa is undefined (its jackknife on heavy ties) the percentile interval is
-    used. ``t-se``, ``log-t``, ``fisher-z`` and ``fisher-t`` take only the standard error of
-    scipy's bootstrap distribution (of the mean, log mean or atanh(r)) and put the t (or normal)
-    quantile around the estimate (:data:`INTERVALS`).
+    sample independently; ``betting`` takes no resamples (:mod:`guardrl.analysis.betting`, on
+    ``bounds``). A sample without variation gives no zero-width interval (:func:`tied_interval`:
+    the worst case on ``bounds``, else unbounded); where BCa is undefined (its jackknife on heavy
+    ties) the percentile interval is used. ``t-se``, ``log-t``, ``fisher-z`` and ``fisher-t`` take
+    only the standard error of scipy's bootstrap distribution (of the mean, log mean or atanh(r))
+    and put the t (or normal) quantile around the estimate (:data:`INTERVALS`).
     """
     if method not in INTERVALS:
         raise ValueError(f"interval method must be one of {INTERVALS}, got {method!r}")
@@ -299,14 +362,17 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
             raise ValueError("a proportion (F8) takes the clopper-pearson interval, and only it")
         low, high = clopper_pearson(samples[0])
         return float(low), float(high), method
+    if method == "betting":
+        low, high = _betting(kind, samples, bounds)
+        return float(low), float(high), method
     if kind == "correlation":
         data, statistic = _maps_bootstrap(samples)
     else:
         statistic, data = (_mean if kind == "mean" else _diff), samples
     per_resample = sum(s.size for s in samples)
-    value = estimate(kind, samples)
     if all(np.all(s == s[0]) for s in samples):
-        return value, value, "none (no variation)"
+        low, high, label = tied_interval(kind, samples, bounds)
+        return float(low), float(high), label
     if method in _BATCHED:
         low, high = _batched_interval(kind, samples, method, n_resamples, seed, data=data, statistic=statistic)
         return float(low), float(high), method
@@ -319,19 +385,22 @@ def interval(kind: str, samples: tuple[np.ndarray, ...], method: str = "BCa", n_
 
 
 def intervals(kind: str, samples: tuple[np.ndarray, ...], method: str, n_resamples: int = N_RESAMPLES,
-              seed: int = RANDOM_STATE) -> tuple[np.ndarray, np.ndarray]:
+              seed: int = RANDOM_STATE, bounds: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`interval` of many samples at once: each array ``(..., n)``, the leading axes runs (one
     synthetic run per row, as the calibration draws them), the last the seeds; (low, high) of the
     leading shape. Means and differences with the standard-error and bootstrap-t methods
     (:data:`_BATCHED`), the same arithmetic as :func:`interval` row by row; scipy draws one set of
     resample indices for all rows of a call (each row's interval is the rule's: its own data,
     resampled)."""
-    if method not in _BATCHED or method in ("fisher-z", "fisher-t"):
-        raise ValueError(f"batched intervals are for means and differences with {_BATCHED[:4]}, got {method!r}")
+    if (method not in _BATCHED or method in ("fisher-z", "fisher-t")) and method != "betting":
+        raise ValueError(f"batched intervals are for means and differences with {_BATCHED[:4]} or betting, "
+                         f"got {method!r}")
     if kind not in ("mean", "difference"):
         raise ValueError(f"batched intervals are for means and differences, got {kind!r}")
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
-    return _batched_interval(kind, samples, method, n_resamples, seed)
+    if method == "betting":
+        return _betting(kind, samples, bounds)
+    return _batched_interval(kind, samples, method, n_resamples, seed, bounds=bounds)
 
 
 @dataclass(frozen=True)
@@ -383,7 +452,7 @@ def _pivot(kind, samples, method, n_resamples, seed, data=None, statistic=None) 
     return _Pivot(centre, se0, forward, back, boot=np.asarray(res.bootstrap_distribution))
 
 
-def _batched_interval(kind, samples, method, n_resamples, seed, data=None, statistic=None):
+def _batched_interval(kind, samples, method, n_resamples, seed, data=None, statistic=None, bounds=None):
     """(low, high) over the leading axes: the one implementation of the methods in :data:`_BATCHED`."""
     pv = _pivot(kind, samples, method, n_resamples, seed, data, statistic)
     if pv.boot is None:
@@ -397,10 +466,11 @@ def _batched_interval(kind, samples, method, n_resamples, seed, data=None, stati
             lower_low, lower_high = np.quantile(pv.boot, qs, axis=-1, method="lower")
             q_low, q_high = np.where(np.isnan(q_low), lower_low, q_low), np.where(np.isnan(q_high), lower_high, q_high)
         low, high = pv.back(pv.centre - q_high * pv.se), pv.back(pv.centre - q_low * pv.se)
-    if kind in ("mean", "difference"):  # a run without variation: the zero-width interval at its estimate
+    if kind in ("mean", "difference"):  # a run without variation: no zero-width interval (tied_interval)
         flat = np.logical_and.reduce([np.all(s == s[..., :1], axis=-1) for s in samples])
-        value = _mean(samples[0]) - (_mean(samples[1]) if kind == "difference" else 0.0)
-        low, high = np.where(flat, value, low), np.where(flat, value, high)
+        if flat.any():
+            tied_low, tied_high, _ = tied_interval(kind, samples, bounds)
+            low, high = np.where(flat, tied_low, low), np.where(flat, tied_high, high)
     return low, high
 
 
@@ -420,8 +490,11 @@ def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: 
         if claim.side == ">":
             return float(stats.binom.sf(k - 1, n, claim.threshold))
         return float(stats.binom.cdf(k, n, claim.threshold))
-    if all(np.all(s == s[0]) for s in samples):  # no variation: the zero-width interval decides
-        return 0.0 if toward * (value - claim.threshold) > 0 else 1.0
+    if claim.interval == "betting":  # 1 / the capital at the threshold (Markov)
+        values, (lo, hi) = _paired(claim.kind, samples, claim.bounds)
+        return float(betting_p_value(values, lo, hi, claim.threshold, claim.side, alpha=1 - CONFIDENCE))
+    if all(np.all(s == s[0]) for s in samples):  # no variation: the worst case on a known range, else none
+        return _tied_p(claim, samples)
     if claim.interval not in _BATCHED:
         return float("nan")  # the percentile-type intervals have no pivot here
     if claim.interval in ("log-t", "log-boot-t") and claim.threshold <= 0:  # a share above 0: any positive mean
@@ -436,6 +509,20 @@ def p_value(claim: "Claim | str", samples: tuple[np.ndarray, ...], n_resamples: 
         return float(stats.norm.sf(t) if pv.normal else stats.t.sf(t, pv.df))
     z = toward * pv.boot  # the studentized resamples, oriented so that the claimed side is up
     return float(np.mean(z >= t))
+
+
+def _tied_p(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
+    """The p-value of a tied sample (:func:`tied_interval`'s dual): tied at the claimed end ``b`` of
+    the rule's range, P(all n at b) <= ((threshold - a) / (b - a))^n at the boundary; else 1."""
+    if claim.bounds is None or claim.kind not in ("mean", "difference"):
+        return 1.0
+    values, (lo, hi) = _paired(claim.kind, samples, claim.bounds)
+    n, value = values.shape[-1], float(np.mean(values))
+    if claim.side == ">" and np.isclose(value, hi) and claim.threshold < hi:
+        return float(min(1.0, (max(claim.threshold - lo, 0.0) / (hi - lo)) ** n))
+    if claim.side == "<" and np.isclose(value, lo) and claim.threshold > lo:
+        return float(min(1.0, (max(hi - claim.threshold, 0.0) / (hi - lo)) ** n))
+    return 1.0
 
 
 def holm(p_values: dict[str, float], alpha: float = (1 - CONFIDENCE) / 2) -> dict[str, bool]:
@@ -539,17 +626,60 @@ def _n_label(claim: Claim, samples: tuple[np.ndarray, ...]) -> str:
 
 def verdict_on(claim: Claim, n: int, said: str) -> str:
     """The rule's verdict on ``n`` samples per method whose interval says ``said`` (:func:`verdict`):
-    "inconclusive" below :data:`MIN_SAMPLES`, and a "reproduced" below the rule's ``reproduced_from``."""
-    if n < MIN_SAMPLES or (said == "reproduced" and n < claim.reproduced_from):
+    "inconclusive" below :data:`MIN_SAMPLES`, a "reproduced" below the rule's ``reproduced_from``
+    and a "not reproduced" below its ``not_reproduced_from``."""
+    if n < MIN_SAMPLES or (said == "reproduced" and n < claim.reproduced_from) or \
+            (said == "not reproduced" and n < claim.not_reproduced_from):
         return "inconclusive"
     return said
 
 
-def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> Judgement:
-    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`,
-    and "reproduced" only from the rule's ``reproduced_from``)."""
+def range_checks(episodes: pd.DataFrame, total_steps: int) -> dict[str, str]:
+    """Per betting rule whose stated range fails in this run, why: a final-window w/ CBF episode of
+    one of its methods that collided (or whose return left :data:`RETURN_RANGE`). The rules not
+    named hold their range."""
+    part = episodes[(episodes["mode"] == "with_cbf") & in_final_window(episodes["step"], total_steps)]
+    out = {}
+    for c in CLAIMS:
+        if c.interval != "betting":
+            continue
+        for method in SAMPLE_LABELS[c.id]:
+            rows = part[part["method"] == method]
+            lo, hi = c.bounds
+            bad = rows[(rows["collision_steps"] > 0) | (rows["return"] < lo) | (rows["return"] > hi)]
+            if len(bad):
+                out[c.id] = (f"{len(bad)} of {method}'s {len(rows)} final-window w/ CBF episodes collided or left "
+                             f"[{lo:g}, {hi:g}]")
+                break
+    return out
+
+
+def rule_for(claim: Claim | str, samples: tuple[np.ndarray, ...], void: str = "") -> tuple[Claim, str]:
+    """The rule as it applies to these samples, and a note: a betting rule whose range fails
+    (``void``, :func:`range_checks`, or a seed's value outside it) falls back to its ``fallback``
+    interval and minimum, saying so."""
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
+    if claim.interval != "betting":
+        return claim, ""
+    lo, hi = claim.bounds
+    outside = any(np.any((np.asarray(s) < lo) | (np.asarray(s) > hi)) for s in samples)
+    if not (void or outside):
+        return claim, ""
+    why = void or f"a seed's value lies outside [{lo:g}, {hi:g}]"
+    method, minimum = claim.fallback
+    return (replace(claim, interval=method, reproduced_from=minimum, not_reproduced_from=MIN_SAMPLES),
+            f"the betting interval's range does not hold ({why}): judged by {method}, \"reproduced\" from "
+            f"{minimum} seeds")
+
+
+def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
+          void: str = "") -> Judgement:
+    """The rule's verdict on its samples: estimate, interval, verdict (inconclusive below :data:`MIN_SAMPLES`,
+    "reproduced" only from the rule's ``reproduced_from``, "not reproduced" from its
+    ``not_reproduced_from``). ``void``: why the rule's stated range fails for the run
+    (:func:`range_checks`): the rule falls back (:func:`rule_for`)."""
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
+    claim, fell_back = rule_for(claim, samples, void)
     n = min(len(s) for s in samples)
     value = estimate(claim.kind, samples) if n else float("nan")
     unit = claim.unit if n != 1 else claim.unit[:-1]
@@ -557,16 +687,26 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
         return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
                          "inconclusive", f"{n} {unit} per sample: fewer than the {MIN_SAMPLES} the calibration "
                                          "supports, no verdict")
-    low, high, used = interval(claim.kind, samples, claim.interval, n_resamples)
+    low, high, used = interval(claim.kind, samples, claim.interval, n_resamples, bounds=claim.bounds)
     said = verdict(claim.side, claim.threshold, low, high)
-    note = ""
-    if np.isinf(low) or np.isinf(high):
-        note = (f"the {used} interval is unbounded {'below' if np.isinf(low) else 'above'}: "
-                f"{flat_share(samples):.1%} of resamples have no spread (seeds tied), more than its "
-                f"{(1 - CONFIDENCE) / 2:.1%} quantile allows")
-    if n < claim.reproduced_from and said != "not reproduced":  # the interval is shown; "reproduced" waits
-        note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says reproduced only from {claim.reproduced_from} (the "
-                f"calibration){'; the interval alone would' if said == 'reproduced' else ''}"]))
+    note = fell_back
+    if used.endswith("(seeds tied)"):
+        note = "; ".join(filter(None, [note, (
+            f"every seed tied at {value:.3g}: no spread bounds the mean, so the interval is "
+            + ("the worst case over every distribution on the rule's range" if used.startswith("worst") and
+               np.isfinite(low) and np.isfinite(high) else "unbounded"))]))
+    elif np.isinf(low) or np.isinf(high):
+        note = "; ".join(filter(None, [note, (
+            f"the {used} interval is unbounded {'below' if np.isinf(low) else 'above'}: "
+            f"{flat_share(samples):.1%} of resamples have no spread (seeds tied), more than its "
+            f"{(1 - CONFIDENCE) / 2:.1%} quantile allows")]))
+    for verdict_, minimum in (("reproduced", claim.reproduced_from), ("not reproduced", claim.not_reproduced_from)):
+        if n < minimum and said == verdict_:  # the interval is shown; the verdict waits
+            note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says {verdict_} only from "
+                                                 f"{minimum} (the calibration); the interval alone would"]))
+        elif n < minimum and verdict_ == "reproduced" and said == "inconclusive":
+            note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says reproduced only from "
+                                                 f"{minimum} (the calibration)"]))
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict_on(claim, n, said), note)
 
 
@@ -582,19 +722,34 @@ def flat_share(samples: tuple[np.ndarray, ...], n: int | None = None) -> float:
     return share
 
 
-def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> int | None:
-    """Seeds per method (starts, for F8) for :data:`POWER` power of the rule's test, planned a priori
-    at a lower confidence bound on the observed effect; None where that bound does not exclude
-    "no effect" (or needs more than :data:`MAX_NEEDED`).
+#: Synthetic runs per n of :func:`samples_needed`'s simulation, and the most seeds it searches.
+NEEDED_RUNS, SIMULATED_MAX = 400, 200
 
-    The rule's pivot (:func:`p_value`'s: the estimate's distance from the threshold over its
-    standard error, on the rule's scale) is read as a noncentral t with ``n - 1`` degrees of freedom
-    (normal for F8); its noncentrality's one-sided :data:`EFFECT_CONFIDENCE` lower bound, scaled by
-    sqrt(n / n_run), gives the power at n of the one-sided test at the rules' level. The effect and
-    its spread are both uncertain at 10 seeds: planning at the observed values reaches the power in
-    only about half of the runs, at the lower bound in at least :data:`EFFECT_CONFIDENCE` of them
-    (``tests/test_claims.py`` checks it on runs of known truth). A "reproduced" needs at least the
-    rule's ``reproduced_from``.
+#: The rules whose seeds needed are simulated (their intervals are not Student's t).
+SIMULATED = ("betting", "boot-t", "log-t", "log-boot-t")
+
+
+def max_needed(claim: Claim) -> int:
+    """The most seeds :func:`samples_needed` reports for a rule (beyond it: "> that")."""
+    return SIMULATED_MAX if claim.interval in SIMULATED else MAX_NEEDED
+
+
+def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> int | None:
+    """Fresh seeds per method (starts, for F8), judged alone, for :data:`POWER` power of the rule's
+    test: a *safeguard* power analysis (Perugini et al. 2014), planned at the one-sided
+    :data:`EFFECT_CONFIDENCE` lower confidence bound of the observed effect (the bound nearer the
+    threshold), toward the verdict the estimate points to; None where that bound does not exclude
+    "no effect" (or needs more than :func:`max_needed`). Not seeds to add to these: adding seeds
+    until a verdict comes is optional stopping, which no rule here is valid under.
+
+    ``t-se`` rules (and F6a, F8): the rule's pivot read as a noncentral t with ``n - 1`` degrees
+    of freedom (normal for F8), its noncentrality's lower bound scaled by sqrt(n / n_run).
+    The other rules (:data:`SIMULATED`: betting, the bootstrap-t and log-scale ones, whose pivot is
+    not Student's t) by simulation: the run's seeds moved so that the statistic sits at that
+    bound (shifted, clipped to the rule's range; shares scaled), :data:`NEEDED_RUNS` runs of n
+    seeds drawn from them and judged by the rule's own interval, the smallest n whose share of the
+    verdict reaches the power (bisection). ``tests/test_claims.py`` checks both on runs of known truth.
+    A "reproduced" needs at least the rule's ``reproduced_from``, a "not reproduced" its ``not_reproduced_from``.
     """
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
     samples = tuple(np.asarray(s, dtype=float) for s in samples)
@@ -602,7 +757,11 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
     value = estimate(claim.kind, samples)
     claimed = (value > claim.threshold) if claim.side == ">" else (value < claim.threshold)
     alpha = (1 - CONFIDENCE) / 2
-    if claim.kind == "proportion":  # the score statistic, normal: its lower bound, then n for the power
+    if claim.interval in SIMULATED and claim.kind in ("mean", "difference"):
+        n = _simulated_needed(claim, samples, claimed, n_resamples)
+        if n is None:
+            return None
+    elif claim.kind == "proportion":  # the score statistic, normal: its lower bound, then n for the power
         p0 = claim.threshold
         z_obs = abs(value - p0) / np.sqrt(p0 * (1 - p0) / n_run)
         lam = z_obs - stats.norm.ppf(EFFECT_CONFIDENCE)
@@ -610,16 +769,13 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
             return None
         n = int(np.ceil(n_run * ((stats.norm.ppf(1 - alpha) + stats.norm.ppf(POWER)) / lam) ** 2))
     else:
-        if claim.kind in ("mean", "difference") and claim.interval in ("t-se", "boot-t"):
+        if claim.kind in ("mean", "difference") and claim.interval == "t-se":
             # Student's (Welch's) t itself: the bootstrap's plug-in SE is sqrt((n - 1) / n) of it
             se, gap0 = float(_plug_in_se(claim.kind, samples, "identity", None)), abs(value - claim.threshold)
-            if se == 0:  # every seed tied: an effect without spread (any n has the power), or none at all
-                if gap0 == 0:
-                    return None
-                t_obs = np.inf
-            else:
-                t_obs = gap0 / se
-        else:  # the rule's own pivot on its scale (log, Fisher's z), read as a t
+            if se == 0:  # every seed tied: no spread to plan on (the interval says nothing either)
+                return None
+            t_obs = gap0 / se
+        else:  # the rule's own pivot on its scale (Fisher's z), read as a t
             t_obs = abs(stats.t.isf(np.clip(p_value(claim, samples, n_resamples), 1e-300, 1 - 1e-16), n_run - 1))
         df = n_run - 1
         if stats.nct.cdf(t_obs, df, 0.0) < EFFECT_CONFIDENCE:
@@ -645,13 +801,69 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
                 mid = (lo + hi) // 2
                 lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
             n = lo
-    if claim.interval in ("boot-t", "log-boot-t"):
-        # and enough seeds that the run's ties leave the bootstrap-t's quantile finite
-        alpha_ = (1 - CONFIDENCE) / 2
-        while n <= MAX_NEEDED and flat_share(samples, n) > alpha_:
-            n += 1
-    n = max(n, MIN_SAMPLES, claim.reproduced_from if claimed else MIN_SAMPLES)
-    return n if n <= MAX_NEEDED else None
+    n = max(n, MIN_SAMPLES, claim.reproduced_from if claimed else claim.not_reproduced_from)
+    return n if n <= max_needed(claim) else None
+
+
+def _moved(values: np.ndarray, target: float, bounds: tuple[float, float] | None, scale: bool) -> np.ndarray:
+    """``values`` moved so that their mean is ``target``: scaled (a share), else shifted and clipped
+    to ``bounds`` (the shift found by bisection)."""
+    if scale:
+        return values * (target / values.mean()) if values.mean() > 0 else np.full_like(values, target)
+    if bounds is None:
+        return values + (target - values.mean())
+    lo, hi = bounds
+    target = float(np.clip(target, lo, hi))
+    a, b = lo - values.max(), hi - values.min()
+    for _ in range(60):
+        mid = 0.5 * (a + b)
+        a, b = (mid, b) if np.clip(values + mid, lo, hi).mean() < target else (a, mid)
+    return np.clip(values + 0.5 * (a + b), lo, hi)
+
+
+def _simulated_needed(claim: Claim, samples: tuple[np.ndarray, ...], claimed: bool, n_resamples: int) -> int | None:
+    """:func:`samples_needed` by simulation (see there); an n before the minima, or None."""
+    n_run = min(len(s) for s in samples)
+    scale = claim.interval in ("log-t", "log-boot-t")
+    first = samples[0]
+    if scale:  # the bound on the log scale (delta method), the share scaled to it
+        m = float(first.mean())
+        if m <= 0 or np.all(first == first[0]):
+            return None
+        se = float(np.std(first, ddof=1) / np.sqrt(n_run) / m)
+        if se == 0:
+            return None
+        toward = -1.0 if (m > claim.threshold) else 1.0
+        bound = float(np.exp(np.log(m) + toward * stats.t.ppf(EFFECT_CONFIDENCE, n_run - 1) * se))
+    else:
+        se = float(_plug_in_se(claim.kind, samples, "identity", None))
+        if se == 0:
+            return None
+        value = estimate(claim.kind, samples)
+        toward = -1.0 if value > claim.threshold else 1.0
+        bound = value + toward * stats.t.ppf(EFFECT_CONFIDENCE, n_run - 1) * se
+    if (bound - claim.threshold) * (estimate(claim.kind, samples) - claim.threshold) <= 0:
+        return None  # the bound does not exclude "no effect"
+    if claim.kind == "mean":
+        pools = (_moved(first, bound, claim.bounds, scale),)
+    else:
+        other = samples[1]
+        pools = (_moved(first, other.mean() + bound, claim.bounds, False), other)
+    wanted = "reproduced" if claimed else "not reproduced"
+    rng = np.random.default_rng(RANDOM_STATE)
+
+    def power(n: int) -> float:
+        drawn = tuple(pool[rng.integers(len(pool), size=(NEEDED_RUNS, n))] for pool in pools)
+        low, high = intervals(claim.kind, drawn, claim.interval, n_resamples, bounds=claim.bounds)
+        return float(np.mean(verdicts(claim.side, claim.threshold, low, high) == wanted))
+
+    if power(SIMULATED_MAX) < POWER:
+        return None
+    lo, hi = 2, SIMULATED_MAX
+    while lo < hi:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
+    return lo
 
 
 def probability_of_improvement(claim: Claim | str, samples: tuple[np.ndarray, ...],
@@ -882,6 +1094,7 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
     """
     if samples is None:
         samples = rule_samples(episodes, values, trajectories, total_steps)
+    voids = range_checks(episodes, total_steps) if episodes is not None else {}
     rows = []
     for c in CLAIMS:
         if ids is not None and c.id not in ids:
@@ -894,7 +1107,8 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
             row.update(value=float("nan"), ci_low=float("nan"), ci_high=float("nan"), interval="", n="0",
                        verdict="not computed", note=got)
         else:
-            j = judge(c, got)
+            j = judge(c, got, void=voids.get(c.id, ""))
+            rule, _ = rule_for(c, got, voids.get(c.id, ""))
             row.update(value=j.value, ci_low=j.low, ci_high=j.high, interval=j.interval, n=j.n, verdict=j.verdict,
                        note=j.note)
             if c.kind == "correlation" and min(len(a) for a in got) >= 2:
@@ -902,12 +1116,12 @@ def claims(episodes: pd.DataFrame, values: pd.DataFrame | None, trajectories: pd
                     n=min(len(a) for a in got), rho=noise_free_correlation(*got))]))
             if not (np.isnan(j.low) or np.isnan(j.high)):
                 # a rule that may not say "reproduced" on this many samples tests nothing: p = 1
-                may = min(len(a) for a in got) >= c.reproduced_from
-                row["p_value"] = p_value(c, got) if may else 1.0
+                may = min(len(a) for a in got) >= rule.reproduced_from
+                row["p_value"] = p_value(rule, got) if may else 1.0
             row["prob_improvement"], row["pi_low"], row["pi_high"] = probability_of_improvement(c, got)
             if needed and j.verdict == "inconclusive" and not (np.isnan(j.low) or np.isnan(j.high)):
-                size = samples_needed(c, got)
-                row["n_needed"] = f"{size}" if size is not None else f"> {MAX_NEEDED}"
+                size = samples_needed(rule, got)
+                row["n_needed"] = f"{size}" if size is not None else f"> {max_needed(rule)}"
         rows.append(row)
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     judged = table["verdict"] != "not computed"
@@ -953,6 +1167,11 @@ def _cell(value: float, low: float, high: float) -> str:
     return f"{value:.3g} [no interval]" if np.isnan(low) or np.isnan(high) else f"{value:.3g} [{low:.3g}, {high:.3g}]"
 
 
+def family_size(table: pd.DataFrame) -> int:
+    """The rules a claims table judged (its Holm family): those not "not computed"."""
+    return int((table["verdict"] != "not computed").sum())
+
+
 def markdown(table: pd.DataFrame) -> str:
     """The claims table as Markdown: id, finding, claimed, value [95% interval], interval method, n,
     verdict and the seeds an inconclusive verdict needs."""
@@ -961,16 +1180,17 @@ def markdown(table: pd.DataFrame) -> str:
         "value [95% CI]": [_cell(v, lo, hi) for v, lo, hi in zip(table["value"], table["ci_low"], table["ci_high"])],
         "interval": table["interval"].fillna(""), "n": table["n"], "verdict": table["verdict"],
         "seeds needed": table["n_needed"].fillna("").astype(str),
-        "Holm (17)": table["holm"].fillna("") if "holm" in table else "",
+        f"Holm ({family_size(table)})": table["holm"].fillna("") if "holm" in table else "",
         "P(improvement) [95% CI]": [_cell(v, lo, hi) if np.isfinite(v) else "" for v, lo, hi in
                                     zip(table.get("prob_improvement", np.nan), table.get("pi_low", np.nan),
                                         table.get("pi_high", np.nan))] if "prob_improvement" in table else "",
     })
     notes = [f"- {i}: {n}" for i, n in zip(table["id"], table["note"]) if isinstance(n, str) and n]
-    legend = (f"\n\"seeds needed\": for an inconclusive verdict, the seeds per method (starts, for F8) at which the rule's "
-              f"test has {POWER:.0%} power, planned a priori at the {EFFECT_CONFIDENCE:.0%} lower confidence bound of the "
-              f"observed standardized effect (noncentral t; such a plan reaches that power in at least "
-              f"{EFFECT_CONFIDENCE:.0%} of runs); \"> {MAX_NEEDED}\" where the bound does not exclude no effect. "
+    legend = (f"\n\"seeds needed\": for an inconclusive verdict, the fresh seeds per method (starts, for F8), judged alone "
+              f"(not added to these: that would be optional stopping), at which the rule's test has {POWER:.0%} power: a "
+              f"safeguard power analysis at the {EFFECT_CONFIDENCE:.0%} lower confidence bound of the observed effect "
+              f"(noncentral t for the t-se rules, simulation with the rule's own interval for the others); "
+              f"\"> N\" where the bound does not exclude no effect or needs more than N. "
               "\"Holm\": whether a \"reproduced\" survives Holm's correction over the rules judged in this table (one-sided "
               "p-values at the rules' 2.5% level); the verdicts themselves are SPEC section 6's, uncorrected. "
               "\"P(improvement)\": for a rule comparing two methods, the chance that a seed of the first lies on the "
