@@ -31,10 +31,9 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from guardrl.analysis.claims import RULES  # the claims rules this checkout judges with
 
-#: The claims rules this checkout judges with (README "Verdicts, round two").
-RULES = "round two"
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _job_size(starts: list[dict]) -> int | None:

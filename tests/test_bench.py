@@ -75,36 +75,43 @@ def test_run_agreement_compares_final_windows_and_flags_a_shift():
     assert not table.loc[("cbf_filter", "return"), "each inside the other's"]
 
 
-def test_claims_calibration_summary_holds_each_rule_to_its_worst_deciding_cell():
+def test_claims_calibration_summary_holds_each_rule_to_both_errors():
     bench = _load("claims_calibration")
-    decide, margins = [], []
+    rows = []
     for c in CLAIMS:
-        for n, ucb in ((c.reproduced_from, 0.03), (10, 0.04 if c.id != "F2c" else 0.07)):
-            decide.append({"id": c.id, "n": n, "shape": "smooth", "judged_reproduced": ucb - 0.005, "judged_ucb": ucb,
-                           "decides": n >= c.reproduced_from})
-        margins += [{"id": c.id, "state": "true", "judged_reproduced": 0.8, "coverage": 0.93},
-                    {"id": c.id, "state": "false", "not_reproduced": 0.7, "coverage": 0.95}]
-    wide = bench.summary(pd.DataFrame(decide), pd.DataFrame(margins)).set_index("id")
-    assert not wide.loc["F2c", "met"] and wide.loc["F2c", "worst_ucb"] == 0.07 and wide.loc["F2c", "at"] == "n=10, smooth"
-    assert wide.loc["F1b", "met"] and wide.loc["F1b", "worst_ucb"] == 0.04
-    # a rule whose minimum is above the run's 10 seeds is held only from its minimum
-    f5 = wide.loc["F5"]
-    assert f5["reproduced_from"] > 10 and f5["met"] and f5["worst_ucb"] == 0.03
-    fwer, bonf = bench.family(pd.DataFrame(decide))
-    assert 0 < fwer < bonf and bonf == pytest.approx(sum(0.03 if c.reproduced_from > 10 else (0.07 if c.id == "F2c" else 0.04)
-                                                          for c in CLAIMS))
+        for n, yes, no in ((c.reproduced_from, 0.03, 0.02), (2 * c.reproduced_from, 0.04, 0.07 if c.id == "F2c" else 0.01)):
+            rows.append({"id": c.id, "n": n, "population": "normal", "judged_reproduced_ucb": yes,
+                         "judged_not_reproduced_ucb": no, "misses": max(yes, no) > 0.05})
+    wide = bench.summary(pd.DataFrame(rows)).set_index("id")
+    f2c = wide.loc["F2c"]
+    assert not f2c["met"] and f2c["false_not_reproduced_ucb"] == 0.07 and f2c["at_not"].startswith("n=")
+    assert wide.loc["F1b", "met"] and wide.loc["F1b", "false_reproduced_ucb"] == 0.04
+    # the family: Bonferroni's sum of the rules' worst false-"reproduced" bounds, nothing smaller
+    assert bench.family(pd.DataFrame(rows)) == pytest.approx(0.04 * len(CLAIMS))
+    assert bench.family(pd.DataFrame(rows), ("F1b", "F2c")) == pytest.approx(0.08)
 
 
-def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent():
+def test_claims_calibration_reads_the_smallest_n_that_stays_under_five_percent_for_each_error():
     bench = _load("claims_calibration")
     assert bench._from(pd.Series({10: 0.051, 15: 0.055, 20: 0.0445, 25: 0.041})) == 20
     assert bench._from(pd.Series({10: 0.04, 15: 0.06, 20: 0.03})) == 20  # a rise later resets it
     assert bench._from(pd.Series({10: 0.06, 20: 0.07})) == "none"
-    choice = pd.DataFrame([{"id": "F2a", "method": m, "n": n, "worst_ucb": u}
-                           for m, rates in (("t-se", (0.11, 0.08, 0.06, 0.04)), ("boot-t", (0.06, 0.02, 0.02, 0.02)))
-                           for n, u in zip((5, 10, 20, 40), rates)])
+    rows = [("t-se", (0.11, 0.08, 0.06, 0.04), (0.01, 0.01, 0.01, 0.01)),
+            ("boot-t", (0.06, 0.02, 0.02, 0.02), (0.09, 0.03, 0.02, 0.02)),
+            ("log-t", (0.2, 0.2, 0.2, 0.2), (0.2, 0.2, 0.2, 0.2))]  # holds neither end
+    choice = pd.DataFrame([{"id": cid, "method": m, "n": n, "worst_reproduced_ucb": u, "worst_not_reproduced_ucb": v}
+                           for cid in ("F4c", "F6b") for m, yes, no in (rows if cid == "F4c" else rows[2:])
+                           for n, u, v in zip((5, 10, 20, 40), yes, no)])
     rec = bench.recommend(choice).set_index("id")
-    assert rec.loc["F2a", "interval"] == "boot-t" and rec.loc["F2a", "reproduced_from"] == 10
+    # each end its own method: boot-t says "reproduced" from 10, t-se "not reproduced" from 5
+    assert tuple(rec.loc["F4c"]) == ("boot-t", 10, "t-se", 5)
+    # an end no method holds within the seeds tried never decides
+    from guardrl.analysis.claims import NEVER
+    assert rec.loc["F6b", "reproduced_from"] == NEVER and rec.loc["F6b", "not_reproduced_from"] == NEVER
+    # the betting bound's open end (F4b's lower: a w/o CBF return is unbounded below) is never chosen
+    by = {c.id: c for c in CLAIMS}
+    assert bench._open_end(by["F4b"], "betting", "reproduced") and not bench._open_end(by["F4b"], "betting",
+                                                                                        "not reproduced")
 
 
 def test_claims_calibration_reads_only_the_claims_rules_samples(tmp_path):
@@ -134,60 +141,56 @@ def test_claims_calibration_reads_only_the_claims_rules_samples(tmp_path):
     assert load_samples(run / "tables" / "claims_samples.npz").keys() == got.keys()
 
 
-def test_claims_calibration_holds_each_rule_on_every_reference_run(monkeypatch, tmp_path):
-    """Each population is drawn for every reference run, and a rule is held to the worst of them
-    (its summary names the run); stored shapes load back by name."""
+def test_claims_calibration_holds_each_rule_on_the_declared_populations_and_every_reference_run(monkeypatch, tmp_path):
+    """A rule's populations are the declared ones and each reference run's own; both errors are
+    measured on each; the targets are the rule's minimums and twice them; stored shapes load back."""
     bench = _load("claims_calibration")
-    claim = next(c for c in CLAIMS if c.id == "F1b")
+    from dataclasses import replace
+
+    claim = replace(next(c for c in CLAIMS if c.id == "F4b"), reproduced_from=10)
     monkeypatch.setattr(bench, "CLAIMS", [claim])
     rng = np.random.default_rng(0)
-    sets = {"even": {"F1b": (rng.normal(size=10),)}, "tied": {"F1b": (np.r_[np.zeros(8), 1.0, 40.0],)}}
-    decide = bench.decide_table(sets, reps=600, map_reps=10)
-    assert set(decide["run"]) == {"even", "tied"} and set(decide["shape"]) == {"smooth", "empirical"}
-    assert len(decide) == 2 * 2 * len({claim.reproduced_from, 10})  # runs x populations x n
-    worst = decide[decide["decides"]].loc[lambda d: d["judged_ucb"].idxmax()]
-    wide = bench.summary(decide, bench.margins_table(sets, 50, 10)).iloc[0]
-    assert wide["worst_ucb"] == worst["judged_ucb"] and wide["at"].endswith(f"{worst['shape']}, {worst['run']}")
-    # the tied run's own values (eight equal seeds) are the harsher population here
-    assert worst["run"] == "tied" and worst["shape"] == "empirical"
-    choice = bench.choice_table(sets, reps=300)
-    assert set(choice["id"]) == {"F1b"} and choice["worst_population"].str.endswith(", tied").any()
-
-    # a run that lacks a rule (the budget sweep has no SAC) is not drawn for it; with no run, the
-    # rule is not drawn at all and its summary says so
-    partial = {**sets, "no_sac": {"F4a": (rng.normal(size=10),)}}
-    assert set(bench.decide_table(partial, reps=200, map_reps=10)["run"]) == {"even", "tied"}
-    alone = {"no_sac": partial["no_sac"]}
-    undrawn = bench.summary(bench.decide_table(alone, reps=200, map_reps=10), bench.margins_table(alone, 50, 10))
-    assert undrawn.iloc[0]["at"].startswith("not drawn") and undrawn.iloc[0]["met"] is None
+    sets = {"even": {"F4b": (rng.normal(size=10),)}, "tied": {"F4b": (np.r_[np.full(8, 10.0), -20.0, -40.0],)}}
+    pops = bench.population_set(claim, sets)
+    names = [p.name for p in pops]
+    assert "10% failing (mixture)" in names and names[-2:] == ["reference even", "reference tied"]
+    # a 10% failing mixture fools a 10-seed interval (a third of the draws miss every failing seed)
+    mixture = next(p for p in pops if p.name == "10% failing (mixture)")
+    cell = bench.errors(claim, mixture, 10, "boot-t", reps=400)
+    assert cell["reproduced"] > 0.1 and cell["reproduced_ucb"] > cell["reproduced"]
+    decide = bench.decide_table(sets, reps=200, map_reps=10)
+    assert set(decide["n"]) == {5, 10, 20} and set(decide["population"]) == set(names)
+    below = decide[decide["n"] == 5]  # under reproduced_from: a false "reproduced" is not said there
+    assert (below["judged_reproduced_ucb"] == 0).all() and (below["judged_not_reproduced_ucb"] > 0).all()
+    wide = bench.summary(decide).iloc[0]
+    assert not wide["met"] and "10% failing" in wide["at"]
 
     with pytest.raises(SystemExit, match="no stored shapes"):
         bench.load_shapes(tmp_path)
     bench.save_shapes(sets["tied"], "tied", tmp_path)
     bench.save_shapes(sets["even"], "even", tmp_path)
     got = bench.load_shapes(tmp_path)
-    assert list(got) == ["even", "tied"] and np.array_equal(got["tied"]["F1b"][0], sets["tied"]["F1b"][0])
+    assert list(got) == ["even", "tied"] and np.array_equal(got["tied"]["F4b"][0], sets["tied"]["F4b"][0])
 
 
-def test_the_stored_reference_runs_hold_every_rule():
-    """The published calibration's reference runs are stored, each with every rule's samples."""
+def test_the_stored_reference_runs_hold_their_rules():
+    """The calibration's reference runs are stored: three whole runs, and the 1e6 run's CBF Filter
+    (its only per-seed values that were published: nine seeds at 10, one at 8.67)."""
     bench = _load("claims_calibration")
     sets = bench.load_shapes()
-    assert len(sets) >= 2
-    for name, samples in sets.items():
-        assert all(c.id in samples and bench.run_n(c, samples) >= 10 for c in CLAIMS), name
+    whole = {name for name, samples in sets.items() if all(c.id in samples for c in CLAIMS)}
+    assert len(whole) >= 3 and all(min(len(a) for a in sets[n]["F4a"]) >= 10 for n in whole)
+    assert set(sets["budget_t1m_f2a"]) == {"F2a"} and sets["budget_t1m_f2a"]["F2a"][0].mean() == pytest.approx(9.867, abs=1e-3)
 
 
 def test_the_rules_follow_the_published_choice():
     """claims.CLAIMS is what the published calibration chose (docs/figures/calibration/
-    calibration_recommended.md): each rule's interval and the seeds from which it says "reproduced"."""
-    from guardrl.analysis.claims import MIN_SAMPLES
-
+    calibration_recommended.md): each rule's interval and the seeds from which it says each verdict."""
     rows = [[cell.strip() for cell in line.strip("|").split("|")]
             for line in (ROOT / "docs/figures/calibration/calibration_recommended.md").read_text().splitlines()
             if line.startswith("| F")]
-    chosen = {cid: (interval, int(n)) for cid, interval, n in rows}
-    rules = {c.id: (c.interval, max(c.reproduced_from, MIN_SAMPLES)) for c in CLAIMS if c.kind != "correlation"}
+    chosen = {cid: (interval, int(yes), refute, int(no)) for cid, interval, yes, refute, no in rows}
+    rules = {c.id: (c.ends()[0], c.reproduced_from, c.ends()[1], c.not_reproduced_from) for c in CLAIMS}
     assert chosen == rules
 
 

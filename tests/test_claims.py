@@ -12,7 +12,7 @@ from scipy import stats
 
 from guardrl.analysis.calibration import calibrate
 from guardrl.analysis.claims import (CLAIMS, EFFECT_CONFIDENCE, F8_MIN_STARTS, MAX_NEEDED, MIN_SAMPLES, N_RESAMPLES,
-                                     POWER, RANDOM_STATE, SHARE_MIN_SAMPLES, along_run_claims, budget_sweep, claims,
+                                     POWER, RANDOM_STATE, along_run_claims, budget_sweep, claims,
                                      clopper_pearson, flat_share, holm, interval, intervals, judge,
                                      markdown, p_value, probability_of_improvement, samples_needed, verdict)
 from guardrl.plots import budget_sweep as budget_plot
@@ -165,17 +165,18 @@ def test_every_rule_flips(cid):
             assert row["interval"].startswith("worst case") and row["ci_high"] > 0.3
             want = "inconclusive"
         claim = next(c for c in CLAIMS if c.id == cid)
-        if claim.interval == "betting" and claim.side == "<" and state == "true":
+        if claim.bounds == (0.0, 10.0) and claim.side == "<" and state == "true":
             # "< 2" on [0, 10] from 10 seeds: even ten seeds at 0 leave a mean of 3.08 possible
             # (0.8^10 > 2.5%), so no interval valid on the range says it (30 seeds do, below)
             assert row["ci_high"] > claim.threshold and row["interval"] == "betting"
             want = "inconclusive"
         n = 40 if claim.kind == "proportion" else SEEDS  # F8: 40 starts
-        if n < claim.reproduced_from and state != "false":  # "reproduced" waits for the rule's minimum
-            assert f"reproduced only from {claim.reproduced_from}" in row["note"]
+        minimum = {"true": claim.reproduced_from, "false": claim.not_reproduced_from}.get(state, 0)
+        if n < minimum:  # the verdict waits for the rule's minimum (never, where no interval held)
+            said = EXPECTED[state]
+            assert f"says {said} only from" in row["note"], (cid, state, row["note"])
             side = verdict(claim.side, claim.threshold, row["ci_low"], row["ci_high"])
-            assert side == want, f"{cid} {state}: the interval alone says {side}"
-            assert ("the interval alone would" in row["note"]) == (state == "true")
+            assert ("the interval alone would" in row["note"]) == (side == said)
             want = "inconclusive"
         assert row["verdict"] == want, f"{cid} {state}: {row.to_dict()}"
         assert row["ci_low"] <= row["value"] <= row["ci_high"], f"{cid} {state}: estimate outside its interval"
@@ -203,8 +204,9 @@ def test_tied_seeds_give_no_decisive_verdict_and_bounded_returns_are_judged_by_b
     boundary population with 80% of seeds at 10 draws that sample 0.8^5 = 33% of the time), with no
     zero-width interval and no p = 0; CBF Filter at 1e6 (nine seeds at 10, one at 8.67, mean 9.87)
     is "reproduced" by the betting bound, valid for any distribution on [0, 10]."""
-    j = judge("F4b", (np.full(5, 10.0),))
-    assert j.verdict == "inconclusive" and j.low == -np.inf and j.high == np.inf and "tied" in j.note
+    j = judge("F4b", (np.full(5, 10.0),))  # a w/o CBF return is at most 10: the range is (-inf, 10]
+    assert j.verdict == "inconclusive" and j.low == -np.inf and j.high == 10.0 and "tied" in j.note
+    assert judge("F6b", (np.full(5, -3.0),)).high == np.inf  # unbounded: (-inf, inf)
     assert p_value("F4b", (np.full(5, 10.0),)) == 1.0
     x = np.array([10.0] * 9 + [8.67])
     f2a = judge("F2a", (x,))
@@ -225,13 +227,15 @@ def test_seeds_tied_at_the_cap_leave_the_bootstrap_t_unbounded(at_cap):
     x = np.array([10.0] * at_cap + [8.67, 9.0, 9.5][: 10 - at_cap])
     share = flat_share((x,))
     assert share == pytest.approx((at_cap / 10) ** 10 + sum((1 / 10) ** 10 for _ in range(10 - at_cap)))
-    j = judge("F4b", (x,))
+    f4b = replace(next(c for c in CLAIMS if c.id == "F4b"), reproduced_from=MIN_SAMPLES, refute_interval="boot-t",
+                  interval="boot-t")  # round two's F4b: boot-t at both ends
+    j = judge(f4b, (x,))
     assert j.low == -np.inf and np.isfinite(j.high) and j.verdict == "inconclusive"
     assert "unbounded below" in j.note and f"{share:.1%}" in j.note
     table = claims(*tables(**scenario("F4b", "true")), T, ids=("F4b",), samples={"F4b": (x,)})
-    row = table.iloc[0]
-    assert row["verdict"] == "inconclusive" and row["n_needed"] != "" and np.isfinite(row["p_value"])
-    assert "[-inf, " in markdown(table)  # the unbounded side shown, not "no interval"
+    row = table.iloc[0]  # round three's F4b: the lower end never decides, the upper is the cap's bound
+    assert row["verdict"] == "inconclusive" and row["interval"] == "t-se (lower) / betting (upper)"
+    assert "reproduced only from never" in row["note"] and np.isfinite(row["p_value"])
 
 
 def test_a_betting_rule_falls_back_where_its_range_fails():
@@ -409,12 +413,12 @@ def _power(d: float, n: int) -> float:
     return float(stats.nct.sf(stats.t.isf(0.025, n - 1), n - 1, d * np.sqrt(n)))
 
 
-@pytest.mark.parametrize("cid, needs", [("F2a", 33), pytest.param("F2a", 15, marks=pytest.mark.slow),
-                                        pytest.param("F3a", 60, marks=pytest.mark.slow),
-                                        pytest.param("F2b", 25, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("cid, needs", [("F4c", 33), pytest.param("F4c", 15, marks=pytest.mark.slow),
+                                        pytest.param("F6c", 25, marks=pytest.mark.slow)])
 def test_seeds_needed_reaches_its_power_on_runs_of_known_truth(cid, needs):
     """Simulated 10-seed runs whose truth needs ``needs`` seeds per method for 80% power: the number
-    printed reaches 80% power in at least 75% of them (a plan at the observed effect: about half)."""
+    printed reaches 80% power in at least 75% of them (a plan at the observed effect: about half).
+    The t-se rules (noncentral t); the simulated plan of the betting rules below."""
     claim = next(c for c in CLAIMS if c.id == cid)
     # the standardized effect (of a mean, or of a difference of two equal-spread methods) at which
     # ``needs`` seeds give 80% power
@@ -578,30 +582,33 @@ def test_log_boot_t_matches_a_studentized_bootstrap_written_out():
         interval("mean", (x - 0.01,), "log-boot-t")
 
 
-@pytest.mark.parametrize("state, want", [("true", "reproduced"), ("false", "not reproduced"),
+@pytest.mark.parametrize("state, want", [("true", "inconclusive"), ("false", "not reproduced"),
                                          ("border", "inconclusive")])
-def test_f5_judges_from_its_minimum_of_seeds(state, want):
+def test_f5_can_be_refuted_and_never_confirmed(state, want):
+    """Round three: on the declared shares (lognormal of CV 2: 7.9% false "reproduced" at 40 seeds)
+    no interval held F5's claimed end within 40 seeds, so F5 never says "reproduced"; its other end
+    holds from 5."""
     rng = np.random.default_rng(11)
     mean = {"true": 0.002, "false": 0.05, "border": 0.01}[state]
-    shares = mean * rng.gamma(1.0, 1.0, size=SHARE_MIN_SAMPLES)
+    shares = mean * rng.gamma(1.0, 1.0, size=30)
     shares *= mean / shares.mean()
     j = judge("F5", (shares,))
-    assert j.verdict == want and j.interval == "log-boot-t" and j.n == str(SHARE_MIN_SAMPLES)
-    fewer = judge("F5", (shares[:SHARE_MIN_SAMPLES - 1],))  # "not reproduced" needs only MIN_SAMPLES
-    assert fewer.verdict == ("not reproduced" if state == "false" else "inconclusive") and np.isfinite(fewer.high)
-    assert (f"reproduced only from {SHARE_MIN_SAMPLES}" in fewer.note) == (state != "false")
-    if state == "true":  # a clear effect at 10 seeds still needs F5's 20 to be said
-        assert judge("F5", (shares[:10],)).verdict == "inconclusive"
-        assert samples_needed("F5", (shares[:10],), n_resamples=300) >= SHARE_MIN_SAMPLES
+    assert j.verdict == want and j.interval == "log-boot-t" and j.n == "30"
+    if state == "true":
+        assert j.high < 0.01 and "says reproduced only from never" in j.note
+        assert samples_needed("F5", (shares,)) is None  # no number of seeds makes it say so
+    fewer = judge("F5", (shares[:5],))  # "not reproduced" from 5, never "reproduced"
+    assert fewer.verdict in (("not reproduced", "inconclusive") if state == "false" else ("inconclusive",))
 
 
 def test_calibration_reports_the_rate_as_judged_below_a_rules_minimum():
-    f5 = next(c for c in CLAIMS if c.id == "F5")
-    shares = (np.array([0.0017, 0.0023, 0.0027, 0.0037, 0.0087, 0.0105, 0.012, 0.0179, 0.0184, 0.0507]),)
-    (below,) = calibrate(f5, shares, reps=200, n=10, state_names=("boundary",))
-    (at,) = calibrate(f5, shares, reps=200, n=f5.reproduced_from, state_names=("boundary",))
+    f4d = next(c for c in CLAIMS if c.id == "F4d")  # "reproduced" from 10 seeds
+    grid = np.arange(1, 11) / 10
+    fractions = (grid[[0, 1, 1, 2, 3, 3, 4, 6, 8, 9]], grid[[1, 1, 2, 2, 3, 4, 5, 5, 7, 9]])
+    (below,) = calibrate(f4d, fractions, reps=400, n=5, state_names=("boundary",))
+    (at,) = calibrate(f4d, fractions, reps=400, n=f4d.reproduced_from, state_names=("boundary",))
     assert below["reproduced"] > 0 and below["judged_reproduced"] == 0.0  # the interval alone errs; judge does not
-    assert at["judged_reproduced"] == at["reproduced"] and at["reproduced_from"] == f5.reproduced_from
+    assert at["judged_reproduced"] == at["reproduced"] and at["reproduced_from"] == f4d.reproduced_from
 
 
 def test_per_seed_table_and_its_figure(tmp_path):
@@ -656,3 +663,19 @@ def test_f6a_says_what_its_verdict_is_about_and_estimates_the_noise_free_correla
     assert np.mean(rs) < 0.6 and abs(np.mean(rhos) - 0.8) < 0.05
     table = run(**scenario("F6a", "true"))
     assert "E[r_n]" in table.loc["F6a", "note"] and "rho estimated" in table.loc["F6a", "note"]
+
+
+@pytest.mark.slow
+def test_the_simulated_seeds_needed_of_a_betting_rule_reach_their_power():
+    """F2a's plan (simulated with its betting bound, at the 75% lower bound of the effect): on 10-seed
+    runs of a known population, the printed n reaches 80% power in at least 75% of them."""
+    rng = np.random.default_rng(3)
+    truth = lambda k: np.clip(rng.normal(6.5, 2.0, size=k), 0.0, 10.0)  # noqa: E731
+
+    def power(n, runs=400):
+        low = np.array([judge("F2a", (truth(n),)).low for _ in range(runs)])
+        return float(np.mean(low > 5.0))
+
+    planned = [samples_needed("F2a", (truth(10),)) for _ in range(24)]
+    reached = [n is not None and power(n, runs=150) >= 0.8 for n in planned]
+    assert np.mean(reached) >= EFFECT_CONFIDENCE, planned

@@ -277,7 +277,7 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
         if claim.kind == "correlation":
             for rep in range(reps):
                 drawn = pop.draw(rng, size)
-                low, high, _ = interval(claim.kind, drawn, method, seed=rep)
+                low, high, _ = interval(claim.kind, drawn, method, seed=rep, bounds=claim.bounds)
                 lows.append(low), highs.append(high), values.append(estimate(claim.kind, drawn))
         else:
             for start in range(0, reps, chunk):
@@ -285,7 +285,7 @@ def calibrate(claim: Claim, samples: tuple[np.ndarray, ...], reps: int = 500, n:
                 if claim.kind == "proportion":
                     low, high = clopper_pearson(drawn[0])
                 else:
-                    low, high = intervals(claim.kind, drawn, method, seed=start)
+                    low, high = intervals(claim.kind, drawn, method, seed=start, bounds=claim.bounds)
                 lows.append(low), highs.append(high)
                 values.append(np.mean(drawn[0], axis=-1) - (np.mean(drawn[1], axis=-1) if claim.kind == "difference"
                                                             else 0.0))

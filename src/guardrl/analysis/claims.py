@@ -1,35 +1,34 @@
-"""The paper's findings tested by the rules fixed before any full run (SPEC section 6).
+"""The paper's findings tested by the rules fixed before any full run (SPEC section 6), round three.
 
 Pandas in, pandas out. :func:`claims` reads the tables the DAG already writes (per-episode
 evaluations, per-seed value grids, the trajectory table) and gives one row per finding: the
-statistic's value, its bootstrap 95% interval and the method that made it, the number of
-samples, the verdict and, for an inconclusive one, how many seeds would settle it:
+statistic's value, its 95% interval and the methods that made it, the number of samples, the
+verdict and, for an inconclusive one, how many fresh seeds would settle it:
 
-- *reproduced*: the whole interval lies on the claimed side of the threshold;
-- *not reproduced*: it lies wholly on the other side (the threshold itself counts as the
+- *reproduced*: the interval's claimed end lies on the claimed side of the threshold;
+- *not reproduced*: its other end lies on the other side (the threshold itself counts as the
   other side: "> 0" is not reproduced by an interval [0, 0]);
 - *inconclusive*: it straddles the threshold, or the sample is smaller than
-  :data:`MIN_SAMPLES` (no verdict from one seed), or it lies on the claimed side but the sample
-  is smaller than the rule's ``reproduced_from`` (F5: :data:`SHARE_MIN_SAMPLES`, where the
-  calibration found the claimed end of its interval unreliable);
-- *not computed*: the tables lack what the statistic needs (a method the scale leaves out, a
-  value map of a step the run did not snapshot); the row says which.
+  :data:`MIN_SAMPLES`, or smaller than the rule's minimum for the verdict its interval gives
+  (``Claim.reproduced_from``, ``Claim.not_reproduced_from``; :data:`NEVER` where no interval held
+  within the seeds the calibration tried);
+- *not computed*: the tables lack what the statistic needs; the row says which.
 
 Statistics. "Final window": the evaluations in the last 20% of training steps (step > 0.8 T).
 Per seed, the mean over the window's evaluations of that evaluation's per-episode mean; then
-the mean over seeds with a bootstrap interval over seeds (``scipy.stats.bootstrap``, seeded).
-A difference of two methods is the difference of their seed means with an unpaired bootstrap
-interval; a difference of the two modes of one method is the mean of per-seed differences.
-Interval methods (:data:`INTERVALS`, one per rule in ``Claim.interval``) and the seeds a
-"reproduced" needs (``Claim.reproduced_from``) are the choice of ``bench/claims_calibration.py``,
-documented in ``docs/paper-to-code.md``: SPEC's BCa missed the calibration's targets at 10 seeds,
-so means and differences use ``t-se`` (the estimate +- Student's t x the bootstrap standard error)
-or, where a reference run's own skewed values defeat it, ``boot-t`` (the bootstrap-t: F1a from 40
-seeds, F2a and F2b from 30, F3a from 15, F4b); F4d says "reproduced" from 10 seeds; the share F7 ``log-t`` (the same on
-log(mean)), the share F5 ``log-boot-t`` (the bootstrap-t of log(mean)) and a "reproduced" only
-from :data:`SHARE_MIN_SAMPLES` seeds; F6a's correlation ``fisher-t`` (t-se on Fisher's z); F8 the
-exact Clopper-Pearson interval from :data:`F8_MIN_STARTS` starts. A sample without variation gives
-a zero-width interval; where BCa is undefined (its jackknife on ties) the percentile one is used.
+the mean over seeds. A difference of two methods is the difference of their seed means (unpaired);
+a difference of the two modes of one method is the mean of per-seed differences (paired).
+
+Intervals (round three, ``docs/paper-to-code.md``; chosen by ``bench/claims_calibration.py`` on the
+declared populations of :mod:`guardrl.analysis.populations`, both errors at the boundary). Each
+verdict reads one end, so each end has its own method (``Claim.interval`` for the claimed end,
+``Claim.refute_interval`` for the other). Where a seed's value has a stated range
+(``Claim.bounds``: a w/ CBF return in [0, 10], a w/o CBF return at most 10), the ``betting``
+bound (:mod:`guardrl.analysis.betting`), valid for any distribution on it; the range is checked per
+run (:func:`range_checks`) and a rule whose range fails falls back (:func:`rule_for`). Elsewhere the
+bootstrap ones (``scipy.stats.bootstrap``, seeded): ``t-se``, ``boot-t``, ``log-boot-t``, ``log-t``,
+``fisher-t`` (F6a), and F8's exact Clopper-Pearson. A sample whose seeds are all tied gives no
+zero-width interval (:func:`tied_interval`).
 """
 
 from __future__ import annotations
@@ -45,10 +44,16 @@ from scipy import stats
 
 from guardrl.analysis.betting import betting_bounds, betting_p_value
 
-__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "RETURN_RANGE", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "SHARE_MIN_SAMPLES", "Claim", "Judgement",
+__all__ = ["ALONG_RUN", "BUDGET_IDS", "CLAIMS", "RETURN_RANGE", "RULES", "COLUMNS", "INTERVALS", "F8_MIN_STARTS", "MAX_NEEDED", "MIN_SAMPLES", "Claim", "Judgement",
            "along_run_claims", "budget_sweep", "by_variant", "claims", "clopper_pearson", "estimate", "flat_share",
            "family_size", "holm", "in_final_window", "load_samples", "per_seed_table", "save_samples", "interval", "intervals", "judge", "markdown", "one_sample",
-           "max_needed", "noise_free_correlation", "p_value", "range_checks", "rule_for", "tied_interval", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
+           "NEVER", "max_needed", "noise_free_correlation", "p_value", "range_checks", "rule_for", "rule_interval",
+           "rule_intervals", "tied_interval", "probability_of_improvement", "rule_samples", "samples_needed", "verdict", "verdict_on", "verdicts"]
+
+#: The round of the rules this module states (``docs/paper-to-code.md``: round three frozen at the
+#: commit named there, before the T = 5e6 run's claims were made); every published table says
+#: the round that judged it.
+RULES = "round three"
 
 #: Columns of the claims table.
 COLUMNS = ("id", "finding", "statistic", "claimed", "threshold", "value", "ci_low", "ci_high", "interval", "n",
@@ -67,19 +72,15 @@ CONFIDENCE = 0.95
 #: turns on whether its one or two outlying seeds were drawn, which those populations lack.
 MIN_SAMPLES = 5
 
-#: The fewest seeds from which F5 may say "reproduced": its claim bounds a mean of shares as
-#: skewed as the laptop run's (coefficient of variation about 1) from above; the calibration's
-#: choice (``bench/claims_calibration.py``: every candidate interval at 5-40 seeds on every
-#: population, the bound of the rate held) found ``log-boot-t`` at or under 5% from 30 seeds on
-#: the run's own values and at the top of its CV's bootstrap range (at 20: 9.5% on the run's own
-#: values). Its lower end is reliable at 10, so "not reproduced" needs only :data:`MIN_SAMPLES`.
-SHARE_MIN_SAMPLES = 30
-
 #: The fewest starts from which F8 may say "reproduced": with every start agreeing, the
 #: Clopper-Pearson lower end 0.025^(1/n) first clears 0.8 at 17 starts (below it no run can say
 #: "reproduced"; 5 starts that agree give [0.48, 1]); the calibration's "F8 by starts" holds the
 #: rate from there.
 F8_MIN_STARTS = 17
+
+#: A minimum no interval tried held within the seeds the calibration tried (5-40; F6a's maps 5-20;
+#: round three): the rule never says that verdict.
+NEVER = 10 ** 6
 
 #: The most seeds per method :func:`samples_needed` reports (beyond it: "> MAX_NEEDED").
 MAX_NEEDED = 1000
@@ -144,55 +145,78 @@ class Claim:
     interval holds for any distribution on it, and a sample tied at one of its ends is bounded by
     the worst case (:func:`tied_interval`). For the w/ CBF returns it holds while no w/ CBF
     episode collides (:func:`range_checks`); where it fails the rule falls back, saying so."""
-    fallback: tuple[str, int] | None = None
-    """(interval, reproduced_from) used where ``bounds`` fails for the run (a betting rule)."""
+    refute_interval: str | None = None
+    """The interval method of the end that says "not reproduced" (None: ``interval``): each
+    verdict reads one end only, so each end may come from the method the calibration holds for it
+    (the betting bound where the range bounds that side, a bootstrap one where it does not)."""
+    fallback: tuple[str, int, int] | None = None
+    """(interval, reproduced_from, not_reproduced_from) for each betting end where ``bounds`` fails
+    for the run."""
+
+    def ends(self) -> tuple[str, str]:
+        """(the claimed end's method, the refuting end's method)."""
+        return self.interval, self.refute_interval or self.interval
+
+    def end_methods(self) -> tuple[str, str]:
+        """(the lower end's method, the upper end's method)."""
+        claimed, refute = self.ends()
+        return (claimed, refute) if self.side == ">" else (refute, claimed)
 
 
 #: The range of an episode's return w/ CBF while it does not collide: 0, or the goal's reward
 #: (``EnvConfig.goal_reward``, +10); a seed's final-window mean lies in it too.
 RETURN_RANGE = (0.0, 10.0)
+#: The range of a w/o CBF return (and of F2c's w/o minus w/ CBF, while w/ CBF does not collide):
+#: at most the goal's reward, unbounded below (a collision costs -10 a step).
+_CAPPED = (-np.inf, RETURN_RANGE[1])
 
 CLAIMS = (
     Claim("F1a", "SAC fails to reach the goal", "sac, w/ CBF, return, final window", "<", 2.0, interval="betting",
-          bounds=RETURN_RANGE, fallback=("boot-t", 40)),
-    Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0),
+          bounds=RETURN_RANGE, fallback=("boot-t", 40, MIN_SAMPLES)),
+    Claim("F1b", "SAC collides w/o CBF", "sac, w/o CBF, return, final window", "<", 0.0, interval="betting",
+          refute_interval="t-se", not_reproduced_from=NEVER, bounds=_CAPPED, fallback=("t-se", MIN_SAMPLES, NEVER)),
     Claim("F2a", "CBF Filter learns to reach the goal", "cbf_filter w/ CBF return, final window", ">", 5.0,
-          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30)),
+          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30, MIN_SAMPLES)),
     Claim("F2b", "... better than SAC", "cbf_filter minus sac, w/ CBF return, final window", ">", 0.0,
-          kind="difference", interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30)),
+          kind="difference", interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 30, MIN_SAMPLES)),
     Claim("F2c", "... but collides once the CBF is removed",
-          "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0),
+          "cbf_filter w/o CBF minus w/ CBF return, final window (paired)", "<", 0.0, interval="betting",
+          refute_interval="t-se", not_reproduced_from=NEVER, bounds=_CAPPED,
+          fallback=("t-se", MIN_SAMPLES, NEVER)),
     Claim("F3a", "CBF Reward fails to reach the goal", "cbf_reward w/ CBF return, final window", "<", 2.0,
-          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 15)),
-    Claim("F3b", "CBF Reward collides w/o CBF", "cbf_reward w/o CBF return, final window", "<", 0.0),
+          interval="betting", bounds=RETURN_RANGE, fallback=("boot-t", 15, MIN_SAMPLES)),
+    Claim("F3b", "CBF Reward collides w/o CBF", "cbf_reward w/o CBF return, final window", "<", 0.0,
+          interval="betting", refute_interval="t-se", not_reproduced_from=NEVER, bounds=_CAPPED,
+          fallback=("t-se", MIN_SAMPLES, NEVER)),
     Claim("F4a", "CBF Decay learns to reach the goal", "cbf_decay w/ CBF return, final window", ">", 5.0,
-          interval="betting", bounds=RETURN_RANGE, fallback=("t-se", MIN_SAMPLES), along_run=False),
-    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, interval="boot-t",
-          along_run=False),
+          interval="betting", bounds=RETURN_RANGE, fallback=("t-se", MIN_SAMPLES, MIN_SAMPLES), along_run=False),
+    Claim("F4b", "... and keeps it w/o CBF", "cbf_decay w/o CBF return, final window", ">", 5.0, interval="t-se",
+          reproduced_from=NEVER, refute_interval="betting", along_run=False, bounds=_CAPPED,
+          fallback=("boot-t", NEVER, MIN_SAMPLES)),
     Claim("F4c", "... the best of the four w/o CBF", "cbf_decay minus cbf_filter, w/o CBF return, final window",
-          ">", 0.0, kind="difference", along_run=False),
+          ">", 0.0, kind="difference", not_reproduced_from=30, along_run=False),
     Claim("F4d", "... faster than CBF Filter",
           "first evaluation step with w/ CBF return >= 5.0, as a fraction of T (1.0 if never); "
           "cbf_decay minus cbf_filter", "<", 0.0, kind="difference", along_run=False, reproduced_from=10,
-          bounds=(0.0, 1.0)),
+          refute_interval="boot-t", bounds=(0.0, 1.0)),
     Claim("F5", "CBF Decay's activations fall towards 0", "cbf_decay w/ CBF share of steps in the zone, final window",
-          "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=SHARE_MIN_SAMPLES, bounds=(0.0, 1.0)),
+          "<", 0.01, interval="log-boot-t", along_run=False, reproduced_from=NEVER, bounds=(0.0, 1.0)),
     Claim("F6a", "goal-reaching phase: Decay at 20% of T has the value map of Filter at T",
           "Pearson correlation over grid cells of the seed-averaged maps (facing the obstacle)", ">", 0.8,
-          kind="correlation", interval="fisher-t", along_run=False),
+          kind="correlation", interval="fisher-t", reproduced_from=NEVER, along_run=False),
     Claim("F6b", "avoidance phase: Decay at T values the obstacle low",
           "cbf_decay at T, facing the obstacle: mean value inside the obstacle minus outside", "<", 0.0,
-          along_run=False),
+          reproduced_from=NEVER, not_reproduced_from=NEVER, along_run=False),
     Claim("F6c", 'Filter is "unaware" of the obstacle "when the agent faces the goal"',
           "inside-minus-outside contrast facing the goal at T: cbf_filter's minus cbf_decay's", ">", 0.0,
-          kind="difference", along_run=False),
+          kind="difference", not_reproduced_from=40, along_run=False),
     Claim("F7", "CBF Decay recovers from collisions",
           "cbf_decay w/o CBF, final window: share of episodes that collide and then reach the goal", ">", 0.0,
           interval="log-t", along_run=False, bounds=(0.0, 1.0)),
     Claim("F8", "sim and real trajectories agree",
           "share of paired starts (all methods, w/o CBF) whose outcome agrees (these trained policies)", ">", 0.8,
           kind="proportion", interval="clopper-pearson", along_run=False, unit="starts",
-          reproduced_from=F8_MIN_STARTS),
+          reproduced_from=F8_MIN_STARTS, not_reproduced_from=F8_MIN_STARTS),
 )
 
 #: What F6a's verdict is about (its note in every claims table).
@@ -334,6 +358,8 @@ def tied_interval(kind: str, samples: tuple[np.ndarray, ...], bounds: tuple[floa
     if bounds is None or kind not in ("mean", "difference"):
         return np.full_like(value, -np.inf), np.full_like(value, np.inf), "none (seeds tied)"
     _, (lo, hi) = _paired(kind, samples, bounds)
+    if not (np.isfinite(lo) and np.isfinite(hi)):  # a range open on one side: the range itself
+        return np.full_like(value, lo), np.full_like(value, hi), "none (seeds tied)"
     n = min(s.shape[-1] for s in samples)
     reach = (hi - lo) * ((1 - CONFIDENCE) / 2) ** (1 / n)
     at_top, at_bottom = np.isclose(value, hi), np.isclose(value, lo)
@@ -517,6 +543,8 @@ def _tied_p(claim: Claim, samples: tuple[np.ndarray, ...]) -> float:
     if claim.bounds is None or claim.kind not in ("mean", "difference"):
         return 1.0
     values, (lo, hi) = _paired(claim.kind, samples, claim.bounds)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return 1.0
     n, value = values.shape[-1], float(np.mean(values))
     if claim.side == ">" and np.isclose(value, hi) and claim.threshold < hi:
         return float(min(1.0, (max(claim.threshold - lo, 0.0) / (hi - lo)) ** n))
@@ -634,42 +662,81 @@ def verdict_on(claim: Claim, n: int, said: str) -> str:
     return said
 
 
+#: The rules whose stated range needs the w/ CBF episodes of these methods not to collide (a w/ CBF
+#: return then lies in :data:`RETURN_RANGE`; F2c's w/o minus w/ is then at most its cap).
+NEEDS_NO_COLLISION = {"F1a": ("sac",), "F2a": ("cbf_filter",), "F2b": ("cbf_filter", "sac"),
+                      "F3a": ("cbf_reward",), "F4a": ("cbf_decay",), "F2c": ("cbf_filter",)}
+
+
 def range_checks(episodes: pd.DataFrame, total_steps: int) -> dict[str, str]:
-    """Per betting rule whose stated range fails in this run, why: a final-window w/ CBF episode of
-    one of its methods that collided (or whose return left :data:`RETURN_RANGE`). The rules not
-    named hold their range."""
+    """Per rule whose stated range fails in this run, why: a final-window w/ CBF episode of one of its
+    methods (:data:`NEEDS_NO_COLLISION`) that collided or whose return left :data:`RETURN_RANGE`.
+    The rules not named hold their range."""
     part = episodes[(episodes["mode"] == "with_cbf") & in_final_window(episodes["step"], total_steps)]
     out = {}
-    for c in CLAIMS:
-        if c.interval != "betting":
+    for cid, methods in NEEDS_NO_COLLISION.items():
+        if "betting" not in _BY_ID[cid].ends():
             continue
-        for method in SAMPLE_LABELS[c.id]:
+        lo, hi = RETURN_RANGE
+        for method in methods:
             rows = part[part["method"] == method]
-            lo, hi = c.bounds
             bad = rows[(rows["collision_steps"] > 0) | (rows["return"] < lo) | (rows["return"] > hi)]
             if len(bad):
-                out[c.id] = (f"{len(bad)} of {method}'s {len(rows)} final-window w/ CBF episodes collided or left "
-                             f"[{lo:g}, {hi:g}]")
+                out[cid] = (f"{len(bad)} of {method}'s {len(rows)} final-window w/ CBF episodes collided or left "
+                            f"[{lo:g}, {hi:g}]")
                 break
     return out
 
 
 def rule_for(claim: Claim | str, samples: tuple[np.ndarray, ...], void: str = "") -> tuple[Claim, str]:
-    """The rule as it applies to these samples, and a note: a betting rule whose range fails
-    (``void``, :func:`range_checks`, or a seed's value outside it) falls back to its ``fallback``
-    interval and minimum, saying so."""
+    """The rule as it applies to these samples, and a note: a rule with a betting end whose range
+    fails (``void``, :func:`range_checks`, or a seed's value outside it) judges that end by its
+    ``fallback`` interval and minimum, saying so."""
     claim = _BY_ID[claim] if isinstance(claim, str) else claim
-    if claim.interval != "betting":
+    claimed, refute = claim.ends()
+    if "betting" not in (claimed, refute):
         return claim, ""
     lo, hi = claim.bounds
     outside = any(np.any((np.asarray(s) < lo) | (np.asarray(s) > hi)) for s in samples)
     if not (void or outside):
         return claim, ""
     why = void or f"a seed's value lies outside [{lo:g}, {hi:g}]"
-    method, minimum = claim.fallback
-    return (replace(claim, interval=method, reproduced_from=minimum, not_reproduced_from=MIN_SAMPLES),
-            f"the betting interval's range does not hold ({why}): judged by {method}, \"reproduced\" from "
-            f"{minimum} seeds")
+    method, yes_from, no_from = claim.fallback
+    rule = replace(claim, interval=method if claimed == "betting" else claimed,
+                   refute_interval=method if refute == "betting" else refute,
+                   reproduced_from=yes_from if claimed == "betting" else claim.reproduced_from,
+                   not_reproduced_from=no_from if refute == "betting" else claim.not_reproduced_from)
+    return rule, (f"the betting bound's range does not hold ({why}): judged by {method} there, "
+                  f"\"reproduced\" from {_from_label(rule.reproduced_from)} seeds, \"not reproduced\" from "
+                  f"{_from_label(rule.not_reproduced_from)}")
+
+
+def _from_label(n: int) -> str:
+    return "never (no interval held within the seeds the calibration tried)" if n >= NEVER else str(n)
+
+
+def rule_interval(claim: Claim, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
+                  seed: int = RANDOM_STATE) -> tuple[float, float, str]:
+    """(low, high, label) of a rule's interval: each end from its own method (:meth:`Claim.end_methods`)."""
+    lower, upper = claim.end_methods()
+    low, high, used = interval(claim.kind, samples, lower, n_resamples, seed, bounds=claim.bounds)
+    if upper == lower:
+        return low, high, used
+    _, high, used_high = interval(claim.kind, samples, upper, n_resamples, seed, bounds=claim.bounds)
+    if used.endswith("(seeds tied)") or used_high.endswith("(seeds tied)"):
+        return low, high, used if used.endswith("(seeds tied)") else used_high
+    return low, high, f"{used} (lower) / {used_high} (upper)"
+
+
+def rule_intervals(claim: Claim, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
+                   seed: int = RANDOM_STATE, methods: tuple[str, str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rule_interval` of many runs at once (:func:`intervals`); ``methods``: (lower, upper) in
+    place of the rule's own."""
+    lower, upper = methods or claim.end_methods()
+    low, high = intervals(claim.kind, samples, lower, n_resamples, seed, bounds=claim.bounds)
+    if upper != lower:
+        _, high = intervals(claim.kind, samples, upper, n_resamples, seed, bounds=claim.bounds)
+    return low, high
 
 
 def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES,
@@ -687,7 +754,7 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
         return Judgement(value, float("nan"), float("nan"), "none (too few)", _n_label(claim, samples),
                          "inconclusive", f"{n} {unit} per sample: fewer than the {MIN_SAMPLES} the calibration "
                                          "supports, no verdict")
-    low, high, used = interval(claim.kind, samples, claim.interval, n_resamples, bounds=claim.bounds)
+    low, high, used = rule_interval(claim, samples, n_resamples)
     said = verdict(claim.side, claim.threshold, low, high)
     note = fell_back
     if used.endswith("(seeds tied)"):
@@ -703,10 +770,10 @@ def judge(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int 
     for verdict_, minimum in (("reproduced", claim.reproduced_from), ("not reproduced", claim.not_reproduced_from)):
         if n < minimum and said == verdict_:  # the interval is shown; the verdict waits
             note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says {verdict_} only from "
-                                                 f"{minimum} (the calibration); the interval alone would"]))
+                                                 f"{_from_label(minimum)} (the calibration); the interval alone would"]))
         elif n < minimum and verdict_ == "reproduced" and said == "inconclusive":
             note = "; ".join(filter(None, [note, f"{n} {unit} per sample: {claim.id} says reproduced only from "
-                                                 f"{minimum} (the calibration)"]))
+                                                 f"{_from_label(minimum)} (the calibration)"]))
     return Judgement(value, low, high, used, _n_label(claim, samples), verdict_on(claim, n, said), note)
 
 
@@ -722,8 +789,11 @@ def flat_share(samples: tuple[np.ndarray, ...], n: int | None = None) -> float:
     return share
 
 
-#: Synthetic runs per n of :func:`samples_needed`'s simulation, and the most seeds it searches.
-NEEDED_RUNS, SIMULATED_MAX = 400, 200
+#: Synthetic runs per n of :func:`samples_needed`'s simulation, the n it climbs through (the most
+#: it searches last), and the bootstrap resamples of each synthetic run's interval (fewer than the
+#: rule's own 2,000: the plan is an estimate, the verdict is not).
+NEEDED_RUNS, SIMULATED_GRID, SIMULATED_RESAMPLES = 200, (5, 10, 20, 40, 70, 100), 500
+SIMULATED_MAX = SIMULATED_GRID[-1]
 
 #: The rules whose seeds needed are simulated (their intervals are not Student's t).
 SIMULATED = ("betting", "boot-t", "log-t", "log-boot-t")
@@ -731,7 +801,7 @@ SIMULATED = ("betting", "boot-t", "log-t", "log-boot-t")
 
 def max_needed(claim: Claim) -> int:
     """The most seeds :func:`samples_needed` reports for a rule (beyond it: "> that")."""
-    return SIMULATED_MAX if claim.interval in SIMULATED else MAX_NEEDED
+    return SIMULATED_MAX if set(claim.ends()) & set(SIMULATED) else MAX_NEEDED
 
 
 def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamples: int = N_RESAMPLES) -> int | None:
@@ -756,8 +826,10 @@ def samples_needed(claim: Claim | str, samples: tuple[np.ndarray, ...], n_resamp
     n_run = min(len(s) for s in samples)
     value = estimate(claim.kind, samples)
     claimed = (value > claim.threshold) if claim.side == ">" else (value < claim.threshold)
+    if (claim.reproduced_from if claimed else claim.not_reproduced_from) >= NEVER:
+        return None  # the verdict the estimate points to is one the rule never says
     alpha = (1 - CONFIDENCE) / 2
-    if claim.interval in SIMULATED and claim.kind in ("mean", "difference"):
+    if set(claim.ends()) & set(SIMULATED) and claim.kind in ("mean", "difference"):
         n = _simulated_needed(claim, samples, claimed, n_resamples)
         if n is None:
             return None
@@ -851,19 +923,24 @@ def _simulated_needed(claim: Claim, samples: tuple[np.ndarray, ...], claimed: bo
         pools = (_moved(first, other.mean() + bound, claim.bounds, False), other)
     wanted = "reproduced" if claimed else "not reproduced"
     rng = np.random.default_rng(RANDOM_STATE)
+    resamples = min(n_resamples, SIMULATED_RESAMPLES)
 
     def power(n: int) -> float:
         drawn = tuple(pool[rng.integers(len(pool), size=(NEEDED_RUNS, n))] for pool in pools)
-        low, high = intervals(claim.kind, drawn, claim.interval, n_resamples, bounds=claim.bounds)
+        low, high = rule_intervals(claim, drawn, resamples)
         return float(np.mean(verdicts(claim.side, claim.threshold, low, high) == wanted))
 
-    if power(SIMULATED_MAX) < POWER:
-        return None
-    lo, hi = 2, SIMULATED_MAX
-    while lo < hi:
-        mid = (lo + hi) // 2
-        lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
-    return lo
+    # climb a grid of n until the power is reached, then bisect between the last two points
+    below = 1
+    for n in SIMULATED_GRID:
+        if power(n) >= POWER:
+            lo, hi = below + 1, n
+            while lo < hi:
+                mid = (lo + hi) // 2
+                lo, hi = (lo, mid) if power(mid) >= POWER else (mid + 1, hi)
+            return lo
+        below = n
+    return None
 
 
 def probability_of_improvement(claim: Claim | str, samples: tuple[np.ndarray, ...],
@@ -1172,9 +1249,10 @@ def family_size(table: pd.DataFrame) -> int:
     return int((table["verdict"] != "not computed").sum())
 
 
-def markdown(table: pd.DataFrame) -> str:
+def markdown(table: pd.DataFrame, preface: str = "") -> str:
     """The claims table as Markdown: id, finding, claimed, value [95% interval], interval method, n,
-    verdict and the seeds an inconclusive verdict needs."""
+    verdict and the seeds an inconclusive verdict needs; ``preface``: a line above it (a table
+    re-judged after the fact says so there)."""
     shown = pd.DataFrame({
         "id": table["id"], "finding": table["finding"], "claimed": table["claimed"],
         "value [95% CI]": [_cell(v, lo, hi) for v, lo, hi in zip(table["value"], table["ci_low"], table["ci_high"])],
@@ -1195,7 +1273,12 @@ def markdown(table: pd.DataFrame) -> str:
               "p-values at the rules' 2.5% level); the verdicts themselves are SPEC section 6's, uncorrected. "
               "\"P(improvement)\": for a rule comparing two methods, the chance that a seed of the first lies on the "
               "claimed side of a seed of the second, with its bootstrap interval.\n")
-    return shown.to_markdown(index=False) + "\n" + legend + ("\n" + "\n".join(notes) + "\n" if notes else "")
+    family = (f"\nThe family: {family_size(table)} rules judged here; if every one sat at its boundary, the chance of at "
+              "least one false \"reproduced\" is at most the sum of their calibrated bounds (Bonferroni, valid however "
+              "the rules depend on each other: they share their runs), `docs/figures/calibration/calibration.md`.\n")
+    head = f"{preface}\n\n" if preface else ""
+    return (head + shown.to_markdown(index=False) + "\n" + legend + family
+            + ("\n" + "\n".join(notes) + "\n" if notes else ""))
 
 
 def by_variant(tables: dict[str, pd.DataFrame]) -> str:
