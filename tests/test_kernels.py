@@ -49,7 +49,10 @@ def test_this_process_is_pinned_and_numpy_and_torch_run_the_pinned_paths():
     assert s["pinned"], s["reason"]
     assert all(os.environ[k] == v for k, v in kernels.PINNED_ENV.items())
     on = {k for k, v in umath.__cpu_features__.items() if v}
-    assert not on & {"X86_V4", "AVX512F", "AVX512_SKX", "AVX512_ICL", "AVX512_SPR"}
+    # NumPy 2 dispatches by target group (X86_V4, AVX512_SKX, AVX512_ICL, AVX512_SPR): with the pin
+    # every group past X86_V3 is off. On an AVX-512 CPU (AMD Zen 4, seen here) the single feature
+    # flags (AVX512F, ...) still read as present, but no kernel dispatches on them alone.
+    assert not on & {"X86_V4", "AVX512_SKX", "AVX512_ICL", "AVX512_SPR"}
     assert torch.backends.cpu.get_cpu_capability() == "AVX2"
 
 
