@@ -153,3 +153,20 @@ def test_query_ended_keeps_asking_every_robot(query_ended):
                   query_ended=query_ended)
     assert int(run.length[0]) < int(run.length[1]) == 30
     assert sizes == ([2] * 30 if query_ended else [2] * int(run.length[0]) + [1] * (30 - int(run.length[0])))
+
+
+def test_every_variant_of_a_cbf_sweep_is_scored_on_the_same_starts():
+    """The ablation's eps moves the CBF's zone, and a drawn start must lie outside the zone: the
+    evaluation's scenarios are drawn with the default constants, so eps = 0.2 is scored on the
+    starts eps = 0.05 is (issue 41: 2 of the 15 differed), while its training resets keep its own."""
+    from guardrl.cbf import CBFParams, barrier
+    from guardrl.evaluate import scenarios
+
+    base = from_dict({"evaluation": {"episodes": 15}})
+    wide = from_dict({"evaluation": {"episodes": 15}, "cbf": {"eps": 0.2}})
+    a, b = scenarios(base), scenarios(wide)
+    assert np.array_equal(a.starts, b.starts) and np.array_equal(a.goals, b.goals)
+    assert np.array_equal(a.obstacles, b.obstacles)
+    # with the variant's own constants two of those starts would have been drawn again (inside its zone)
+    inside = barrier(b.starts, b.obstacles, wide.cbf) <= 0
+    assert 0 < inside.sum() < len(b) and not (barrier(a.starts, a.obstacles, CBFParams()) <= 0).any()

@@ -200,7 +200,8 @@ class EvalConfig:
     episodes: int = 15
     """Pinned scenarios per snapshot and mode."""
     scenario_seed: int = 1_000_000
-    """Scenario k is the env's reset with seed scenario_seed + k: the same for every run."""
+    """Scenario k is the env's reset with seed scenario_seed + k under the default CBF constants:
+    the same for every run, whatever its CBF constants (guardrl.evaluate.scenarios)."""
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from guardrl.cbf import CBFParams
 from guardrl.checkpoints import load_policy, load_snapshot, reading, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
 from guardrl.identity import TRAINED_BY, mismatch, recorded, run_identity
@@ -85,9 +86,15 @@ def read_episodes(paths: list[str | Path]) -> pd.DataFrame:
 
 
 def scenarios(cfg: Config) -> Scenes:
-    """The pinned evaluation scenarios: scenario ``k`` is the env's ``reset(seed=scenario_seed + k)``."""
+    """The pinned evaluation scenarios: scenario ``k`` is what the env draws at
+    ``reset(seed=scenario_seed + k)`` with the *default* CBF constants (``CBFParams()``), whatever
+    the run's: a start is drawn outside the CBF's zone, which the constants move, so a sweep over
+    them (the ablation's eps) is scored on the same starts in every variant (issue 41). A variant
+    with a larger zone may start inside its own zone, where its CBF acts from the first step."""
+    from guardrl.cbf import CBFParams
+
     e = cfg.evaluation
-    return Scenes.drawn(cfg.env, cfg.cbf, range(e.scenario_seed, e.scenario_seed + e.episodes))
+    return Scenes.drawn(cfg.env, CBFParams(), range(e.scenario_seed, e.scenario_seed + e.episodes))
 
 
 def episode_rows(run: Rollout, modes: list[str], scenes: int, v_des: float) -> list[dict[str, Any]]:
