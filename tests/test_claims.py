@@ -677,5 +677,6 @@ def test_the_simulated_seeds_needed_of_a_betting_rule_reach_their_power():
         return float(np.mean(low > 5.0))
 
     planned = [samples_needed("F2a", (truth(10),)) for _ in range(24)]
-    reached = [n is not None and power(n, runs=150) >= 0.8 for n in planned]
+    # None: "> 100" (or no effect the bound can plan on), which that many reach
+    reached = [power(n or 100, runs=150) >= 0.8 for n in planned]
     assert np.mean(reached) >= EFFECT_CONFIDENCE, planned

@@ -898,22 +898,28 @@ def _simulated_needed(claim: Claim, samples: tuple[np.ndarray, ...], claimed: bo
     n_run = min(len(s) for s in samples)
     scale = claim.interval in ("log-t", "log-boot-t")
     first = samples[0]
-    if scale:  # the bound on the log scale (delta method), the share scaled to it
+    # the effect's lower bound in standard errors: the noncentral t's EFFECT_CONFIDENCE bound on the
+    # observed t (it allows for the spread's uncertainty too), on the log scale for a share
+    if scale:
         m = float(first.mean())
         if m <= 0 or np.all(first == first[0]):
             return None
-        se = float(np.std(first, ddof=1) / np.sqrt(n_run) / m)
-        if se == 0:
-            return None
-        toward = -1.0 if (m > claim.threshold) else 1.0
-        bound = float(np.exp(np.log(m) + toward * stats.t.ppf(EFFECT_CONFIDENCE, n_run - 1) * se))
+        centre, se, target = np.log(m), float(np.std(first, ddof=1) / np.sqrt(n_run) / m), np.log(claim.threshold)
     else:
-        se = float(_plug_in_se(claim.kind, samples, "identity", None))
-        if se == 0:
-            return None
-        value = estimate(claim.kind, samples)
-        toward = -1.0 if value > claim.threshold else 1.0
-        bound = value + toward * stats.t.ppf(EFFECT_CONFIDENCE, n_run - 1) * se
+        centre, se = estimate(claim.kind, samples), float(_plug_in_se(claim.kind, samples, "identity", None))
+        target = claim.threshold
+    if se == 0 or not np.isfinite(target):
+        return None
+    t_obs, df = abs(centre - target) / se, n_run - 1
+    if stats.nct.cdf(t_obs, df, 0.0) < EFFECT_CONFIDENCE:
+        return None
+    from scipy.optimize import brentq
+
+    nc = brentq(lambda x: stats.nct.cdf(t_obs, df, x) - EFFECT_CONFIDENCE, 0.0, t_obs + 10)
+    toward = 1.0 if centre > target else -1.0
+    bound = target + toward * nc * se
+    if scale:
+        bound = float(np.exp(bound))
     if (bound - claim.threshold) * (estimate(claim.kind, samples) - claim.threshold) <= 0:
         return None  # the bound does not exclude "no effect"
     if claim.kind == "mean":
