@@ -1,5 +1,10 @@
 """Calibration of the verdicts: each rule of :mod:`guardrl.analysis.claims` on synthetic runs of known truth.
 
+Round three (``bench/claims_calibration.py``) draws the means', differences' and shares' populations
+from :mod:`guardrl.analysis.populations` (declared per statistic type, plus the reference runs);
+this module keeps F6a's map populations and F8's starts, which it still draws, and the helpers
+(:func:`upper_bound`, :func:`cv_range`). What follows is round two's account of its populations.
+
 SPEC section 6: at the threshold (the finding false at its boundary) "reproduced" must come out
 at most 5% of the time, and intervals must cover the true value. This module builds, for every
 rule, a population of per-seed values shaped like a real run's (its per-seed samples, as
