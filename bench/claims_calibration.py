@@ -48,6 +48,8 @@ from guardrl.analysis.claims import (CLAIMS, F8_MIN_STARTS, MIN_SAMPLES, NEVER, 
 from guardrl.analysis.populations import Declared, declared, reference, statistic_type
 
 ROOT = Path(__file__).resolve().parent
+#: Each rule's place in ``claims.CLAIMS`` (its synthetic runs' seed, whichever rules a call draws).
+RULE_INDEX = {c.id: i for i, c in enumerate(CLAIMS)}
 SHAPES = ROOT / "calibration_shapes"
 CHOICE_N = (5, 10, 15, 20, 30, 40)
 TARGET = 0.05
@@ -98,7 +100,8 @@ def errors(claim: Claim, pop: Declared, n: int, method: str | None, reps: int, s
     """Both error rates at the rule's boundary over ``reps`` synthetic runs of ``n`` seeds per method
     from ``pop``: "reproduced" and "not reproduced", and their upper bounds; both ends by ``method``
     (None: the rule's own ends)."""
-    rng = np.random.default_rng([seed, CLAIMS.index(claim) if claim in CLAIMS else 99, n, zlib.crc32(pop.name.encode())])
+    # seeded by the rule's place among all rules (not among --rules'): a subset reruns the same cells
+    rng = np.random.default_rng([seed, RULE_INDEX.get(claim.id, 99), n, zlib.crc32(pop.name.encode())])
     said = {"reproduced": 0, "not reproduced": 0}
     for start in range(0, reps, chunk):
         drawn = pop.draw(rng, (min(chunk, reps - start), n))

@@ -75,3 +75,22 @@ def test_batched_bounds_equal_one_at_a_time():
     for i in range(7):
         one = betting_bounds(x[i], 0.0, 10.0)
         assert (low[i], high[i]) == pytest.approx(one)
+
+
+@pytest.mark.parametrize("n", [5, 10, 30])
+def test_the_one_sided_bound_holds_whatever_the_open_tail(n):
+    """A w/o CBF return is at most 10 and unbounded below: the upper bound of its mean (one-sided
+    betting towards the cap) misses the mean at most 2.5% of the time on a heavy lower tail, and
+    the open side is left unbounded; mirrored for a variable bounded below only."""
+    rng = np.random.default_rng(n)
+    x = np.where(rng.random((4000, n)) < 0.8, 10.0, 10.0 - 50.0 * rng.lognormal(0.0, 1.0, (4000, n)))
+    mu = 0.8 * 10.0 + 0.2 * (10.0 - 50.0 * np.exp(0.5))
+    low, high = betting_bounds(x, -np.inf, 10.0)
+    assert np.all(low == -np.inf) and (high < mu).mean() <= 0.025
+    low, high = betting_bounds(-x, -10.0, np.inf)
+    assert np.all(high == np.inf) and (low > -mu).mean() <= 0.025
+    # and it has power: ten values around -50 are bounded below 0 (F1b would say "reproduced")
+    _, high = betting_bounds(np.linspace(-60.0, -40.0, 10), -np.inf, 10.0)
+    assert high < -20.0
+    p = betting_p_value(np.linspace(-60.0, -40.0, 10), -np.inf, 10.0, 0.0, "<")
+    assert p < 0.025 and betting_p_value(np.linspace(-60.0, -40.0, 10), -np.inf, 10.0, 0.0, ">") == 1.0

@@ -461,6 +461,9 @@ def test_p_values_agree_with_the_verdicts_and_holm_steps_down():
     assert set(table["holm"]) <= {"survives", "does not survive", ""}
     assert table.loc["F2c", "holm"] == "survives" and table.loc["F4a", "holm"] == ""
     assert "Holm" in markdown(table.reset_index())
+    # the header counts the rules this table judged (not a fixed 17)
+    some = claims(*tables(**scenario("F2c", "true")), T, ids=("F2c", "F3b", "F8"))
+    assert "Holm (3)" in markdown(some) and "Holm (17)" not in markdown(some)
 
 
 def test_probability_of_improvement_counts_seed_pairs_on_the_claimed_side():

@@ -3,7 +3,7 @@
 Round three (``bench/claims_calibration.py``) draws the means', differences' and shares' populations
 from :mod:`guardrl.analysis.populations` (declared per statistic type, plus the reference runs);
 this module keeps F6a's map populations and F8's starts, which it still draws, and the helpers
-(:func:`upper_bound`, :func:`cv_range`). What follows is round two's account of its populations.
+(:func:`upper_bound`). What follows is round two's account of its populations.
 
 SPEC section 6: at the threshold (the finding false at its boundary) "reproduced" must come out
 at most 5% of the time, and intervals must cover the true value. This module builds, for every
@@ -48,7 +48,7 @@ from scipy import stats
 
 from guardrl.analysis.claims import CLAIMS, Claim, clopper_pearson, estimate, interval, intervals, verdict_on, verdicts
 
-__all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "cv_range", "map_noise", "population",
+__all__ = ["SCALED", "SHAPES", "STATES", "Population", "calibrate", "map_noise", "population",
            "states", "upper_bound"]
 
 #: Rules whose per-seed values are shares (>= 0): their populations are scaled, not shifted.
@@ -82,16 +82,6 @@ def _resample(values: np.ndarray) -> Callable[[np.random.Generator, int | tuple[
 def upper_bound(count: int, reps: int, confidence: float = 0.95) -> float:
     """The one-sided Clopper-Pearson upper confidence bound of a rate seen ``count`` times in ``reps``."""
     return 1.0 if count >= reps else float(stats.beta.ppf(confidence, count + 1, reps - count))
-
-
-def cv_range(values: np.ndarray, reps: int = 4000, seed: int = 0) -> tuple[float, float, float]:
-    """(2.5%, 50%, 97.5%) of a share's coefficient of variation over bootstrap resamples of its seeds:
-    the range of skews the calibration tries for a share (F5, F7), not the run's point value."""
-    v = np.asarray(values, dtype=float)
-    boot = v[np.random.default_rng(seed).integers(len(v), size=(reps, len(v)))]
-    mean = boot.mean(axis=1)
-    cv = np.where(mean > 0, boot.std(axis=1, ddof=1) / np.where(mean > 0, mean, 1), 0.0)
-    return tuple(float(q) for q in np.quantile(cv, [0.025, 0.5, 0.975]))
 
 
 def _policies(agree: np.ndarray, policy: np.ndarray, truth: float, spread: bool) -> Sampler:
