@@ -64,6 +64,14 @@ def test_claims_need_evaluations_value_maps_and_trajectories_but_no_figure():
     assert not any(rule.startswith("fig_") for rule in jobs)
 
 
+def test_performance_profiles_need_the_evaluations_only():
+    rc, out = dry_run("figures/paper/performance_profiles.pdf", config=["scale=paper"])
+    assert rc == 0, out
+    jobs = job_counts(out)
+    assert jobs["train"] == 40 and jobs["evaluate"] == 40 and jobs["reporting"] == 1
+    assert "values" not in jobs and "trajectories" not in jobs and "claims" not in jobs
+
+
 def test_unicycle_figure_trains_nothing():
     rc, out = dry_run("figures/paper/unicycle.pdf", "--forceall", config=["scale=paper"])
     assert rc == 0, out

@@ -108,6 +108,12 @@ FIGURES: tuple[Figure, ...] = (
            "the rule's threshold (dashed). A mean and its interval hide what this shows: a skewed share (F5), "
            "returns capped at the goal's reward (F2a), one or two outlying seeds.",
            category="Claims"),
+    Figure("performance_profiles", "performance_profiles", (T.profiles,),
+           "Performance profiles (rliable): the share of each method's scores above a return threshold tau, a "
+           "score being one seed's final-window mean return on one evaluation scenario; w/ CBF (left) and w/o "
+           "(right). Bands: pointwise 95% stratified bootstrap (seeds resampled within scenarios). Beside the "
+           "verdicts, not replacing them.",
+           category="Claims"),
     Figure("budget_sweep", "budget_sweep", (T.budget_sweep,),
            "The budget sweep: CBF Decay's findings (F4a-d, F5, F7) against the training length T, each point a set "
            "of runs trained to its own T (Decay's beta reaching 0 at T), with its bootstrap 95% interval, the "

@@ -45,6 +45,9 @@ class _Tables:
     claims_seeds: str = "claims_seeds.csv"
     claims_samples: str = "claims_samples.npz"
     claims_along_run: str = "claims_along_run.csv"
+    reporting: str = "reporting.csv"
+    reporting_md: str = "reporting.md"
+    profiles: str = "profiles.csv"
     front_page: str = "front_page.csv"
     traj_robot: str = "traj_robot.csv"
     robot_gap: str = "robot_gap.csv"
@@ -66,7 +69,7 @@ T = _Tables()
 
 #: The tables every variant of a scale gets, under ``<variant dir>/tables/``.
 VARIANT_TABLES = (T.eval_runs, T.eval_summary, T.final_summary, T.final_summary_md, T.sim2real_gap, T.sim2real_gap_md,
-                  T.claims, T.claims_md, T.claims_along_run)
+                  T.claims, T.claims_md, T.claims_along_run, T.reporting, T.reporting_md, T.profiles)
 
 #: The file a finished training run writes last (the train rule's output; :func:`guardrl.train` writes it).
 DONE = "done.json"

@@ -155,6 +155,12 @@ def claims_along_run(train: TrainConfig) -> None:
 
 
 @stage
+def reporting(train: TrainConfig) -> None:
+    """The final window described as rliable and Patterson et al. ask (:mod:`guardrl.analysis.reporting`):
+    IQM, performance profiles, the seeds that learn, the variance split."""
+
+
+@stage
 def figure_curves(env: EnvConfig, train: TrainConfig, values: ValuesConfig) -> None:
     """What the curve and heatmap figures draw with besides their tables (snapshot steps, goal, obstacle)."""
 

@@ -89,3 +89,28 @@ rule claims_by_variant:
         "../envs/guardrl.yaml"
     script:
         "../scripts/claims_by_variant.py"
+
+
+# Beside the verdicts: IQM, performance profiles, the seeds that learn, the variance split.
+rule reporting:
+    input:
+        episodes=lambda wc: claims_inputs(wc.variant)["episodes"],
+    output:
+        csv=table("{variant}", T.reporting),
+        md=report(table("{variant}", T.reporting_md), caption="../report/reporting.rst", category="Claims",
+                  subcategory="{variant}"),
+        profiles=table("{variant}", T.profiles),
+    log:
+        log("{variant}", "reporting"),
+    benchmark:
+        bench("{variant}", "reporting")
+    params:
+        cfg=lambda wc: decided(wc.variant, "reporting"),
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=15,
+    conda:
+        "../envs/guardrl.yaml"
+    script:
+        "../scripts/reporting.py"
