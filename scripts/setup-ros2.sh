@@ -5,7 +5,7 @@
 # environment.lock's versions (numpy, PyYAML, gymnasium, rosbags and theirs), guardrl's source on
 # its path, and no torch or stable-baselines3 (checked here and by tests/test_ros2.py).
 # The wheels need no sourced setup file; what DDS needs (the RMW implementation, discovery on
-# this host only) is set by guardrl.ros2.runner for every node it starts (README, ROS 2).
+# this host only) is set by guardrl.ros2.runner for every node it starts (docs/robot.md, "ROS 2 (Jazzy)").
 # Idempotent. Usage: bash scripts/setup-ros2.sh       (PYTHON=python3.11 by default; VENV_ROS2=.venv-ros2)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -207,7 +207,7 @@ def test_ill_conditioned_infeasible_states_agree_on_v_and_the_margin(offset, ome
     |a_w| x (omega_max - omega), below both solvers' tolerances: the closed form takes the vertex
     down to its no-effect floor (the whole omega range moving h_dot by 1e-9 m^2/s), below which
     the objective keeps the policy's omega; the reference may do either. What holds, and what
-    the README states: the two agree on v and on the margin (the constraint's value) to 1e-8;
+    docs/internals.md states: the two agree on v and on the margin (the constraint's value) to 1e-8;
     omega may differ by up to 2 omega_max (1e-9: closed form 0.3, reference -0.695)."""
     pose, obstacle = np.array([[0.0, 0.0, 0.0]]), np.array([[0.3, offset]])
     h, a_v, a_w = barrier_gradient(pose, obstacle)

@@ -41,7 +41,7 @@ def test_slurm_profile_dry_run_at_paper_scale():
     assert "train" in res.stdout and "40" in res.stdout
 
 
-#: README "Budget sweep": CBF Decay and CBF Filter at the paper's T (the budget scale trains on jax), through SLURM.
+#: docs/cluster.md, "The paper's T on a cluster": CBF Decay and CBF Filter at the paper's T (the budget scale trains on jax), through SLURM.
 PAPER_T_COMMAND = ["--profile", "workflow/profiles/slurm", "--config", "scale=budget",
                    "--set-resources", "train_seeds0_9:runtime=1500",
                    "--", "results/budget/t5m/tables/claims.md"]
@@ -55,7 +55,7 @@ def test_the_paper_t_command_plans_two_training_jobs_of_ten_seeds_at_5e6():
     assert len(trains) == 2  # cbf_decay and cbf_filter, 10 seeds each
     for block in trains:
         assert "results/budget/t5m/runs/" in block and "seed9/done.json" in block
-        assert "runtime=1500" in block  # 25 h, not the planned rate's 198 h (README)
+        assert "runtime=1500" in block  # 25 h, not the planned rate's 198 h (docs/cluster.md)
     counts = {line.split()[0]: int(line.split()[1]) for line in res.stdout.split("Job stats:")[1].splitlines()[3:]
               if len(line.split()) == 2 and line.split()[1].isdigit()}
     assert counts["evaluate"] == 20 and counts["values"] == 20 and counts["total"] == 48

@@ -218,7 +218,7 @@ def test_the_ablation_and_budget_scales_declare_their_sweeps():
 
 @pytest.mark.parametrize("method", ["cbf_decay", "cbf_filter"])
 def test_the_budget_sweeps_base_trains_what_the_laptop_scale_trains(method):
-    """The budget's base is the laptop scale's T (README "Budget sweep"): same run identity, so a
+    """The budget's base is the laptop scale's T (docs/results/budget.md): same run identity, so a
     laptop run of these methods is the budget's base run, and the sweep's T share one backend."""
     from guardrl.identity import run_identity
 

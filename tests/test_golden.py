@@ -4,7 +4,7 @@ checked character for character by ``test_rollout.py``).
 
 RL turns a changed last bit into a different run, so these fail on any change of arithmetic: a
 library's kernel, an operation's order, a CPU that :mod:`guardrl.kernels`'s pin does not hold.
-They pass on every x86-64-v3 CPU (README "Bits across CPUs": made on an AMD EPYC, Zen 3) and are
+They pass on every x86-64-v3 CPU (docs/reproducibility.md: made on an AMD EPYC, Zen 3) and are
 skipped, saying why, where the kernels are not pinned (another instruction set, or
 ``GUARDRL_KERNELS=native``).
 
@@ -14,7 +14,7 @@ Where a change of arithmetic is intended:
 
 (the default run checks CBF Decay on each backend, the slow suite the other three methods)
 rewrites ``tests/data/golden.json`` (commit it with the change; ``-k`` renews only what it selects),
-and the published runs are re-made (README "Bits across CPUs"), whose snapshots and evaluation
+and the published runs are re-made (docs/reproducibility.md), whose snapshots and evaluation
 rows then replace those in ``tests/data/eval_laptop/``.
 """
 

@@ -1,7 +1,7 @@
 """guardrl_limo_ros2 for a colcon workspace (ament_python): the entry points, the launch file, the params file.
 
 The nodes themselves are guardrl's (``guardrl.ros2``): the interpreter the workspace's entry
-points run under must import guardrl's ``src`` and its robot dependencies (README, "ROS 2").
+points run under must import guardrl's ``src`` and its robot dependencies (docs/robot.md, "ROS 2 (Jazzy)").
 """
 
 from setuptools import setup

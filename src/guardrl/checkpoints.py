@@ -8,7 +8,7 @@ A run folder (``results/<scale>/<variant>/runs/<method>/seed<seed>/``) holds::
                              weights and the plain numbers that rebuild it, read with torch's
                              ``weights_only`` loading (no pickle: safe to read from anyone)
     checkpoint/          the latest full resume checkpoint, MANIFEST.json (sizes and SHA-256
-                         of its files) written last; trusted input only (see the README)
+                         of its files) written last; trusted input only (see docs/internals.md)
     train_log.csv        one row per training episode
     outputs.json         a finished run's snapshots, log and run.yaml: sizes and SHA-256
     done.json            written last: the run is complete (the train rule's output)

@@ -114,6 +114,25 @@ def _cmd_supersede(args: argparse.Namespace) -> None:
     logger.info("%d run folder(s) moved aside; rerun the workflow to train them again", len(runs))
 
 
+def _cmd_docs(args: argparse.Namespace) -> None:
+    from guardrl import docs
+    from guardrl.config import ConfigError
+
+    root = Path(args.root)
+    if not (root / docs.TEMPLATES).is_dir():
+        raise ConfigError(f"{root} holds no {docs.TEMPLATES}/: run 'guardrl docs' from the repository's root (or --root)")
+    if args.check:
+        stale = docs.check(root)
+        for path in stale:
+            logger.error("%s differs from its render (docs/templates/%s.j2): run 'guardrl docs'", path, path)
+        if stale:
+            raise ConfigError(f"{len(stale)} generated page(s) out of date")
+        logger.info("every generated page matches its render")
+        return
+    changed = docs.write(root)
+    logger.info("%d generated page(s) written: %s", len(changed), ", ".join(map(str, changed)) or "none changed")
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -234,6 +253,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "the config the workflow ran")
     p.add_argument("--all", action="store_true", help="move every run folder under PATH, whatever its config")
     p.set_defaults(func=_cmd_supersede)
+
+    p = sub.add_parser("docs", help="render the generated pages (README's tables, results pages, config reference, "
+                                    "rule graph) from docs/templates/ and the published tables")
+    p.add_argument("--check", action="store_true", help="write nothing; fail where a page differs from its render")
+    p.add_argument("--root", default=".", help="the repository's root (default: the current folder)")
+    p.set_defaults(func=_cmd_docs)
     return parser
 
 

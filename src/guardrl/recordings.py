@@ -84,7 +84,7 @@ def robot_trajectories(paths: Iterable[str | Path], cfg: Any, policies: dict[str
 
     recs = [read_recording(Path(p).parent if Path(p).name == "metadata.yaml" else p) for p in paths]
     if not recs:
-        raise ValueError("no recordings: record runs with the policy node (README, 'On a real Limo') or on "
+        raise ValueError("no recordings: record runs with the policy node (docs/robot.md) or on "
                          "the simulated Limo (guardrl sim-limo), into recordings/<scale>/")
     real = recordings_table(recs, cfg.env.collision_distance, cfg.env.goal_distance)
     sim = paired_sim_runs(recs, cfg, policies)

@@ -3,7 +3,7 @@
 # around those defaults. Each variant trains all four methods; results/ablation/<variant>/.
 # Sized to run in about an hour on 2 cores: the laptop scale's settings ([64, 64] networks,
 # the jax backend, kernels pinned) with 5 seeds instead of 10 and 40k steps instead of 120k, so that
-# five variants cost what one laptop run does (README "Ablation").
+# five variants cost what one laptop run does (docs/variants.md).
 scale: ablation
 methods: [sac, cbf_filter, cbf_reward, cbf_decay]
 seeds: [0, 1, 2, 3, 4]

@@ -3,8 +3,8 @@
 # shorter run: at 60k steps of a 120k run Decay's beta is still 0.5). The laptop scale's settings
 # ([64, 64] networks, the jax backend, 10 seeds, 15 evaluation episodes, 10 evaluations per run,
 # heatmaps at 20% and 100%): base is the laptop scale's training config exactly, T = 120,000
-# (README "Budget sweep"). Every T trains on jax with the kernels pinned (the vectorized backend
-# pays 38% for the pin, README "Bits across CPUs").
+# (docs/results/budget.md). Every T trains on jax with the kernels pinned (the vectorized backend
+# pays 38% for the pin, docs/reproducibility.md).
 scale: budget
 methods: [cbf_decay, cbf_filter]
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

@@ -1,5 +1,5 @@
 # Runs recorded on a robot (or on the simulated Limo): the trajectory figure and the sim2real
-# table from the bags under recordings/<scale>/ (ROS 1 or ROS 2; README "On a real Limo").
+# table from the bags under recordings/<scale>/ (ROS 1 or ROS 2; docs/robot.md).
 # Not part of `all`: a user with recordings asks for figures/traj_robot.pdf.
 
 

@@ -1,5 +1,5 @@
 <!-- The policy node on a Limo: roslaunch guardrl_limo limo.launch policy:=/abs/path/seed0.npz
-     (ROS_PACKAGE_PATH must hold guardrl's ros/ folder, python3 must be .venv-ros's; README "On a real Limo").
+     (ROS_PACKAGE_PATH must hold guardrl's ros/ folder, python3 must be .venv-ros's; docs/robot.md).
      Start the Limo's driver first (roslaunch limo_bringup limo_start.launch) and the motion capture client. -->
 <launch>
   <arg name="policy"/>

@@ -41,7 +41,7 @@ def require_device(backend: str, device: str) -> None:
             count = len(jax.devices("gpu")) if device.startswith("cuda") else 0
         except RuntimeError:
             count = 0
-        what = "jax sees no GPU (a CUDA build of jaxlib is needed: README, 'The jax backend')"
+        what = "jax sees no GPU (a CUDA build of jaxlib is needed: docs/internals.md, 'The jax backend')"
     else:
         import torch
 

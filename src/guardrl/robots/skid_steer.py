@@ -97,7 +97,7 @@ class SkidSteerParams:
         return replace(self, **off[effect])
 
 
-#: value, unit and source of every parameter (the README's table is made from this).
+#: value, unit and source of every parameter (docs/robot.md's parameter table lists them).
 PARAMETER_SOURCES = {
     "track": ("0.176", "m", "AgileX limo_ros, limo_base/include/limo_base/limo_params.h (`track`)"),
     "wheelbase": ("0.2", "m", "AgileX limo_ros, limo_params.h (`wheelbase`)"),

@@ -1,0 +1,147 @@
+"""The documentation: generated pages current, the README a one-screen guide, the config reference
+complete, the scale files pointing at pages that exist, and (slow) the site's strict build."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from dataclasses import fields
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import pytest
+
+from guardrl import docs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TWO_COMMANDS = ["bash scripts/setup-env.sh && .venv/bin/snakemake -c2",
+                "bash scripts/setup-env.sh && .venv/bin/python -m pytest"]
+
+
+def test_every_generated_page_matches_its_render():
+    stale = docs.check(ROOT)
+    assert not stale, f"{[str(p) for p in stale]} differ from their render: run '.venv/bin/guardrl docs'"
+
+
+@pytest.fixture(scope="module")
+def graph() -> str:
+    return docs.rulegraph(ROOT)
+
+
+def _copy(tmp_path: Path) -> Path:
+    for name in ("docs", "workflow/config"):
+        shutil.copytree(ROOT / name, tmp_path / name)
+    shutil.copy(ROOT / "README.md", tmp_path / "README.md")
+    return tmp_path
+
+
+@pytest.mark.parametrize("table, page", [("docs/figures/budget_sweep.csv", "docs/results/budget.md"),
+                                         ("docs/figures/workstation/claims.md", "docs/results/workstation.md")])
+def test_one_changed_number_in_a_published_table_fails_the_check(tmp_path, monkeypatch, graph, table, page):
+    root = _copy(tmp_path)
+    monkeypatch.setattr(docs, "rulegraph", lambda _root: graph)
+    assert docs.check(root) == []
+    text = (root / table).read_text()
+    number = re.search(r"(?<![\w.])(-?\d+\.\d{2,})", text.split("\n", 2)[2])  # a value in a data row
+    assert number, table
+    at = len(text.split("\n", 2)[0]) + len(text.split("\n", 2)[1]) + 2 + number.start(1)
+    (root / table).write_text(text[:at] + "7" + text[at + 1:])
+    assert Path(page) in docs.check(root)
+    docs.write(root)
+    assert docs.check(root) == []
+
+
+def test_a_hand_edited_number_in_a_generated_page_fails_the_check(tmp_path, monkeypatch, graph):
+    root = _copy(tmp_path)
+    monkeypatch.setattr(docs, "rulegraph", lambda _root: graph)
+    readme = (root / "README.md").read_text()
+    (root / "README.md").write_text(readme.replace("| **reproduced** |", "| **inconclusive** |", 1))
+    assert docs.check(root) == [Path("README.md")]
+
+
+def test_the_readme_is_a_one_screen_guide_with_the_two_commands():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 250
+    section = readme.split("## Two commands", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
+    assert blocks == TWO_COMMANDS
+    prose = re.sub(r"```bash\n.*?\n```", "", section, flags=re.S).split()
+    assert len(prose) <= 30  # nothing else in that section but their two labels
+    assert not re.search(r"\b[0-9a-f]{7}\b`", readme)  # no commit hashes
+
+
+def test_the_headline_gives_each_finding_at_its_longest_judged_t():
+    lines = docs.headline(ROOT).splitlines()[2:]
+    assert len(lines) == 17
+    row = next(line for line in lines if line.startswith("| F4b |"))
+    assert "| 1M |" in row and "results/budget.md" in row
+    row = next(line for line in lines if line.startswith("| F1a |"))  # SAC: not trained past 280k
+    assert "| 280k |" in row and "results/workstation.md" in row
+
+
+def test_the_config_reference_documents_every_field_and_agrees_with_the_schema():
+    from guardrl.config import schema
+
+    full = schema()
+    for key, cls in docs.config_sections():
+        documented = docs._attribute_docs(cls)
+        props = full["properties"][key]["properties"]
+        names = {f.name for f in fields(cls) if f.init}
+        assert names - set(documented) == set(), f"{key}: fields without a docstring"
+        assert names == set(props), f"{key}: dataclass {sorted(names - set(props))} vs schema {sorted(set(props) - names)}"
+    reference = docs.config_reference()
+    assert "`train.total_steps`" in reference and "`env.dt` | `0.1` | > 0 |" in reference
+
+
+def test_the_scale_files_point_only_at_pages_that_exist():
+    pointed = []
+    for path in sorted((ROOT / "workflow/config").glob("*.yaml")):
+        comments = "\n".join(line for line in path.read_text().splitlines() if line.lstrip().startswith("#"))
+        assert not re.search(r"README\s*[\"',]", comments), f"{path.name} points at a README section"
+        pointed += [(path.name, p) for p in re.findall(r"docs/[\w./-]+\.md", comments)]
+    assert pointed
+    missing = [(name, p) for name, p in pointed if not (ROOT / p).exists()]
+    assert not missing
+
+
+class _Links(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.links: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        for name, value in attrs:
+            if value and ((tag == "a" and name == "href") or (tag == "img" and name == "src")):
+                self.links.append(value)
+
+
+@pytest.mark.slow
+def test_the_site_builds_strictly_and_every_local_link_and_image_resolves(tmp_path):
+    site = tmp_path / "site"
+    mkdocs = Path(sys.executable).with_name("mkdocs")
+    res = subprocess.run([str(mkdocs), "build", "--strict", "--site-dir", str(site)], cwd=ROOT, capture_output=True,
+                         text=True, timeout=600, env={"NO_MKDOCS_2_WARNING": "1", "PATH": "/usr/bin:/bin"})
+    assert res.returncode == 0, res.stdout + res.stderr
+    broken, images = [], 0
+    for page in site.rglob("*.html"):
+        if page.name == "404.html":  # absolute links by design (it is served from any path)
+            continue
+        parser = _Links()
+        parser.feed(page.read_text())
+        for link in parser.links:
+            url = urlparse(link)
+            if url.scheme or url.netloc or not url.path:
+                continue
+            target = (page.parent / unquote(url.path)).resolve()
+            if target.is_dir():
+                target = target / "index.html"
+            images += link.endswith(".png")
+            if not target.exists():
+                broken.append(f"{page.relative_to(site)} -> {link}")
+    assert not broken, broken[:10]
+    assert images >= 20  # every results page shows its figures
+    assert (site / "results/budget/index.html").exists() and "mermaid" in (site / "pipeline/index.html").read_text()
