@@ -50,6 +50,7 @@ nav:
       - Ablation: results/ablation.md
       - Calibration of the verdicts: results/calibration.md
       - Backends' agreement: results/backends.md
+      - Benchmarks: results/benchmarks.md
   - How the verdicts are judged: verdicts.md
   - Reproducibility: reproducibility.md
   - Variants and ablations: variants.md

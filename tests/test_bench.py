@@ -244,3 +244,19 @@ def test_rule_resources_reads_every_benchmark_file_through_the_layout(tmp_path, 
     mod.main(str(root))
     out = capsys.readouterr().out
     assert "| evaluate" in out and "| claims_by_variant" in out
+
+
+def test_the_step_profile_loops_every_piece_and_counts_an_updates_flops_as_the_throughput_bench_does():
+    import jax.numpy as jnp
+
+    profile, throughput = _load("step_profile"), _load("training_throughput")
+    looped = profile._looped(lambda state, data: state * data, steps=7)
+    got = float(looped(jnp.ones(3), jnp.array([1.0, 2.0, 3.0])))
+    assert got == pytest.approx(7 * (1 + 2 + 3))  # all 7 iterations ran and fed the accumulator
+    cfg, carry = profile.warm_carry([16, 16], seeds=2, steps=150)
+    stats = profile.hlo_stats(profile.jax.jit(lambda c: profile.J.make_chunk(cfg, profile.spec(profile.METHOD), 2)(c)),
+                              carry, cfg)
+    assert stats["one update: FLOPs"] == pytest.approx(throughput.update_flops([16, 16]), rel=0.1)
+    assert stats["one update: dots"] > 0 and stats["chunk: while loops"] > 0
+    names = set(profile.pieces(cfg, carry))
+    assert {"critics: forward and backward", "the whole update (sac_update)"} <= names

@@ -360,13 +360,19 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
         env_state = EnvState(pose, goal, obstacle, jnp.where(done, 0, out.steps), jnp.where(done, 0.0, sums))
         return env_state, stored, (done, sums, out.events["goal_reached"])
 
-    def update(i: jax.Array, c: Carry) -> Carry:
-        """Gradient step ``n_updates + i`` of every seed: all minibatches gathered, then the mapped update."""
+    def updates(c: Carry) -> SACState:
+        """The ``gradient_steps`` updates of every seed after step ``c.t``: each gathers all the seeds'
+        minibatches, then runs the mapped update. Only the learners are carried through the loop (and
+        the ``lax.cond`` around it); the replay buffer is read, never passed through, so that XLA
+        does not copy it on every step."""
         upper = jnp.minimum(c.t, c.buf.obs.shape[1])
-        keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(c.seeds.keys[:, _BATCH], c.n_updates + i)
-        data = jax.vmap(minibatch, in_axes=(0, 0, None, None))(c.buf, keys, upper, s.batch_size)
-        sac = over_seeds(lambda x: sac_update(consts, x[0], *x[1])[0], (c.seeds.sac, data))
-        return c._replace(seeds=c.seeds._replace(sac=sac))
+
+        def update(i: jax.Array, sac: SACState) -> SACState:
+            keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(c.seeds.keys[:, _BATCH], c.n_updates + i)
+            data = jax.vmap(minibatch, in_axes=(0, 0, None, None))(c.buf, keys, upper, s.batch_size)
+            return over_seeds(lambda x: sac_update(consts, x[0], *x[1])[0], (sac, data))
+
+        return lax.fori_loop(0, s.gradient_steps, update, c.seeds.sac)
 
     def step(c: Carry, _) -> tuple[Carry, tuple]:
         env_state, stored, (done, sums, goal) = over_seeds(lambda sd: act_step(c.t, sd), c.seeds)
@@ -374,7 +380,8 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
         buf = Buffer(*(b.at[:, pos].set(x) for b, x in zip(c.buf, stored)))
         t = c.t + 1
         c = Carry(t, c.n_updates, c.seeds._replace(env=env_state), buf)
-        c = lax.cond(learns(t), lambda c: lax.fori_loop(0, s.gradient_steps, update, c), lambda c: c, c)
+        sac = lax.cond(learns(t), lambda: updates(c), lambda: c.seeds.sac)
+        c = c._replace(seeds=c.seeds._replace(sac=sac))
         n_updates = c.n_updates + jnp.where(learns(t), s.gradient_steps, 0)
         return c._replace(n_updates=n_updates), (done, sums, goal, beta(t - 1, total))
 
