@@ -70,6 +70,15 @@ def test_final_summary_and_markdown():
     assert text.count("\n") == 6 and "cbf_decay" in text and "[" in text
 
 
+def test_one_seed_keeps_every_column_with_no_interval():
+    """A one-seed scale (issue 45, case 11): every interval column is there, NaN, and the table says n/a."""
+    final = final_summary(method_summary(run_means(episodes(n_seeds=1))))
+    for metric in METRICS:
+        assert final[f"{metric}_ci_low"].isna().all() and final[f"{metric}_ci_high"].isna().all()
+    text = markdown(final)
+    assert "[n/a]" in text and "nan" not in text
+
+
 def test_value_means_average_over_seeds():
     grid = pd.DataFrame({"method": "cbf_decay", "step": 5, "facing": "obstacle", "x": [0.0, 0.0, 1.0, 1.0], "y": [0.0] * 4,
                          "in_obstacle": False, "in_collision": False, "seed": [0, 1, 0, 1], "value": [1.0, 3.0, -2.0, 0.0]})

@@ -140,6 +140,14 @@ def test_a_cbf_length_beyond_the_arena_is_refused_naming_it(cbf, named):
     from_dict({"cbf": {"delta": 2.0}})  # inside the 2.12 m diagonal: valid
 
 
+@pytest.mark.parametrize("name", ["a..", "eps.", "x.-", ".a", "A"])
+def test_a_variant_name_with_an_empty_dotted_part_is_refused(name):
+    """Issue 45, case 12: ``a..`` and ``eps.`` were accepted; ``eps_0.1`` still is."""
+    with pytest.raises(ConfigError, match=re.escape(name)):
+        from_dict({"variants": {name: {"cbf": {"eps": 0.2}}}})
+    assert "eps_0.1" in from_dict({"variants": {"eps_0.1": {"cbf": {"eps": 0.1}}}}).variants
+
+
 @pytest.mark.parametrize("name", ["base", "tables", "superseded"])
 def test_a_reserved_variant_name_is_refused_not_dropped(name):
     """``base`` is the scale itself: a variant of that name would be silently merged away (issue 20)."""
@@ -198,7 +206,18 @@ def test_which_devices_a_backend_accepts_follows_its_framework(monkeypatch):
     ({"sweeps": {"cbf.epsilon": ["x"]}}, r"sweeps.cbf.epsilon: no such config key"),
     ({"variants": {"t": {"train": {"total_steps": 2000, "eval_every": 200, "checkpoint_every": 2000}},
                    "e": {"cbf": {"eps": 0.1}}}, "budgets": ["base", "e"]},
-     r"budgets: variant 'e' changes \['cbf.eps'\], not only the training section"),
+     r"budgets: variant 'e' changes \['cbf.eps'\]: a budget point differs .* in its training length alone"),
+    # issue 45, case 3: a budget point that trains on another backend (or seed axis, or learning
+    # rate) would read as an effect of T; only the length and its cadences may differ
+    ({"variants": {"t": {"train": {"total_steps": 2000, "backend": "vectorized"}}}, "budgets": ["base", "t"]},
+     r"budgets: variant 't' changes \['train.backend'\]: .*train.total_steps, train.eval_every, train.checkpoint_every"),
+    ({"variants": {"t": {"train": {"total_steps": 2000, "seed_axis": "vmap", "seeds_per_job": 1}}},
+      "budgets": ["base", "t"]}, r"budgets: variant 't' changes \[.*'train.seed_axis'\]"),
+    ({"variants": {"t": {"train": {"total_steps": 2000}, "sac": {"learning_rate": 1e-3}}}, "budgets": ["base", "t"]},
+     r"budgets: variant 't' changes \['sac.learning_rate'\]"),
+    # issue 45, case 12: two sweep variants at one value would be one point drawn twice
+    ({"variants": {"a": {"cbf": {"eps": 0.1}}, "b": {"cbf": {"eps": 0.1}}}, "sweeps": {"cbf.eps": ["a", "b"]}},
+     r"sweeps.cbf.eps: variants 'a' and 'b' both set cbf.eps to 0.1"),
     ({"variants": {"t": {"train": {"eval_every": 50}}}, "budgets": ["base", "t"]}, r"both train 1000 steps"),
     ({"variants": {"t": {"train": {"total_steps": 2000}}}, "budgets": ["base", "t", "t2"]}, r"budgets: 't2' is not"),
 ])

@@ -120,6 +120,23 @@ def test_the_lock_dies_with_its_holder(tmp_path):
         pass
 
 
+def test_ctrl_c_in_train_is_one_line_and_the_same_command_resumes(tmp_path):
+    """Issue 45, case 13: Ctrl-C printed a KeyboardInterrupt traceback (rc 1)."""
+    out = tmp_path / "run"
+    cmd = train_cmd(config_file(tmp_path, tiny("vectorized")), out)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while latest_checkpoint(out) is None and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted: the same command resumes" in err
+    subprocess.run(cmd, check=True, capture_output=True)
+    assert (out / "done.json").exists()
+
+
 # -- damaged checkpoints --------------------------------------------------------------------------
 
 

@@ -124,3 +124,44 @@ def test_a_runs_provenance_records_the_kernels(tmp_path):
     (start,) = json.loads((out / "provenance.json").read_text())
     assert start["kernels"] == kernels.state()
     assert start["kernels"]["cpu"] and start["kernels"]["isa"] == kernels.ISA
+
+
+_STATE = "import guardrl, json; from guardrl import kernels; print(json.dumps(kernels.state()))"
+
+
+@needs_v3
+@pytest.mark.parametrize("flag", ["--xla_cpu_enable_fast_math=true", "--xla_backend_optimization_level=0"])
+def test_a_users_xla_flag_that_may_change_numbers_is_not_called_pinned(flag):
+    """Issue 45, case 4: a flag beside the pin is kept, and the process says it is not pinned, naming it."""
+    out = json.loads(_python(_STATE, XLA_FLAGS=flag))
+    assert not out["pinned"] and flag in out["reason"] and "bits not promised" in out["reason"]
+    assert flag in out["env"]["XLA_FLAGS"].split()
+
+
+@needs_v3
+def test_a_dump_flag_changes_no_number_and_stays_pinned():
+    out = json.loads(_python(_STATE, XLA_FLAGS="--xla_dump_to=/tmp/guardrl-dump"))
+    assert out["pinned"], out["reason"]
+
+
+@pytest.mark.parametrize("value", ["off", "NATIVE", "avx2"])
+def test_an_unknown_kernels_choice_is_refused_naming_it(value):
+    """Issue 45, case 12: GUARDRL_KERNELS=off (or NATIVE) no longer stays pinned without a word."""
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        _python("import guardrl", GUARDRL_KERNELS=value)
+    assert f"GUARDRL_KERNELS={value!r}" in err.value.stderr and "pinned, native" in err.value.stderr
+
+
+@needs_v3
+def test_the_pinned_choice_spelled_out_is_pinned():
+    assert json.loads(_python(_STATE, GUARDRL_KERNELS="pinned"))["pinned"]
+
+
+@needs_v3
+def test_an_xla_backend_started_before_guardrl_is_reported_not_pinned():
+    """Issue 45, case 12: jax computed before guardrl set XLA_FLAGS: its backend runs without the pin."""
+    started = json.loads(_python("import jax, json; jax.numpy.ones(2).block_until_ready()\n" + _STATE.replace("; ", "\n"),
+                                 **kernels.PINNED_ENV))
+    assert not started["pinned"] and "jax" in started["reason"]
+    imported = json.loads(_python("import jax, json\n" + _STATE.replace("; ", "\n"), **kernels.PINNED_ENV))
+    assert imported["pinned"], imported["reason"]  # imported, not started: XLA reads the flags later

@@ -99,6 +99,16 @@ def test_the_summary_describes_each_method_and_mode_from_the_final_window_only()
     assert "4/5" in md and "IQM return" in md
 
 
+def test_one_seed_is_described_with_no_interval_and_no_split():
+    """A one-seed scale (issue 45, case 11): the summary stopped at the variance split."""
+    out = reporting.summary(episodes({"cbf_filter": np.array([[10.0, 8.0, 9.0]])}), 1000, n_resamples=50)
+    row = out.iloc[0]
+    assert row["n_seeds"] == 1 and row["mean"] == pytest.approx(9.0) and row["learners"] == 1
+    assert np.isnan(row["mean_low"]) and np.isnan(row["seed_share"])
+    md = reporting.markdown(out)
+    assert "9.00 [n/a]" in md and "nan" not in md
+
+
 def test_profiles_fall_with_tau_and_lie_inside_their_bands():
     rng = np.random.default_rng(4)
     table = episodes({"sac": rng.normal(0, 5, (6, 4)), "cbf_filter": rng.normal(8, 1, (6, 4))})

@@ -277,6 +277,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, DamagedRun, NoSnapshot, NoSpace, RunConfigMismatch, RunFolderBusy) as err:
         logger.error("%s", err)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line, the shell's exit status for SIGINT
+        resume = (": the same command resumes each run from its last checkpoint (nothing before it is lost)"
+                  if args.func is _cmd_train else "")
+        logger.error("interrupted%s", resume)
+        return 130
     return 0
 
 

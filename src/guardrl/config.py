@@ -55,6 +55,9 @@ BASE_VARIANT = "base"
 #: Names a variant may not take: the implicit base, and the scale-level folders beside the
 #: variants' folders in results/<scale>/.
 RESERVED_VARIANT_NAMES = (BASE_VARIANT, *SCALE_FOLDERS)
+#: What a budget point may change: the training length and the cadence of its evaluations and
+#: checkpoints (a backend, a seed axis or a learning rate would read as an effect of T).
+BUDGET_KEYS = ("train.total_steps", "train.eval_every", "train.checkpoint_every")
 
 #: A scale's shape, not a section: what a variant may not change (every variant shares them) and
 #: what no stage reads (the DAG's methods, seeds, variants and declared sweeps).
@@ -311,6 +314,7 @@ class Config:
             section, _, leaf = key.partition(".")
             if section not in SECTION_TYPES or leaf not in {f.name for f in fields(SECTION_TYPES[section])}:
                 raise ConfigError(f"sweeps.{key}: no such config key")
+            seen: dict[Any, str] = {}
             for v in variants:
                 if v == BASE_VARIANT or v not in names:
                     raise ConfigError(f"sweeps.{key}: {v!r} is not a variant of this scale (the base is every "
@@ -320,14 +324,18 @@ class Config:
                 if set(changes) != {key} or isinstance(value, bool) or not isinstance(value, (int, float)):
                     raise ConfigError(f"sweeps.{key}: variant {v!r} changes {changes}, not {key} alone to a number: "
                                       "the ablation cannot place it")
+                if value in seen:
+                    raise ConfigError(f"sweeps.{key}: variants {seen[value]!r} and {v!r} both set {key} to {value!r}: "
+                                      "the ablation would show one point twice")
+                seen[value] = v
         lengths: dict[int, str] = {}
         for v in self.budgets:
             if v not in names:
                 raise ConfigError(f"budgets: {v!r} is not a variant of this scale ({names})")
-            changed = [k for k in self.variant_changes(v) if not k.startswith("train.")]
+            changed = [k for k in self.variant_changes(v) if k not in BUDGET_KEYS]
             if changed:
-                raise ConfigError(f"budgets: variant {v!r} changes {changed}, not only the training section: "
-                                  "a budget point differs from the others in its training length alone")
+                raise ConfigError(f"budgets: variant {v!r} changes {changed}: a budget point differs from the others "
+                                  f"in its training length alone ({', '.join(BUDGET_KEYS)})")
             t = self.variant(v).train.total_steps
             if t in lengths:
                 raise ConfigError(f"budgets: variants {lengths[t]!r} and {v!r} both train {t} steps")

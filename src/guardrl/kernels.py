@@ -39,7 +39,14 @@ tests (``conftest.py``) and the benchmarks all compute pinned. A process that lo
 torch unpinned before importing guardrl is not pinned: :func:`state` says so, it is recorded in
 every run's provenance, and training logs a warning. A CPU without x86-64-v3 (or not x86-64)
 gets nothing set and the stated "bits not promised". ``GUARDRL_KERNELS=native`` turns the pin
-off (the libraries' own choice; the throughput benchmark's "native" rows).
+off (the libraries' own choice; the throughput benchmark's "native" rows); ``pinned`` (or unset)
+keeps it, and any other value is refused when guardrl loads, naming it.
+
+A user's own ``XLA_FLAGS`` are kept beside the pin's, but only the flags that cannot change a
+number (:data:`XLA_NEUTRAL_PREFIXES`: dumps and the host device count) leave the bits promised;
+any other (``--xla_cpu_enable_fast_math=true``, an optimisation level) makes the process "not
+pinned", with the flag named. jax loaded before guardrl with other ``XLA_FLAGS`` reads "not
+pinned" too, as NumPy and torch do, once its backend has started (XLA reads the flags then).
 """
 
 from __future__ import annotations
@@ -50,8 +57,8 @@ import platform
 import sys
 from typing import Any
 
-__all__ = ["ISA", "PINNED_ENV", "XLA_PINNED_FLAGS", "cpu_supports_isa", "merged_xla_flags", "pin", "pinned_here",
-           "state", "warn_if_unpinned"]
+__all__ = ["ISA", "KERNEL_CHOICES", "PINNED_ENV", "XLA_NEUTRAL_PREFIXES", "XLA_PINNED_FLAGS", "cpu_supports_isa",
+           "foreign_xla_flags", "merged_xla_flags", "pin", "pinned_here", "state", "warn_if_unpinned"]
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +76,8 @@ XLA_PINNED_FLAGS: tuple[str, ...] = (
     "--xla_cpu_experimental_onednn_fusion_type=",
     "--xla_cpu_multi_thread_eigen=false",
 )
+#: A user's XLA flags that change no number (kept with the bits promised): by name prefix.
+XLA_NEUTRAL_PREFIXES: tuple[str, ...] = ("--xla_dump", "--xla_force_host_platform_device_count")
 #: Every other library's variable and its pinned value.
 PINNED_ENV: dict[str, str] = {
     "MKL_CBWR": "COMPATIBLE",
@@ -82,8 +91,11 @@ _READ_AT_LOAD = {
     "numpy": ("NPY_ENABLE_CPU_FEATURES", "OPENBLAS_CORETYPE"),
     "scipy": ("OPENBLAS_CORETYPE",),
     "torch": ("MKL_CBWR", "ATEN_CPU_CAPABILITY", "ONEDNN_MAX_CPU_ISA"),
+    "jax": ("XLA_FLAGS",),
 }
 _OFF = "GUARDRL_KERNELS"
+#: The values of ``GUARDRL_KERNELS`` (unset reads as "pinned").
+KERNEL_CHOICES = ("pinned", "native")
 
 _status: dict[str, Any] = {}
 
@@ -124,16 +136,34 @@ def merged_xla_flags(current: str) -> str:
     return " ".join(kept + list(XLA_PINNED_FLAGS))
 
 
+def foreign_xla_flags(current: str) -> list[str]:
+    """The flags of ``current`` (``XLA_FLAGS``) that the pin neither sets nor knows to change no number."""
+    names = {f.split("=", 1)[0] for f in XLA_PINNED_FLAGS}
+    return [w for w in current.split() if w.startswith("--") and w.split("=", 1)[0] not in names
+            and not w.startswith(XLA_NEUTRAL_PREFIXES)]
+
+
+def _xla_started() -> bool:
+    """Whether jax has started a backend (XLA reads ``XLA_FLAGS`` then, not at ``import jax``); True if unknown."""
+    bridge = sys.modules.get("jax._src.xla_bridge")
+    backends = getattr(bridge, "_backends", None)
+    return not isinstance(backends, dict) or bool(backends)
+
+
 def pin() -> dict[str, Any]:
     """Set the pinned variables in ``os.environ`` (for this process and every child); idempotent.
 
     Returns :func:`state`'s dict. Sets nothing where the CPU lacks x86-64-v3 or where
-    ``GUARDRL_KERNELS=native``.
+    ``GUARDRL_KERNELS=native``; raises ``ValueError`` for any value of it but those of
+    :data:`KERNEL_CHOICES`.
     """
     if _status:
         return state()
+    choice = os.environ.get(_OFF)
+    if choice not in (None, "", *KERNEL_CHOICES):
+        raise ValueError(f"{_OFF}={choice!r}: it must be one of {', '.join(KERNEL_CHOICES)} (or unset, pinned)")
     early = sorted(m for m in _READ_AT_LOAD if m in sys.modules)
-    if os.environ.get(_OFF) == "native":
+    if choice == "native":
         _status.update(pinned=False, reason=f"{_OFF}=native: the libraries' own kernels, bits not promised")
     elif not cpu_supports_isa():
         _status.update(pinned=False, reason=f"this CPU ({_cpu_model()}, {platform.machine()}) lacks {ISA}: "
@@ -145,8 +175,13 @@ def pin() -> dict[str, Any]:
         os.environ.pop("NPY_DISABLE_CPU_FEATURES", None)
         os.environ["XLA_FLAGS"] = merged_xla_flags(os.environ.get("XLA_FLAGS", ""))
         # Loaded before the pin: its kernels were chosen already, unless the environment had the pin.
-        stale = [m for m in early if any(before[k] != os.environ[k] for k in _READ_AT_LOAD[m])]
-        if stale:
+        stale = [m for m in early if any(before[k] != os.environ[k] for k in _READ_AT_LOAD[m])
+                 and (m != "jax" or _xla_started())]
+        foreign = foreign_xla_flags(os.environ["XLA_FLAGS"])
+        if foreign:
+            _status.update(pinned=False, reason=f"XLA_FLAGS sets {' '.join(foreign)} beside the pin (it may change "
+                                                "XLA's numbers): bits not promised")
+        elif stale:
             _status.update(pinned=False, reason=f"{', '.join(stale)} loaded before guardrl set the kernels "
                                                 "(import guardrl first): bits not promised")
         else:

@@ -49,20 +49,24 @@ def method_summary(runs: pd.DataFrame, confidence: float = 0.95, n_resamples: in
 
 
 def final_summary(summary: pd.DataFrame) -> pd.DataFrame:
-    """The last step of each method, one row per (method, mode), a column per metric (mean [CI])."""
+    """The last step of each method, one row per (method, mode), a column per metric (mean [CI]).
+
+    Every column is kept, an interval NaN where one seed gives none (``pivot_table`` would drop it)."""
     last = summary[summary["step"] == summary.groupby("method")["step"].transform("max")]
-    wide = last.pivot_table(index=["method", "mode", "step"], columns="metric", values=["mean", "ci_low", "ci_high"])
+    stats_ = ["mean", "ci_low", "ci_high"]
+    wide = last.pivot_table(index=["method", "mode", "step"], columns="metric", values=stats_)
+    wide = wide.reindex(columns=pd.MultiIndex.from_product([stats_, sorted(last["metric"].unique())]))
     wide.columns = [f"{metric}_{stat}" for stat, metric in wide.columns]
     return wide.reset_index()
 
 
 def markdown(final: pd.DataFrame) -> str:
-    """The final summary as a Markdown table: mean [95% CI] of the main metrics."""
+    """The final summary as a Markdown table: mean [95% CI] of the main metrics ("n/a" for no interval)."""
     shown = ["return", "goal_reached", "collision_steps", "zone_share"]
     table = final[["method", "mode", "step"]].copy()
     for metric in shown:
         table[metric] = [
-            f"{m:.2f} [{lo:.2f}, {hi:.2f}]"
+            f"{m:.2f} [n/a]" if np.isnan(lo) else f"{m:.2f} [{lo:.2f}, {hi:.2f}]"
             for m, lo, hi in zip(final[f"{metric}_mean"], final[f"{metric}_ci_low"], final[f"{metric}_ci_high"])
         ]
     return table.to_markdown(index=False) + "\n"

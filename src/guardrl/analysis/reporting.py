@@ -117,16 +117,20 @@ def variance_split(values: np.ndarray, groups: np.ndarray) -> tuple[float, float
 
 def summary(episodes: pd.DataFrame, total_steps: int, n_resamples: int = 2000, seed: int = 0) -> pd.DataFrame:
     """One row per (method, mode): the mean and IQM of the return scores with their stratified
-    bootstrap intervals, the share of seeds that learn with its exact interval, the variance split."""
+    bootstrap intervals, the share of seeds that learn with its exact interval, the variance split
+    (the intervals and the split NaN for one seed)."""
     rows = []
     for (method, mode), part in episodes.groupby(["method", "mode"], sort=False):
         matrix = score_matrix(part, total_steps, method, mode).to_numpy()
         goal = score_matrix(part, total_steps, method, mode, "goal_reached").mean(axis=1).to_numpy()
         window = part[in_final_window(part["step"], total_steps)]
-        (mean_low, iqm_low), (mean_high, iqm_high) = stratified_bootstrap(
-            matrix, lambda m: np.array([_mean(m), iqm(m)]), n_resamples, seed=seed)
         k, n, l_low, l_high = learners(goal)
-        between, within, share = variance_split(window["return"].to_numpy(), window["seed"].to_numpy())
+        if n < 2:  # one seed: no spread between seeds to resample or split (a one-seed scale, issue 45)
+            mean_low = iqm_low = mean_high = iqm_high = between = within = share = float("nan")
+        else:
+            (mean_low, iqm_low), (mean_high, iqm_high) = stratified_bootstrap(
+                matrix, lambda m: np.array([_mean(m), iqm(m)]), n_resamples, seed=seed)
+            between, within, share = variance_split(window["return"].to_numpy(), window["seed"].to_numpy())
         rows.append({"method": method, "mode": mode, "n_seeds": matrix.shape[0], "n_scenarios": matrix.shape[1],
                      "mean": _mean(matrix), "mean_low": mean_low, "mean_high": mean_high,
                      "iqm": iqm(matrix), "iqm_low": iqm_low, "iqm_high": iqm_high,
@@ -158,7 +162,7 @@ def markdown(table: pd.DataFrame) -> str:
     """The summary as a Markdown table: mean and IQM [95% stratified bootstrap], learners k/n [exact
     95%], the seeds' share of the return's variance."""
     def cell(v: float, lo: float, hi: float) -> str:
-        return f"{v:.2f} [{lo:.2f}, {hi:.2f}]"
+        return f"{v:.2f} [n/a]" if np.isnan(lo) else f"{v:.2f} [{lo:.2f}, {hi:.2f}]"
 
     out = pd.DataFrame({
         "method": table["method"], "mode": table["mode"],
@@ -167,7 +171,7 @@ def markdown(table: pd.DataFrame) -> str:
         "IQM return": [cell(*r) for r in zip(table["iqm"], table["iqm_low"], table["iqm_high"])],
         "seeds that learn": [f"{k}/{n} [{lo:.2f}, {hi:.2f}]" for k, n, lo, hi in
                              zip(table["learners"], table["n_seeds"], table["learners_low"], table["learners_high"])],
-        "seeds' share of variance": [f"{s:.2f}" for s in table["seed_share"]],
+        "seeds' share of variance": ["n/a" if np.isnan(s) else f"{s:.2f}" for s in table["seed_share"]],
     })
     return ("Beside the verdicts, not replacing them (guardrl.analysis.reporting): final window, scores per seed "
             "and scenario; intervals 95%, stratified bootstrap over seeds within scenarios; a seed learns when its "

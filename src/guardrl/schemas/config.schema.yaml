@@ -29,7 +29,7 @@ properties:
     description: >
       Named partial configs (an ablation), each merged over the scale's own config; each lives
       under results/<scale>/<name>/. A variant may not set scale, methods, seeds, variants, sweeps or budgets.
-    propertyNames: {pattern: "^[a-z][a-z0-9_.-]*$"}
+    propertyNames: {pattern: "^[a-z][a-z0-9_-]*([.][a-z0-9][a-z0-9_-]*)*$"}
     additionalProperties: {$ref: "#"}
   sweeps:
     type: object
