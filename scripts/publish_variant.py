@@ -5,19 +5,28 @@ Usage (from the checkout whose results/ hold the variant, e.g. the 1e6 run of is
     .venv/bin/python scripts/publish_variant.py results/budget/t1m --out docs/figures/budget \\
         --sweep docs/figures/budget_sweep.csv
 
-Writes, under ``--out``:
+Everything is checked before anything is written, and a refusal names what it refused:
 
-- ``provenance_<variant>.csv`` and ``.md``: one row per run (method, seed, total_steps,
-  backend, seed axis, seeds per job, every commit that trained it in order of its starts,
-  whether any start was dirty, the kernels' pin, and the SHA-256 of its outputs manifest,
-  ``outputs.json``, which itself lists each snapshot's and the log's SHA-256);
-- ``rew_ep_length_<variant>.png`` from its ``eval_summary.csv``, ``value_func_<variant>``
-  (PNG) from its value maps (Decay at the first heatmap step, Filter and Decay at the last);
+- the variant's config is its scale file's (``workflow/config/<scale>.yaml``), and every run
+  folder's recorded identity is that config's;
+- the run folders are exactly the config's methods x seeds, each finished, each file that
+  training wrote matching its ``outputs.json`` (snapshots, log);
+- the tables published (``eval_summary.csv``, ``values_<method>.csv``, ``claims.csv``) are what
+  this checkout derives from the per-seed tables (``guardrl.analysis.derive``): an edited table is
+  refused, naming its first different cell;
+- with ``--sweep``, the variant is a declared budget point of a scale whose rows the table holds
+  (rows are the scale's and the variant's: another scale's ``base`` is not this one's);
+- a file already published (and a variant's rows already in the sweep) is replaced only with
+  ``--replace``.
 
-and with ``--sweep``, replaces the variant's rows of the budget-sweep table (or adds them),
-marking each row with the claims rules that judged it (``rules``: this checkout's round, or the
-rows' own where they were kept). Reads only: a run folder without ``outputs.json`` (not
-finished) is refused, naming it.
+Writes, under ``--out``: ``provenance_<variant>.csv`` and ``.md`` (one row per run: method, seed,
+total_steps, backend, seed axis, seeds per job, every commit that trained it in order of its
+starts, whether any start was dirty, the kernels' pin, the SHA-256 of its ``outputs.json``);
+``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``published_<variant>.json``
+(this checkout's commit and whether it was dirty, untracked files included: the code that checked
+and judged the tables; the command; the SHA-256 of every per-seed table read and every file
+written). With ``--sweep``, the variant's rows of the budget-sweep table, marked with the claims
+rules that judged them (``rules``).
 """
 
 from __future__ import annotations
@@ -34,6 +43,10 @@ import yaml
 from guardrl.analysis.claims import RULES  # the claims rules this checkout judges with
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _job_size(starts: list[dict]) -> int | None:
@@ -61,30 +74,150 @@ def provenance(variant_dir: Path) -> pd.DataFrame:
                      "seeds_per_job": train.get("seeds_per_job", _job_size(starts)), "starts": len(starts),
                      "commits": " -> ".join(commits), "dirty": any(s.get("git_dirty") for s in starts),
                      "kernels_pinned": all(s.get("kernels", {}).get("pinned") for s in starts),
-                     "outputs_sha256": hashlib.sha256(manifest.read_bytes()).hexdigest()})
+                     "outputs_sha256": _sha256(manifest)})
     if not rows:
         raise SystemExit(f"no run folders under {variant_dir / 'runs'}")
     return pd.DataFrame(rows).sort_values(["method", "seed"], ignore_index=True)
+
+
+def scale_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "config"):
+    """The scale's config (``results/<scale>/<variant>``: its file under ``configs``), refused where
+    there is none or the variant is not one of its variants."""
+    from guardrl.config import ConfigError
+    from guardrl.registries import load_config
+
+    scale_file = configs / f"{variant_dir.parent.name}.yaml"
+    if not scale_file.exists():
+        raise SystemExit(f"{variant_dir}: no scale file {scale_file} for it")
+    scale = load_config(scale_file)
+    if variant_dir.name not in scale.variant_names():
+        raise SystemExit(f"{variant_dir}: {scale_file.name} has no variant {variant_dir.name!r} "
+                         f"({', '.join(scale.variant_names())})")
+    try:
+        scale.variant(variant_dir.name)
+    except ConfigError as err:
+        raise SystemExit(f"{scale_file.name}: {err}") from None
+    return scale
 
 
 def variant_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "config"):
     """The variant's config, from its scale's file (``results/<scale>/<variant>``): the heatmap
     steps, the value grid and the lengths the figures draw are the scale's, not the defaults. A run
     folder that this config would not train (the scale file changed since) is refused, naming it."""
+    from guardrl.checkpoints import DamagedRun
     from guardrl.config import ConfigError
     from guardrl.evaluate import read_run
-    from guardrl.registries import load_config
 
-    scale_file = configs / f"{variant_dir.parent.name}.yaml"
-    if not scale_file.exists():
-        raise SystemExit(f"{variant_dir}: no scale file {scale_file} for it")
-    cfg = load_config(scale_file).variant(variant_dir.name)
+    cfg = scale_config(variant_dir, configs).variant(variant_dir.name)
     for run in sorted(variant_dir.glob("runs/*/seed*")):
         try:
             read_run(run, cfg)  # the check evaluation makes: the recorded identity is this config's
-        except ConfigError as err:
-            raise SystemExit(f"{scale_file.name}'s {variant_dir.name}: {err}") from None
+        except (ConfigError, DamagedRun) as err:
+            raise SystemExit(f"{variant_dir.parent.name}.yaml's {variant_dir.name}: {err}") from None
     return cfg
+
+
+class _Paths:
+    """The variant's files in the layout (``guardrl.layout``), each stage's from the variant that owns it."""
+
+    def __init__(self, variant_dir: Path, scale) -> None:
+        from guardrl.identity import owner
+        from guardrl.layout import Layout
+
+        where = variant_dir.resolve()
+        self.root = where.parents[2]
+        if where.parent.name != scale.scale or where.parents[1].name != "results":
+            raise SystemExit(f"{variant_dir}: not a folder results/{scale.scale}/<variant> of the layout")
+        self.layout, self.variant = Layout(scale.scale), variant_dir.name
+        configs = {v: scale.variant(v) for v in scale.variant_names()}
+        self.owner = {stage: owner(configs, stage, self.variant) for stage in ("train", "evaluate", "values")}
+
+    def __call__(self, what: str, *args) -> Path:
+        stage = {"run_dir": "train", "eval_csv": "evaluate", "values_csv": "values"}.get(what)
+        variant = self.owner[stage] if stage else self.variant
+        return self.root / getattr(self.layout, what)(variant, *args)
+
+
+def check_runs(paths: _Paths, cfg) -> list[Path]:
+    """The config's run folders: exactly its methods x seeds, each finished and matching its manifest."""
+    from guardrl.checkpoints import OUTPUTS_MANIFEST, DamagedRun, verify_outputs
+
+    wanted = [paths("run_dir", m, s) for m in cfg.methods for s in cfg.seeds]
+    runs_root = paths("run_dir", cfg.methods[0], cfg.seeds[0]).parents[1]
+    extra = sorted(set(runs_root.glob("*/seed*")) - set(wanted))
+    if extra:
+        raise SystemExit(f"{extra[0]} is not a run of the config's methods and seeds ({list(cfg.methods)}, "
+                         f"{list(cfg.seeds)}): move it aside (guardrl supersede) before publishing")
+    for run in wanted:
+        if not run.is_dir():
+            raise SystemExit(f"{run} is missing: the tables are made from every run of the config's methods and seeds")
+        if not (run / OUTPUTS_MANIFEST).exists():
+            raise SystemExit(f"{run} has no {OUTPUTS_MANIFEST}: the run is not finished")
+        try:
+            verify_outputs(run)
+        except DamagedRun as err:
+            raise SystemExit(str(err)) from None
+    return wanted
+
+
+def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
+    """The tables publishing reads, re-derived here from the per-seed tables and compared with the
+    workflow's (``tables/``): ({table name: derived table}, {per-seed table: SHA-256}). An edited
+    (or stale) table is refused, naming its first difference."""
+    from guardrl.analysis.derive import claims_table, eval_tables, first_difference, value_table
+    from guardrl.layout import T
+    from guardrl.stages import CLAIMS_VALUE_METHODS
+
+    cells = [(m, s) for m in cfg.methods for s in cfg.seeds]
+    episodes = [paths("eval_csv", m, s) for m, s in cells]
+    values = {m: [paths("values_csv", m, s) for s in cfg.seeds] for m in cfg.methods}
+    read = episodes + [p for ps in values.values() for p in ps]
+    for path in read:
+        if not path.exists():
+            raise SystemExit(f"{path} is missing: publishing derives the tables from every per-seed table")
+    derived = {T.eval_summary: eval_tables(episodes)[1]}
+    derived |= {T.values.format(method=m): value_table(ps) for m, ps in values.items()}
+    traj = paths("table", T.traj_without_cbf)
+    claim_values = [p for m in CLAIMS_VALUE_METHODS if m in cfg.methods for p in values[m]]
+    derived[T.claims] = claims_table(episodes, claim_values, traj, cfg.train.total_steps)[0]
+    for name, table in derived.items():
+        written = paths("table", name)
+        if not written.exists():
+            raise SystemExit(f"{written} is missing: make it first (snakemake ... {written.relative_to(paths.root)})")
+        problem = first_difference(written, table)
+        if problem:
+            raise SystemExit(f"{written} is not what its per-seed tables give in this checkout: {problem}; "
+                             f"re-make it (snakemake --forcerun ... {written.relative_to(paths.root)}) or find who edited it")
+    digests = {str(p.relative_to(paths.root)): _sha256(p) for p in [*read, traj]}
+    return derived, digests
+
+
+def sweep_rows(sweep: Path, scale, variant: str, claims: pd.DataFrame, total_steps: int,
+               replace: bool) -> pd.DataFrame:
+    """The budget-sweep table with the variant's rows put in (keyed by scale and variant)."""
+    from guardrl.analysis.claims import budget_sweep
+
+    if variant not in scale.budgets:
+        raise SystemExit(f"--sweep: {variant!r} is not a budget point of scale {scale.scale!r} "
+                         f"(its budgets: {list(scale.budgets)})")
+    old = pd.read_csv(sweep)
+    if "rules" not in old:
+        old["rules"] = "round one"
+    if "scale" not in old:
+        raise SystemExit(f"{sweep} has no scale column: its rows cannot be told from another scale's")
+    scales = set(old["scale"])
+    if scales and scales != {scale.scale}:
+        raise SystemExit(f"{sweep} holds the budget sweep of scale {', '.join(sorted(scales))}; "
+                         f"{scale.scale}/{variant} is another scale's: publish it to its own table")
+    mine = old["variant"] == variant
+    if mine.any() and not replace:
+        raise SystemExit(f"{sweep} already has {int(mine.sum())} rows of {scale.scale}/{variant}: pass --replace "
+                         "to put this run's in their place")
+    new = budget_sweep({variant: claims}, {variant: total_steps})
+    new["rules"] = RULES
+    new.insert(0, "scale", scale.scale)
+    out = pd.concat([old[~mine], new], ignore_index=True)
+    return out.sort_values(["total_steps", "id"], kind="stable", ignore_index=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,45 +225,63 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("variant_dir", type=Path, help="results/<scale>/<variant>")
     ap.add_argument("--out", type=Path, required=True, help="folder under docs/ for the published files")
     ap.add_argument("--sweep", type=Path, help="the published budget-sweep table to put the variant's rows in")
+    ap.add_argument("--replace", action="store_true", help="replace files (and sweep rows) already published")
+    ap.add_argument("--configs", type=Path, default=ROOT / "workflow" / "config",
+                    help="the scale files' folder (default: this checkout's workflow/config)")
     args = ap.parse_args(argv)
     variant_dir, name = args.variant_dir, args.variant_dir.name
-    tables = variant_dir / "tables"
-    args.out.mkdir(parents=True, exist_ok=True)
 
-    prov = provenance(variant_dir)
-    prov.to_csv(args.out / f"provenance_{name}.csv", index=False)
+    # -- every check, before anything is written --
+    from guardrl.checkpoints import git_state
+
+    scale = scale_config(variant_dir, args.configs)
+    cfg = variant_config(variant_dir, args.configs)
+    paths = _Paths(variant_dir, scale)
+    check_runs(paths, cfg)
+    prov = provenance(paths("run_dir", cfg.methods[0], cfg.seeds[0]).parents[1].parent)
+    derived, read = check_tables(paths, cfg)
+    from guardrl.layout import T
+
+    sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace)
+             if args.sweep else None)
+    files = [args.out / f for f in (f"provenance_{name}.csv", f"provenance_{name}.md", f"rew_ep_length_{name}.png",
+                                    f"value_func_{name}.png", f"published_{name}.json")]
+    there = [f for f in files if f.exists()]
+    if there and not args.replace:
+        raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
+
+    # -- writing --
+    args.out.mkdir(parents=True, exist_ok=True)
+    prov.to_csv(files[0], index=False)
     shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
-    (args.out / f"provenance_{name}.md").write_text(shown.to_markdown(index=False) + "\n")
+    files[1].write_text(shown.to_markdown(index=False) + "\n")
 
     from guardrl.plots import rew_ep_length, value_func
 
-    cfg = variant_config(variant_dir)
-    scale = f"{variant_dir.parent.name}/{name}"
-    rew_ep_length.plot(pd.read_csv(tables / "eval_summary.csv"), args.out / f"rew_ep_length_{name}.pdf", scale=scale)
-    values = pd.concat([pd.read_csv(p) for p in sorted(tables.glob("values_*.csv"))], ignore_index=True)
+    label = f"{scale.scale}/{name}"
+    rew_ep_length.plot(derived[T.eval_summary], files[2].with_suffix(".pdf"), scale=label)
+    values = pd.concat([t for n, t in derived.items() if n.startswith("values_")], ignore_index=True)
     steps = cfg.value_steps()  # the heatmap steps (values.fractions of T), as the claims read them
-    value_func.plot(values, value_func.panel_list(["cbf_decay", "cbf_filter"], steps, "paper"), args.out / f"value_func_{name}.pdf", goal=cfg.values.goal,
-                    obstacle=cfg.values.obstacle, obstacle_radius=cfg.env.obstacle_radius,
-                    goal_radius=cfg.env.goal_radius, half=cfg.env.arena_half_size,
-                    total_steps=cfg.train.total_steps, scale=scale, columns=3)
-
-    if args.sweep:
-        from guardrl.analysis.claims import budget_sweep
-
-        new = budget_sweep({name: pd.read_csv(tables / "claims.csv")}, {name: int(prov["total_steps"].iloc[0])})
-        new["rules"] = RULES
-        old = pd.read_csv(args.sweep)
-        if "rules" not in old:
-            old["rules"] = "round one"
-        sweep = pd.concat([old[old["variant"] != name], new], ignore_index=True)
-        sweep = sweep.sort_values(["total_steps", "id"], kind="stable", ignore_index=True)
+    value_func.plot(values, value_func.panel_list(["cbf_decay", "cbf_filter"], steps, "paper"),
+                    files[3].with_suffix(".pdf"), goal=cfg.values.goal, obstacle=cfg.values.obstacle,
+                    obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
+                    half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
+    pdfs = [files[2].with_suffix(".pdf"), files[3].with_suffix(".pdf")]
+    written = files[:4]
+    if sweep is not None:
         sweep.to_csv(args.sweep, index=False)
         from guardrl.plots import budget_sweep as budget_fig
 
-        budget_fig.plot(sweep, args.sweep.with_suffix(".pdf"), scale="budget")
-    for pdf in [args.out / f"rew_ep_length_{name}.pdf", args.out / f"value_func_{name}.pdf",
-                *([args.sweep.with_suffix(".pdf")] if args.sweep else [])]:
+        budget_fig.plot(sweep, args.sweep.with_suffix(".pdf"), scale=scale.scale)
+        pdfs.append(args.sweep.with_suffix(".pdf"))
+        written += [args.sweep, args.sweep.with_suffix(".png")]
+    for pdf in pdfs:
         pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
+    commit, dirty = git_state(ROOT)
+    record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
+              "rules": RULES, "runs": len(prov), "read": read,
+              "written": {str(f): _sha256(f) for f in written if f.exists()}}
+    files[4].write_text(json.dumps(record, indent=1) + "\n")
     print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
     return 0
 

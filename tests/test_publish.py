@@ -71,3 +71,188 @@ def test_the_variants_config_is_its_scales_and_a_run_it_would_not_train_is_refus
         publish.variant_config(variant, configs)
     with pytest.raises(SystemExit, match="no scale file"):
         publish.variant_config(tmp_path / "results" / "other" / "t6k", configs)
+
+
+# -- publishing checks everything before it writes anything (issue 45, cases 1, 2, 6, 7) ------------
+
+
+def _toy_checkout(root: Path) -> tuple[Path, Path]:
+    """A scale file and a finished, consistent variant of it under ``root``: run folders with
+    snapshots and manifests, per-seed tables, and the tables the workflow derives from them."""
+    import numpy as np
+    import pandas as pd
+
+    from guardrl.analysis.derive import claims_table, eval_tables, value_table
+    from guardrl.checkpoints import OUTPUTS_MANIFEST, outputs_manifest, snapshot_path
+    from guardrl.evaluate import COLUMNS
+    from guardrl.identity import run_identity
+    from guardrl.layout import Layout, T
+    from guardrl.registries import load_config
+
+    configs = root / "config"
+    configs.mkdir(parents=True)
+    (configs / "toy.yaml").write_text(yaml.safe_dump({
+        "scale": "toy", "methods": ["cbf_decay", "cbf_filter"], "seeds": [0, 1],
+        "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 1000},
+        "values": {"grid": 2, "fractions": [0.2, 1.0]},
+        "variants": {"t2k": {"train": {"total_steps": 2000, "eval_every": 400, "checkpoint_every": 2000}}},
+        "budgets": ["base", "t2k"]}))
+    cfg = load_config(configs / "toy.yaml").variant("base")
+    layout, rng = Layout("toy"), np.random.default_rng(0)
+    for m in cfg.methods:
+        for s in cfg.seeds:
+            run = root / layout.run_dir("base", m, s)
+            run.mkdir(parents=True)
+            (run / "run.yaml").write_text(yaml.safe_dump(run_identity(cfg, m, s), sort_keys=False))
+            (run / "provenance.json").write_text(json.dumps([{"git_commit": "a" * 40, "git_dirty": False,
+                                                              "kernels": {"pinned": True}}]))
+            (run / "train_log.csv").write_text("step,return\n200,1.0\n")
+            for step in cfg.snapshot_steps():
+                snapshot_path(run, step).parent.mkdir(parents=True, exist_ok=True)
+                snapshot_path(run, step).write_bytes(rng.bytes(64))
+            (run / "done.json").write_text("{}")
+            (run / OUTPUTS_MANIFEST).write_text(json.dumps(outputs_manifest(run, cfg.snapshot_steps())))
+            rows = [{c: 0 for c in COLUMNS} | {"method": m, "seed": s, "step": step, "mode": mode, "episode": k,
+                                               "return": float(rng.normal(5, 3)), "length": 100,
+                                               "goal_reached": bool(rng.integers(0, 2)), "out_of_arena": False}
+                    for step in cfg.snapshot_steps() for mode in ("with_cbf", "without_cbf") for k in range(3)]
+            (root / layout.eval_csv("base", m, s)).parent.mkdir(parents=True, exist_ok=True)
+            pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(root / layout.eval_csv("base", m, s), index=False)
+            cells = [{"method": m, "seed": s, "step": step, "facing": f, "x": x, "y": 0.0, "in_obstacle": False,
+                      "in_collision": False, "value": float(rng.normal())}
+                     for step in cfg.value_steps() for f in ("obstacle", "goal") for x in (-0.5, 0.5)]
+            (root / layout.values_csv("base", m, s)).parent.mkdir(parents=True, exist_ok=True)
+            pd.DataFrame(cells).to_csv(root / layout.values_csv("base", m, s), index=False)
+    tables = root / layout.table("base", "")
+    tables.mkdir(parents=True)
+    traj = root / layout.table("base", T.traj_without_cbf)
+    traj.write_text("method,plant,start,t,x,y\n")
+    ev = [root / layout.eval_csv("base", m, s) for m in cfg.methods for s in cfg.seeds]
+    eval_tables(ev)[1].to_csv(root / layout.table("base", T.eval_summary), index=False)
+    vals = {m: [root / layout.values_csv("base", m, s) for s in cfg.seeds] for m in cfg.methods}
+    for m, ps in vals.items():
+        value_table(ps).to_csv(root / layout.table("base", T.values.format(method=m)), index=False)
+    claims, _ = claims_table(ev, [p for ps in vals.values() for p in ps], traj, cfg.train.total_steps)
+    claims.to_csv(root / layout.table("base", T.claims), index=False)
+    sweep = root / "docs" / "budget_sweep.csv"
+    sweep.parent.mkdir()
+    pd.DataFrame({"scale": ["toy"], "variant": ["t2k"], "total_steps": [2000], "id": ["F1a"], "rules": ["round three"]}
+                 ).to_csv(sweep, index=False)
+    return configs, root / "results" / "toy" / "base"
+
+
+@pytest.fixture
+def toy(tmp_path):
+    configs, variant = _toy_checkout(tmp_path)
+    out = tmp_path / "docs" / "toy"
+    return variant, configs, out, ["--out", str(out), "--configs", str(configs)]
+
+
+def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_when_asked(toy):
+    import pandas as pd
+
+    variant, configs, out, args = toy
+    sweep = out.parent / "budget_sweep.csv"
+    assert publish.main([str(variant), *args, "--sweep", str(sweep)]) == 0
+    record = json.loads((out / "published_base.json").read_text())
+    assert record["variant"] == "toy/base" and record["runs"] == 4 and len(record["commit"] or "x" * 40) == 40
+    assert any(k.endswith("eval/cbf_decay/seed0.csv") for k in record["read"])
+    assert {Path(k).name for k in record["written"]} >= {"provenance_base.csv", "value_func_base.png", "budget_sweep.csv"}
+    table = pd.read_csv(sweep)
+    assert set(table["variant"]) == {"t2k", "base"} and set(table["scale"]) == {"toy"}  # t2k's row kept
+    with pytest.raises(SystemExit, match="already has .* rows of toy/base: pass --replace"):
+        publish.main([str(variant), *args, "--sweep", str(sweep)])
+    with pytest.raises(SystemExit, match="provenance_base.csv is published already"):
+        publish.main([str(variant), *args])
+    assert publish.main([str(variant), *args, "--sweep", str(sweep), "--replace"]) == 0
+    assert len(pd.read_csv(sweep)) == len(table)
+
+
+def _refused_and_nothing_written(variant, args, out, match):
+    with pytest.raises(SystemExit, match=match):
+        publish.main([str(variant), *args])
+    assert not out.exists(), "a refusal must come before any write"
+
+
+def test_an_edited_table_is_refused_naming_its_first_difference(toy):
+    """Case 2: eval_summary.csv's mean +1,000 was published as genuine."""
+    import pandas as pd
+
+    variant, _, out, args = toy
+    path = variant / "tables" / "eval_summary.csv"
+    table = pd.read_csv(path)
+    table.loc[0, "mean"] += 1000
+    table.to_csv(path, index=False)
+    _refused_and_nothing_written(variant, args, out, r"eval_summary.csv is not what its per-seed tables give .* "
+                                                     r"row 2, column 'mean'")
+
+
+@pytest.mark.parametrize("damage", ["snapshot", "log"])
+def test_a_run_file_edited_after_training_is_refused_naming_it(toy, damage):
+    variant, _, out, args = toy
+    run = variant / "runs" / "cbf_filter" / "seed1"
+    target = run / "train_log.csv" if damage == "log" else next(run.glob("snapshots/*"))
+    with target.open("ab") as f:
+        f.write(b"junk")
+    _refused_and_nothing_written(variant, args, out, rf"{target.name} has .* bytes")
+
+
+def test_a_missing_or_foreign_run_folder_is_refused(toy):
+    """Case 7: 3 runs' provenance was written beside tables of 4."""
+    import shutil
+
+    variant, configs, out, args = toy
+    run = variant / "runs" / "cbf_decay" / "seed1"
+    moved = run.with_name("seed7")
+    shutil.move(run, moved)
+    _refused_and_nothing_written(variant, args, out, r"runs/cbf_decay/seed7 holds the run of cbf_decay seed 1")
+    from guardrl.identity import run_identity
+    from guardrl.registries import load_config
+
+    cfg = load_config(configs / "toy.yaml").variant("base")
+    from guardrl.checkpoints import outputs_manifest
+
+    (moved / "run.yaml").write_text(yaml.safe_dump(run_identity(cfg, "cbf_decay", 7), sort_keys=False))
+    (moved / "outputs.json").write_text(json.dumps(outputs_manifest(moved, cfg.snapshot_steps())))
+    _refused_and_nothing_written(variant, args, out, r"seed7 is not a run of the config's methods and seeds")
+    shutil.rmtree(moved)
+    _refused_and_nothing_written(variant, args, out, r"cbf_decay/seed1 is missing")
+
+
+def test_a_changed_scale_file_is_refused_before_any_write(toy):
+    """Case 6: provenance_base.csv/.md were rewritten before the refusal."""
+    variant, configs, out, args = toy
+    data = yaml.safe_load((configs / "toy.yaml").read_text())
+    (configs / "toy.yaml").write_text(yaml.safe_dump({**data, "cbf": {"eps": 0.1}}))
+    _refused_and_nothing_written(variant, args, out, r"(?s)toy.yaml's base: .*cbf.eps: 0.05 in the folder, 0.1 asked")
+
+
+def test_the_sweep_takes_only_its_own_scales_declared_points(toy, tmp_path):
+    """Case 1: another scale's ``base`` deleted the budget sweep's T = 120k rows."""
+    import pandas as pd
+
+    variant, _, out, args = toy
+    sweep = tmp_path / "other_sweep.csv"
+    pd.DataFrame({"scale": ["budget"], "variant": ["base"], "total_steps": [120000], "id": ["F1a"],
+                  "rules": ["round three"]}).to_csv(sweep, index=False)
+    before = sweep.read_bytes()
+    with pytest.raises(SystemExit, match=r"holds the budget sweep of scale budget; toy/base is another scale's"):
+        publish.main([str(variant), *args, "--sweep", str(sweep)])
+    assert sweep.read_bytes() == before and not out.exists()
+
+
+def test_dirty_counts_untracked_files(tmp_path):
+    """Case 7: runs of an untracked scale file read dirty: False."""
+    import subprocess
+
+    from guardrl.checkpoints import git_state
+
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    (tmp_path / "a.txt").write_text("a")
+    subprocess.run(["git", "-C", str(tmp_path), "add", "a.txt"], check=True)
+    subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "a"],
+                   check=True)
+    assert git_state(tmp_path)[1] is False
+    (tmp_path / "scale.yaml").write_text("scale: mine\n")
+    commit, dirty = git_state(tmp_path)
+    assert dirty is True and len(commit) == 40

@@ -59,6 +59,7 @@ __all__ = [
     "latest_checkpoint",
     "open_run",
     "load_state",
+    "git_state",
     "provenance",
     "replace_dir",
     "save_state",
@@ -178,6 +179,21 @@ def reading(run_dir: Path) -> Iterator[Path]:
         os.close(fd)
 
 
+def git_state(where: Path | None = None) -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the checkout holding ``where`` (guardrl's own by default): dirty where a
+    tracked file has edits or an untracked one is there (an untracked scale file trains runs no
+    commit holds); (None, None) outside git."""
+    here = Path(where) if where is not None else Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                                cwd=here).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=normal"],
+                                    capture_output=True, text=True, check=True, cwd=here).stdout.strip())
+    except (OSError, subprocess.CalledProcessError):
+        return None, None
+    return commit, dirty
+
+
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
     """Package versions, interpreter, platform, git commit (and whether the tree had edits), the command,
     and the kernels this process computes with (:func:`guardrl.kernels.state`: pinned or why not, the CPU)."""
@@ -189,14 +205,7 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    here = Path(__file__).resolve().parent
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                                cwd=here).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                    text=True, check=True, cwd=here).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        commit, dirty = None, None
+    commit, dirty = git_state()
     return {
         "command": list(command if command is not None else sys.argv),
         "python": sys.version.split()[0],

@@ -13,12 +13,13 @@ judge a folder by comparing that record with the config's (:func:`mismatch`, aft
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from guardrl.config import Config, ConfigError, upgrade_sections
 from guardrl.stages import STAGES, decided_sections
 
-__all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "VMAP_IDENTITY", "decided", "mismatch", "recorded", "resolved", "run_identity"]
+__all__ = ["DECIDED_BY", "NOT_IN_IDENTITY", "TRAINED_BY", "VMAP_IDENTITY", "decided", "mismatch", "owner", "recorded",
+           "resolved", "run_identity"]
 
 #: Keys that change no number, so belong to no identity: how seeds are grouped into jobs, and how
 #: often a run writes its resume checkpoint (a resumed run is bit-identical to an uninterrupted
@@ -58,6 +59,13 @@ def decided(cfg: Config, stage: str) -> dict[str, Any]:
     names = decided_sections(stage)
     full = resolved(cfg)
     return {name: full[name] for name in names}
+
+
+def owner(variants: Mapping[str, Config], stage: str, variant: str) -> str:
+    """The variant whose folder holds ``variant``'s output of ``stage``: the first of ``variants``
+    (a scale's variant configs, base first) whose sections deciding ``stage`` equal its own."""
+    mine = decided(variants[variant], stage)
+    return next(v for v, c in variants.items() if decided(c, stage) == mine)
 
 
 def run_identity(cfg: Config, method: str, seed: int) -> dict[str, Any]:

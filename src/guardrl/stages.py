@@ -26,7 +26,7 @@ from typing import Any, Callable
 from guardrl.config import (CBFParams, Config, ConfigError, EnvConfig, EvalConfig, SACConfig, SkidSteerParams, TrainConfig,
                             SCALE_KEYS, TrajectoryConfig, ValuesConfig, section_from_dict)
 
-__all__ = ["SECTIONS", "STAGES", "SectionNotAnInput", "config_of", "decided_sections", "stage"]
+__all__ = ["CLAIMS_VALUE_METHODS", "SECTIONS", "STAGES", "SectionNotAnInput", "config_of", "decided_sections", "stage"]
 
 #: Every stage, by name (filled by :func:`stage`).
 STAGES: dict[str, Callable[..., Any]] = {}
@@ -141,6 +141,10 @@ def front_page_table(env: EnvConfig, cbf: CBFParams, values: ValuesConfig) -> No
 @stage
 def robot_table(env: EnvConfig, cbf: CBFParams, values: ValuesConfig) -> None:
     """The robot's recorded runs and their simulations (:func:`guardrl.recordings.robot_trajectories`)."""
+
+
+#: The methods whose value maps the claims stage reads (F6), where the scale trains them.
+CLAIMS_VALUE_METHODS = ("cbf_decay", "cbf_filter")
 
 
 @stage

@@ -5,10 +5,11 @@ import re
 from guardrl.backends import backend_spec
 from guardrl.config import BASE_VARIANT
 from guardrl.registries import from_dict
-from guardrl.identity import decided as decided_by, resolved
+from guardrl.identity import decided as decided_by, owner as owner_of, resolved
 from guardrl.figures import FIGURES as FIGURE_ROWS
 from guardrl.layout import VARIANT_TABLES, Layout, T
 from guardrl.recordings import recording_files
+from guardrl.stages import CLAIMS_VALUE_METHODS
 
 CFG = from_dict(config, source=CONFIG_SOURCE)
 SCALE = CFG.scale
@@ -34,10 +35,8 @@ def decided(variant, stage):
 
 # -- which variant's files a variant reuses ---------------------------------------------------
 def owner(stage, variant):
-    """The variant whose folder holds ``variant``'s output of ``stage``: the first (base first) whose
-    sections deciding ``stage`` equal its own."""
-    mine = decided(variant, stage)
-    return next(v for v in VARIANTS if decided(v, stage) == mine)
+    """The variant whose folder holds ``variant``'s output of ``stage`` (guardrl.identity.owner)."""
+    return owner_of(VCFG, stage, variant)
 
 
 def owned(stage):
@@ -103,7 +102,7 @@ def train_runtime(variant, n_seeds):
 
 # -- what the claims read ---------------------------------------------------------------------
 #: Methods whose value maps the claims read (F6).
-VALUE_CLAIM_METHODS = [m for m in ("cbf_decay", "cbf_filter") if m in METHOD_NAMES]
+VALUE_CLAIM_METHODS = [m for m in CLAIMS_VALUE_METHODS if m in METHOD_NAMES]
 
 
 def claims_inputs(variant):

@@ -1,9 +1,6 @@
 """Rule aggregate_values: one method's critic grids averaged over seeds."""
-import pandas as pd
-
-from guardrl.analysis.aggregate import value_means
+from guardrl.analysis.derive import value_table
 from guardrl.pipeline import setup_logging
 
 setup_logging(snakemake.log[0])
-value_means(pd.concat([pd.read_csv(p) for p in snakemake.input], ignore_index=True)).to_csv(
-    snakemake.output[0], index=False)
+value_table(snakemake.input).to_csv(snakemake.output[0], index=False)
