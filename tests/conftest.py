@@ -21,6 +21,12 @@ import torch  # noqa: E402
 
 torch.set_num_threads(1)
 
+# The tests' checkpoints are signed with a key of their own, not the user's (guardrl.checkpoints.key_file).
+import os  # noqa: E402
+import tempfile  # noqa: E402
+
+os.environ.setdefault("GUARDRL_KEY_FILE", str(Path(tempfile.gettempdir()) / "guardrl-tests" / "checkpoint.key"))
+
 
 def pytest_addoption(parser):
     parser.addoption("--renew-golden", action="store_true",

@@ -33,7 +33,7 @@ def graph() -> str:
 
 
 def _copy(tmp_path: Path) -> Path:
-    for name in ("docs", "workflow/config"):
+    for name in ("docs", "workflow/config", "bench/results"):
         shutil.copytree(ROOT / name, tmp_path / name)
     shutil.copy(ROOT / "README.md", tmp_path / "README.md")
     return tmp_path

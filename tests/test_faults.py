@@ -740,6 +740,35 @@ def test_a_deleted_done_json_loses_nothing_else(finished):
     verify_outputs(run)
 
 
+def test_a_checkpoint_signed_by_someone_who_can_write_the_run_folder_is_not_loaded(tmp_path, monkeypatch, caplog):
+    """Issue 45, case 10: overwriting .checkpoint_key with one's own and signing with it was
+    accepted; the signing key now needs the user's secret key, outside the run folder."""
+    import hashlib
+    import hmac
+
+    import guardrl.checkpoints as ck
+
+    monkeypatch.setenv("GUARDRL_KEY_FILE", str(tmp_path / "home" / "checkpoint.key"))
+    run = tmp_path / "run"
+    staging = run / "checkpoint.tmp"
+    staging.mkdir(parents=True)
+    (staging / "model.zip").write_bytes(b"the run's own")
+    ck.replace_dir(staging, run / "checkpoint")
+    assert ck.latest_checkpoint(run) == run / "checkpoint"
+    assert oct((tmp_path / "home" / "checkpoint.key").stat().st_mode & 0o777) == "0o600"
+    forged = run / "checkpoint"
+    (forged / "model.zip").write_bytes(b"PK-an-outsiders-pickle")
+    files = {"model.zip": {"size": 22, "sha256": hashlib.sha256(b"PK-an-outsiders-pickle").hexdigest()}}
+    mine = b"k" * 32
+    (run / ck.KEY_FILE).write_bytes(mine)  # the folder's file rewritten, and the manifest signed with it
+    sig = hmac.new(mine, json.dumps(files, sort_keys=True).encode(), hashlib.sha256).hexdigest()
+    assert ck._signature(mine, files) == sig  # what the old scheme checked
+    (forged / "MANIFEST.json").write_text(json.dumps({"files": files, "hmac": sig}))
+    with caplog.at_level(logging.WARNING):
+        assert ck.latest_checkpoint(run) is None
+    assert "not signed with this run folder's key" in caplog.text and (run / "damaged").exists()
+
+
 @pytest.mark.slow
 def test_a_checkpoint_from_outside_the_run_folder_is_never_loaded(tmp_path, monkeypatch, caplog):
     """Issue 20: SB3's model.zip unpickles, so a checkpoint is loaded only if its manifest is signed

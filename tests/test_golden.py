@@ -4,9 +4,9 @@ checked character for character by ``test_rollout.py``).
 
 RL turns a changed last bit into a different run, so these fail on any change of arithmetic: a
 library's kernel, an operation's order, a CPU that :mod:`guardrl.kernels`'s pin does not hold.
-They pass on every x86-64-v3 CPU (docs/reproducibility.md: made on an AMD EPYC, Zen 3) and are
-skipped, saying why, where the kernels are not pinned (another instruction set, or
-``GUARDRL_KERNELS=native``).
+They pass on every x86-64-v3 CPU (docs/reproducibility.md: made on an AMD EPYC, Zen 3), are
+skipped, saying why, on a CPU without it, and fail where it has it but the process is not pinned
+(``GUARDRL_KERNELS=native``, a user's ``XLA_FLAGS``): a skip there read as a pass.
 
 Where a change of arithmetic is intended:
 
@@ -30,14 +30,22 @@ import pytest
 from conftest import tiny
 from guardrl.backends import BACKENDS
 from guardrl.registries import from_dict
-from guardrl.kernels import pin
+from guardrl.kernels import ISA, cpu_supports_isa, pin
 from guardrl.config import PAPER_METHODS
 from guardrl.train import train_seeds
 
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
 SEEDS = (0, 1)
 
-pytestmark = pytest.mark.skipif(not pin()["pinned"], reason=f"kernels not pinned: {pin()['reason']}")
+# Skipped only where the pin cannot hold (a CPU without x86-64-v3): where it can but this process is
+# not pinned (GUARDRL_KERNELS=native, a user's XLA_FLAGS, NumPy loaded first), the check fails.
+pytestmark = pytest.mark.skipif(not cpu_supports_isa(), reason=f"kernels not pinned: {pin()['reason']}")
+
+
+@pytest.fixture(autouse=True)
+def _pinned():
+    assert pin()["pinned"], (f"this CPU runs {ISA} but this process is not pinned ({pin()['reason']}): "
+                             "the golden bits cannot be checked here")
 
 
 def _digest(data: bytes) -> str:

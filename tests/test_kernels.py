@@ -165,3 +165,18 @@ def test_an_xla_backend_started_before_guardrl_is_reported_not_pinned():
     assert not started["pinned"] and "jax" in started["reason"]
     imported = json.loads(_python("import jax, json\n" + _STATE.replace("; ", "\n"), **kernels.PINNED_ENV))
     assert imported["pinned"], imported["reason"]  # imported, not started: XLA reads the flags later
+
+
+@needs_v3
+def test_a_resume_with_other_kernels_is_refused(tmp_path, monkeypatch):
+    """Issue 45, case 5: a pinned run resumed with GUARDRL_KERNELS=native ended "complete" with
+    snapshots that matched neither run; a resume with the run's own kernels goes on."""
+    from guardrl.checkpoints import RunConfigMismatch, open_run
+
+    out = open_run(tmp_path / "run", {"train": {"seed": 0}})
+    open_run(out, {"train": {"seed": 0}})  # the same kernels: a second start
+    monkeypatch.setattr(kernels, "_status", {"pinned": False, "reason": "GUARDRL_KERNELS=native: the libraries' own"})
+    with pytest.raises(RunConfigMismatch, match=r"was trained with kernels pinned, and this process's are not pinned "
+                                                r"\(GUARDRL_KERNELS=native.*mix two kernels' bits"):
+        open_run(out, {"train": {"seed": 0}})
+    assert len(json.loads((out / "provenance.json").read_text())) == 2  # the refused start is not recorded

@@ -144,3 +144,35 @@ def test_a_ros2_node_command_line_and_environment():
         assert a != b  # two sessions on one host never share a domain
     finally:
         lock_a.close(), lock_b.close()
+
+
+@pytest.mark.parametrize("given, said", [
+    ({"max_speed": 1e9}, r"'max_speed' \(1e\+09\) is above the Limo's own limit \(1.5\)"),
+    ({"max_turn_rate": 1e9}, r"'max_turn_rate' \(1e\+09\) is above the Limo's own limit"),
+    ({"time_limit": 1e12}, r"'time_limit' \(1e\+12 s\) is past 10 trained episodes \(10 x 100 s"),
+    ({"goal": [2.0, 0.0]}, r"'goal' \[2.0, 0.0\] is outside the arena"),
+    ({"obstacle": [0.0, -0.9]}, r"'obstacle' \[0.0, -0.9\] is outside the arena"),
+    ({"goal": [0.1, 0.1]}, r"'goal' \[0.1, 0.1\] is 0.141 m from the obstacle .* cannot reach it out of collision"),
+])
+def test_what_the_limo_cannot_do_or_the_arena_does_not_hold_is_refused(given, said):
+    """Issue 45, case 9: with max_speed 1e9 a 0.6 m motion-capture jump in 0.1 s no longer stopped the robot."""
+    with pytest.raises(ValueError, match=said):
+        onboard(_read(POLICY_NODE, {"policy": str(POLICY), **given}))
+    onboard(_read(POLICY_NODE, {"policy": str(POLICY), "max_speed": 1.5, "time_limit": 1000.0}))  # at the limits
+
+
+@pytest.mark.parametrize("name", ["pose_topic", "policy"])
+def test_an_empty_topic_or_policy_is_refused_naming_it(name):
+    """Issue 45, case 13: an empty pose_topic reached rclpy (an RCLError traceback)."""
+    with pytest.raises(ValueError, match=rf"parameter '{name}' is empty"):
+        _read(POLICY_NODE, {"policy": str(POLICY), name: ""})
+
+
+@pytest.mark.parametrize("kind", ["file", "folder"])
+def test_an_existing_bag_path_is_refused_before_anything_moves(tmp_path, kind):
+    """Issue 45, case 13: an existing bag path was a rosbag2 WriterError traceback (ROS 1 overwrote it)."""
+    bag = tmp_path / "run1"
+    bag.mkdir() if kind == "folder" else bag.write_text("")
+    with pytest.raises(ValueError, match=r"parameter 'bag': .*run1 exists already"):
+        _read(POLICY_NODE, {"policy": str(POLICY), "bag": str(bag)})
+    assert _read(POLICY_NODE, {"policy": str(POLICY), "bag": str(tmp_path / "run2")}).bag.endswith("run2")

@@ -204,6 +204,15 @@ def test_a_motion_capture_jump_stops_whatever_its_stamp_says(actor, second_stamp
     assert cmd.stop == "overspeed", cmd
 
 
+def test_a_pose_stamp_that_goes_back_stops(actor):
+    """Issue 45, case 8: a stamp 0.05 s backwards drove on, and the recording it made was refused whole."""
+    ctl = _controller(actor, limits=Limits.of_robot(SkidSteerParams()))
+    assert ctl.command([-0.5, -0.5, 0.0], 1.0, 1.0).stop is None
+    assert ctl.command([-0.49, -0.5, 0.0], 1.1, 1.1).stop is None
+    cmd = ctl.command([-0.48, -0.5, 0.0], 1.05, 1.2)
+    assert cmd.stop == "stale_pose" and "went back 0.050 s" in cmd.detail
+
+
 def test_a_repeated_pose_and_jitter_do_not_stop(actor):
     ctl = _controller(actor, limits=Limits.of_robot(SkidSteerParams()))
     assert ctl.command([-0.5, -0.5, 0.0], 0.0, 0.0).stop is None

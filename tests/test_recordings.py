@@ -179,3 +179,44 @@ def test_a_recording_with_backward_time_or_bad_metadata_is_refused(tmp_path, dam
     if damage == "reversed":  # the same run with one repeated stamp reads
         rec.poses[5, 0] = rec.poses[4, 0]
         assert len(read_recording(write_recording(tmp_path / "ok.bag", rec, "ros1")).poses) == len(rec.poses)
+
+
+@pytest.mark.parametrize("meta, said", [
+    ({"goal": [float("nan"), 0.5]}, r"metadata's goal is \[nan, 0.5\], not 2 finite numbers"),
+    ({"obstacle": [0.0]}, r"metadata's obstacle is \[0.0\], not 2 finite numbers"),
+    ({"mode": "with-cbf"}, r"metadata's mode is 'with-cbf'"),
+])
+def test_a_recording_whose_goal_or_mode_is_not_a_runs_is_refused(tmp_path, meta, said):
+    """Issue 45, case 8: a goal of NaN in the metadata was accepted."""
+    rec = recording()
+    rec.meta.update(meta)
+    with pytest.raises(ValueError, match=said):
+        read_recording(write_recording(tmp_path / "r.bag", rec, "ros1"))
+
+
+def test_a_dry_run_or_a_copied_recording_is_refused_naming_it(tmp_path):
+    """Issue 45, case 8: a dry run was tabulated as a real run, and a bag copied twice counted twice."""
+    import shutil
+
+    dry = recording()
+    dry.meta["dry_run"] = True
+    (tmp_path / "dry").mkdir()
+    write_recording(tmp_path / "dry" / "d.bag", dry, "ros1")
+    with pytest.raises(ValueError, match=r"d.bag is a dry run"):
+        robot_trajectories(recording_files(tmp_path / "dry"), CFG, {"sac": POLICY})
+    (tmp_path / "twice").mkdir()
+    write_recording(tmp_path / "twice" / "a", recording(), "ros2")
+    shutil.copytree(tmp_path / "twice" / "a", tmp_path / "twice" / "b")
+    with pytest.raises(ValueError, match=r"twice/a and .*twice/b hold the same run"):
+        robot_trajectories(recording_files(tmp_path / "twice"), CFG, {"sac": POLICY})
+
+
+def test_a_ros2_bag_left_unclosed_is_refused_not_skipped(tmp_path):
+    """Issue 45, case 8: a bag folder without metadata.yaml (the node SIGKILLed, its .mcap 0 bytes)
+    was skipped by find_recordings without a word."""
+    write_recording(tmp_path / "good", recording(), "ros2")
+    (tmp_path / "killed").mkdir()
+    (tmp_path / "killed" / "killed_0.mcap").write_bytes(b"")
+    assert tmp_path / "killed" / "killed_0.mcap" in find_recordings(tmp_path)
+    with pytest.raises(ValueError, match=r"killed_0.mcap is a ROS 2 bag's storage without metadata.yaml"):
+        robot_trajectories(recording_files(tmp_path), CFG, {"sac": POLICY})

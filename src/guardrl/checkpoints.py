@@ -60,6 +60,7 @@ __all__ = [
     "open_run",
     "load_state",
     "git_state",
+    "key_file",
     "provenance",
     "replace_dir",
     "save_state",
@@ -258,9 +259,25 @@ def open_run(out: Path, run_config: dict[str, Any], command: list[str] | None = 
         _atomic_write_text(out / "run.yaml", yaml.safe_dump(run_config, sort_keys=False))
     prov_file = out / "provenance.json"
     starts = json.loads(prov_file.read_text()) if prov_file.exists() else []
-    starts.append(provenance(command))
+    start = provenance(command)
+    _check_same_kernels(out, starts, start["kernels"])
+    starts.append(start)
     _atomic_write_text(prov_file, json.dumps(starts, indent=2))
     return out
+
+
+def _check_same_kernels(out: Path, starts: list[dict[str, Any]], now: dict[str, Any]) -> None:
+    """Refuse a resume whose kernels are not the run's: a pinned run resumed unpinned (or the other
+    way round) would end with snapshots that match neither run (issue 45, case 5)."""
+    before = [s.get("kernels", {}) for s in starts if isinstance(s, dict)]
+    if not before or all(bool(k.get("pinned")) == bool(now["pinned"]) for k in before):
+        return
+    was = "pinned" if before[0].get("pinned") else f"not pinned ({before[0].get('reason', 'reason not recorded')})"
+    raise RunConfigMismatch(
+        f"{out} was trained with kernels {was}, and this process's are "
+        f"{'pinned' if now['pinned'] else 'not pinned (' + now['reason'] + ')'}: resuming would mix two kernels' "
+        "bits in one run.", [out],
+        "Resume it with the kernels it started with (GUARDRL_KERNELS as then), or move it aside and retrain")
 
 
 def snapshot_path(run_dir: Path, step: int) -> Path:
@@ -424,21 +441,55 @@ def _digest(path: Path) -> str:
     return sha.hexdigest()
 
 
-#: Per run folder, a random key this machine's training made; a checkpoint's manifest carries the
-#: HMAC of its file list under it, so a checkpoint swapped in from outside (another run's, or a
-#: crafted SB3 ``model.zip`` with a consistent manifest) is refused before anything unpickles it.
+#: Per run folder, a random id (not a secret) its first checkpoint made: a checkpoint's manifest
+#: carries the HMAC of its file list under a key derived from the folder's id and the user's secret
+#: key (:func:`key_file`, outside every run folder), so a checkpoint swapped in from outside
+#: (another run folder's, or a crafted SB3 ``model.zip`` whose manifest was recomputed, even with
+#: this file rewritten) is refused before anything unpickles it.
 KEY_FILE = ".checkpoint_key"
+#: The variable that names the user's secret key file (default ``$XDG_CONFIG_HOME/guardrl/checkpoint.key``).
+KEY_ENV = "GUARDRL_KEY_FILE"
 
 
-def _run_key(run_dir: Path, create: bool = False) -> bytes | None:
-    path = Path(run_dir) / KEY_FILE
+def key_file() -> Path:
+    """Where the user's secret checkpoint key lives: ``$GUARDRL_KEY_FILE``, else
+    ``$XDG_CONFIG_HOME/guardrl/checkpoint.key`` (``~/.config/...``). Made (0600) by the first
+    checkpoint written; a node that cannot read it cannot resume (the run restarts, the same bits)."""
+    if os.environ.get(KEY_ENV):
+        return Path(os.environ[KEY_ENV]).expanduser()
+    config = os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config"
+    return Path(config) / "guardrl" / "checkpoint.key"
+
+
+def _random_file(path: Path, create: bool) -> bytes | None:
+    """The 32 random bytes at ``path``, made atomically (0600; the first writer's win) if ``create``."""
     if not path.exists():
         if not create:
             return None
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(fd, "wb") as f:
             f.write(os.urandom(32))
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            pass
+        finally:
+            tmp.unlink()
     return path.read_bytes()
+
+
+def _run_key(run_dir: Path, create: bool = False) -> bytes | None:
+    """The run folder's signing key: HMAC of its id under the user's secret key (None if either is missing)."""
+    folder_id = _random_file(Path(run_dir) / KEY_FILE, create)
+    try:
+        secret = _random_file(key_file(), create)
+    except OSError as err:
+        raise OSError(f"cannot make the checkpoint key {key_file()} ({err}); set {KEY_ENV} to a writable path") from None
+    if folder_id is None or secret is None:
+        return None
+    return hmac.new(secret, b"guardrl checkpoint key\0" + folder_id, hashlib.sha256).digest()
 
 
 def _signature(key: bytes, files: dict[str, Any]) -> str:
@@ -458,8 +509,8 @@ def _check_manifest(folder: Path) -> str | None:
         return f"{folder / _MANIFEST} is not a signed manifest (an older format, or not this run's)"
     key = _run_key(folder.parent)
     if key is None or not hmac.compare_digest(_signature(key, manifest["files"]), str(manifest.get("hmac", ""))):
-        return (f"{folder / _MANIFEST} is not signed with this run folder's key: the checkpoint was not "
-                "written here (copied in from outside), so it is not loaded")
+        return (f"{folder / _MANIFEST} is not signed with this run folder's key (its id and {key_file()}): "
+                "the checkpoint was not written here (copied in from outside), so it is not loaded")
     for name, want in manifest["files"].items():
         path = folder / name
         if not path.is_file():

@@ -12,6 +12,7 @@ Only the motion-capture topic's default differs between the two (:data:`POSE_TOP
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields
 from typing import Any, Callable, Literal
 
@@ -181,6 +182,12 @@ def read_params(table: dict[str, Param], get: Callable[[str], Any], ros: ROS,
                 raise ValueError(f"parameter {name!r} is required ({p.doc})")
             raw = POSE_TOPIC[ros] if name == "pose_topic" else p.default
         values[name] = None if raw is None else _convert(p, raw)
+    for name in ("policy", "pose_topic"):
+        if name in values and not values[name]:
+            raise ValueError(f"parameter {name!r} is empty ({table[name].doc})")
+    if values.get("bag") and os.path.lexists(values["bag"]):
+        raise ValueError(f"parameter 'bag': {values['bag']} exists already; a recording is never written over "
+                         "another: give a new path")
     if values["pose_type"] not in POSE_TYPES:
         raise ValueError(f"parameter 'pose_type' must be one of {list(POSE_TYPES)}, got {values['pose_type']!r}")
     cls = PolicyNodeParams if table is POLICY_NODE else SimLimoParams
@@ -197,6 +204,35 @@ def _check_ranges(p: PolicyNodeParams | SimLimoParams) -> None:
         value = getattr(p, name, None)
         if value is not None and (value <= 0 if name in positive else value < 0):
             raise ValueError(f"parameter {name!r} must be {'> 0' if name in positive else '>= 0'}, got {value!r}")
+
+
+#: The longest episode a node runs, in trained episodes (``env.max_steps * env.dt``): past it the
+#: policy acts where it never learnt.
+MAX_EPISODES = 10
+
+
+def _check_within_the_robot_and_arena(p: PolicyNodeParams, env: Any, limo: Any) -> None:
+    """Refuse what the robot cannot do or the arena does not hold (issue 45, case 9): limits above
+    the Limo's (a looser limit would let a motion-capture jump pass as motion), a time limit past
+    :data:`MAX_EPISODES` trained episodes, a goal or obstacle outside the arena, a goal the robot
+    cannot reach out of collision."""
+    for name, top in (("max_speed", limo.max_speed), ("max_turn_rate", limo.max_turn_rate)):
+        value = getattr(p, name)
+        if value is not None and value > top:
+            raise ValueError(f"parameter {name!r} ({value:g}) is above the Limo's own limit ({top:g}): "
+                             "the robot cannot do it, and a motion-capture jump would pass as motion")
+    episode = env.max_steps * env.dt
+    if p.time_limit is not None and p.time_limit > MAX_EPISODES * episode:
+        raise ValueError(f"parameter 'time_limit' ({p.time_limit:g} s) is past {MAX_EPISODES} trained episodes "
+                         f"({MAX_EPISODES} x {episode:g} s, env.max_steps x env.dt)")
+    for name in ("goal", "obstacle"):
+        if max(abs(c) for c in getattr(p, name)) > env.arena_half_size:
+            raise ValueError(f"parameter {name!r} {getattr(p, name)} is outside the arena "
+                             f"(|x|, |y| <= {env.arena_half_size:g} m, the policy's env.arena_half_size)")
+    gap = math.dist(p.goal, p.obstacle)
+    if gap < env.collision_distance:
+        raise ValueError(f"parameter 'goal' {p.goal} is {gap:.3g} m from the obstacle {p.obstacle}: within the "
+                         f"collision distance ({env.collision_distance:g} m), the robot cannot reach it out of collision")
 
 
 @dataclass(frozen=True)
@@ -225,6 +261,7 @@ def onboard(p: PolicyNodeParams) -> Onboard:
         raise ValueError(f"parameter 'rate' {p.rate} Hz is not the policy's training rate {1.0 / env.dt:g} Hz "
                          f"(env.dt = {env.dt})")
     limo = Limits.limo()
+    _check_within_the_robot_and_arena(p, env, limo)
     limits = replace(limo, max_speed=limo.max_speed if p.max_speed is None else p.max_speed,
                      max_turn_rate=limo.max_turn_rate if p.max_turn_rate is None else p.max_turn_rate)
     controller = Controller(actor, p.goal, p.obstacle, p.cbf, limits=limits, time_limit=p.time_limit,

@@ -269,6 +269,7 @@ class Controller:
         pose = np.asarray(pose, dtype=np.float64).reshape(3)
         if not (np.all(np.isfinite(pose)) and math.isfinite(stamp)):
             return self._stop("non_finite", f"pose {pose.tolist()} stamped {stamp}")
+        previous = None if self._last is None else self._last[1]
         self.pose_received(stamp)
         stale = self.watchdog(now)
         if stale is not None:
@@ -280,6 +281,9 @@ class Controller:
         speed = self._measured_speed(pose, stamp, now)
         if speed is not None:
             return speed
+        if previous is not None and stamp < previous:  # a recording of it would be refused whole
+            return self._stop("stale_pose", f"the pose stamp went back {previous - stamp:.3f} s (from "
+                                            f"{previous:.3f} to {stamp:.3f} s): a broken clock or a replayed pose")
         if np.any(np.abs(pose[:2]) > self.env.arena_half_size):
             return self._stop("left_arena", f"at ({pose[0]:.3f}, {pose[1]:.3f}), arena half size {self.env.arena_half_size:g} m")
         if np.linalg.norm(pose[:2] - self.goal) <= self.env.goal_distance:

@@ -12,6 +12,7 @@ the same starts, which ``sim2real.gap_table`` compares.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 from dataclasses import dataclass
@@ -61,18 +62,25 @@ class Recording:
         return None if self.stop is None else self.stop.split(":", 1)[0]
 
 
+#: A ROS 2 bag's storage files: one found without ``metadata.yaml`` beside it is a bag left unclosed.
+_ROS2_STORAGE = ("*.mcap", "*.db3")
+
+
 def find_recordings(folder: str | Path) -> list[Path]:
-    """ROS 1 bags (``*.bag``) and ROS 2 bag folders (with ``metadata.yaml``) under ``folder``, sorted."""
+    """ROS 1 bags (``*.bag``) and ROS 2 bag folders (with ``metadata.yaml``) under ``folder``, sorted;
+    a ROS 2 storage file without ``metadata.yaml`` stands for itself (reading it says why it is refused)."""
     return sorted({p.parent if p.name == "metadata.yaml" else p for p in recording_files(folder)})
 
 
 def recording_files(folder: str | Path) -> list[Path]:
-    """The files that stand for the recordings under ``folder`` (a ROS 2 bag by its ``metadata.yaml``):
-    a workflow rule's inputs, so that a recording copied in reruns what reads them."""
+    """The files that stand for the recordings under ``folder`` (a ROS 2 bag by its ``metadata.yaml``,
+    an unclosed one by its storage file): a workflow rule's inputs, so that a recording copied in
+    reruns what reads them, and a bag the recorder never closed is refused, not skipped."""
     folder = Path(folder)
     if not folder.exists():
         return []
-    return sorted(set(folder.rglob("*.bag")) | set(folder.rglob("metadata.yaml")))
+    unclosed = {f for pattern in _ROS2_STORAGE for f in folder.rglob(pattern) if not (f.parent / "metadata.yaml").exists()}
+    return sorted(set(folder.rglob("*.bag")) | set(folder.rglob("metadata.yaml")) | unclosed)
 
 
 def robot_trajectories(paths: Iterable[str | Path], cfg: Any, policies: dict[str, str | Path]) -> pd.DataFrame:
@@ -86,6 +94,16 @@ def robot_trajectories(paths: Iterable[str | Path], cfg: Any, policies: dict[str
     if not recs:
         raise ValueError("no recordings: record runs with the policy node (docs/robot.md) or on "
                          "the simulated Limo (guardrl sim-limo), into recordings/<scale>/")
+    seen: dict[str, Path] = {}
+    for rec in recs:
+        if rec.meta.get("dry_run"):
+            raise ValueError(f"{rec.path} is a dry run (dry_run: true: no twist was sent, the robot was not "
+                             "driven by the policy): move it out of the recordings folder")
+        key = hashlib.sha256(json.dumps(rec.meta, sort_keys=True).encode() + rec.poses.tobytes()).hexdigest()
+        if key in seen:
+            raise ValueError(f"{seen[key]} and {rec.path} hold the same run (the same metadata and poses): a copy "
+                             "would count twice; remove one")
+        seen[key] = rec.path
     real = recordings_table(recs, cfg.env.collision_distance, cfg.env.goal_distance)
     sim = paired_sim_runs(recs, cfg, policies)
     return pd.concat([sim, real], ignore_index=True)
@@ -99,6 +117,9 @@ def read_recording(path: str | Path) -> Recording:
     from guardrl.frames import quaternion_yaw
 
     path = Path(path)
+    if path.is_file() and any(path.match(p) for p in _ROS2_STORAGE):
+        raise ValueError(f"{path} is a ROS 2 bag's storage without metadata.yaml beside it (the recorder was "
+                         f"stopped before it closed the bag): re-record the run, or `ros2 bag reindex {path.parent}`")
     meta, poses, mocap, commands, stop, stop_time = None, [], [], [], None, None
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
@@ -125,6 +146,13 @@ def read_recording(path: str | Path) -> Recording:
     lacking = [k for k in META_KEYS if k not in meta]
     if lacking:
         raise ValueError(f"{path}: its {TOPICS['meta']} lacks {lacking} (a policy node's recording has {list(META_KEYS)})")
+    for key in ("goal", "obstacle"):
+        value = meta[key]
+        if (not isinstance(value, list) or len(value) != 2 or any(isinstance(v, bool) for v in value)
+                or not all(isinstance(v, (int, float)) and np.isfinite(v) for v in value)):
+            raise ValueError(f"{path}: its metadata's {key} is {value!r}, not 2 finite numbers")
+    if meta["mode"] not in ("with_cbf", "without_cbf"):
+        raise ValueError(f"{path}: its metadata's mode is {meta['mode']!r}, not with_cbf or without_cbf")
     stamps = np.array([p[0] for p in poses], dtype=np.float64)
     back = np.flatnonzero(np.diff(stamps) < 0) if len(stamps) > 1 else np.array([], dtype=int)
     if len(back):  # a tick may reuse the last pose (its stamp repeats); a stamp going back is a broken clock
