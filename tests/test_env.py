@@ -25,6 +25,30 @@ def test_registered_on_import():
     assert isinstance(env.unwrapped, UnicycleObstacleEnv)
 
 
+@pytest.mark.parametrize("code", [
+    "import gymnasium as gym, guardrl; env = gym.make('guardrl/UnicycleObstacle-v0')",  # gymnasium first
+    "import guardrl, gymnasium as gym; env = gym.make('guardrl/UnicycleObstacle-v0')",  # guardrl first
+    "import gymnasium as gym; env = gym.make('guardrl.env:guardrl/UnicycleObstacle-v0')",  # gymnasium alone
+])
+def test_the_id_is_made_in_a_fresh_process_whichever_loads_first(code):
+    """Issue 46: ``import gymnasium, guardrl; gym.make(id)`` failed with NamespaceNotFound."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", code + "; print(type(env.unwrapped).__name__)"],
+                         capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "UnicycleObstacleEnv"
+
+
+def test_importing_guardrl_or_the_claims_loads_no_gymnasium():
+    import subprocess
+    import sys
+
+    code = "import guardrl.analysis.claims, sys; print('gymnasium' in sys.modules, 'torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.strip() == "False False"
+
+
 def test_table_one_defaults():
     defaults = {k: p.default for k, p in inspect.signature(UnicycleObstacleEnv).parameters.items()}
     assert defaults["arena_half_size"] == 0.75  # 1.5 m x 1.5 m

@@ -44,8 +44,7 @@ def append(path: Path, text: str) -> None:
 def test_a_fifth_method_is_its_registry_row(tmp_path):
     repo = copy_workflow(tmp_path)
     methods = repo / "src/guardrl/methods.py"
-    append(methods, '\nREGISTRY["cbf_half"] = MethodSpec("cbf_half", "CBF Half", "tab:purple", weight=0.5)\n'
-                    'METHODS = tuple(REGISTRY)\n')  # the one file
+    append(methods, '\nREGISTRY["cbf_half"] = MethodSpec("cbf_half", "CBF Half", "tab:purple", weight=0.5)\n')  # the one file
     four = dry_run(repo, "--config", "scale=smoke")
     five = dry_run(repo, "--config", "scale=smoke", "methods=[sac,cbf_filter,cbf_reward,cbf_decay,cbf_half]")
     chunk = next(r for r in five if r.startswith("train_"))

@@ -36,6 +36,10 @@ from guardrl.train import train_seeds
 
 GOLDEN = Path(__file__).parent / "data" / "golden.json"
 SEEDS = (0, 1)
+#: The golden runs' settings beside :data:`conftest.TINY`: 40-step episodes and a wider CBF zone, so
+#: that the CBF acts early and the four methods' bits differ (issue 45: with TINY alone SB3's seed 1
+#: never met the zone, and its four methods hashed alike at every step).
+GOLDEN_SETTINGS = {"env": {"max_steps": 40}, "cbf": {"eps": 0.15}}
 
 # Skipped only where the pin cannot hold (a CPU without x86-64-v3): where it can but this process is
 # not pinned (GUARDRL_KERNELS=native, a user's XLA_FLAGS, NumPy loaded first), the check fails.
@@ -73,7 +77,7 @@ def _check(renew_golden: bool, key: str, got: dict[str, str]) -> None:
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
 def test_training_bits(backend, method, tmp_path, renew_golden):
     """Two seeds, 1,000 steps (950 updates), tiny networks: every snapshot and the training log."""
-    cfg = from_dict(tiny(backend))
+    cfg = from_dict(tiny(backend, **GOLDEN_SETTINGS))
     outs = [tmp_path / f"seed{s}" for s in SEEDS]
     train_seeds(cfg, method, list(SEEDS), outs, progress=False)
     got = {}
@@ -84,3 +88,15 @@ def test_training_bits(backend, method, tmp_path, renew_golden):
     assert len(got) == len(SEEDS) * (len(cfg.snapshot_steps()) + 1)
     _check(renew_golden, f"train/{backend}/{method}", got)
 
+
+
+@pytest.mark.parametrize("backend", sorted(BACKENDS))
+def test_the_golden_runs_tell_the_methods_apart(backend):
+    """Each seed's log and last three snapshots differ between every two methods: a golden entry
+    that two methods share cannot catch a change to one of them. (Where a seed meets the CBF's
+    zone only after 400 steps, its first snapshots agree: jax's seed 0.)"""
+    golden = json.loads(GOLDEN.read_text())
+    for seed in SEEDS:
+        for artefact in ("train_log.csv", "step_000000600.pt", "step_000000800.pt", "step_000001000.pt"):
+            hashes = [golden[f"train/{backend}/{m}"][f"seed{seed}/{artefact}"] for m in PAPER_METHODS]
+            assert len(set(hashes)) == len(PAPER_METHODS), (backend, seed, artefact)

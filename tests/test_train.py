@@ -17,7 +17,8 @@ from guardrl.config import ConfigError
 from guardrl.registries import from_dict
 from guardrl.identity import run_identity
 from guardrl.evaluate import COLUMNS, evaluate_run
-from guardrl.train import make_training_env, train, train_seeds
+from guardrl.train import train, train_seeds
+from guardrl.wrappers import make_training_env
 from guardrl.values import grid_states, run_values
 
 from conftest import kill_at_first_checkpoint, tiny

@@ -35,7 +35,6 @@ __all__ = [
     "TrajectoryConfig",
     "ValuesConfig",
     "from_dict",
-    "load_config",
     "schema",
     "validate",
 ]
@@ -435,8 +434,6 @@ def _plain(obj: Any) -> Any:
 
 def _validator():
     """Draft 2020-12 with strict types: an integer is an int (not 400.0), a number is finite."""
-    import math
-
     import jsonschema
 
     def is_integer(checker, value):
@@ -547,13 +544,6 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{path} must hold a mapping, got {type(data).__name__}")
     return data
-
-
-def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
-    """Load a YAML config file (plus optional top-level overrides), validated."""
-    data = read_yaml(path)
-    data.update(overrides or {})
-    return from_dict(data, source=str(path))
 
 
 def workflow_config(scale_file: str | Path, configfiles: list[str | Path] = (),

@@ -13,12 +13,13 @@ from numpy.typing import ArrayLike, NDArray
 from guardrl.cbf import CBFParams, barrier
 from guardrl.config import EnvConfig  # defined with the config's sections; offered here too
 from guardrl.dynamics import unicycle_step
+from guardrl.gym_id import ENV_ID
+from guardrl.gym_id import register as register_env_id
 from guardrl.xp import namespace
 
 __all__ = ["ENV_ID", "MAX_RESET_TRIES", "EnvConfig", "UnicycleObstacleEnv", "VecUnicycle", "clipped_obs",
            "draw_scenario", "drive", "events", "goal_fits", "make_env", "observe", "reward", "start_fits", "transition"]
 
-ENV_ID = "guardrl/UnicycleObstacle-v0"
 
 Control = Literal["omega", "twist"]
 
@@ -390,7 +391,5 @@ def _pinned(key: str, value: Any, size: int) -> NDArray:
     return arr
 
 
-# The env's gymnasium id, registered where the env is defined: ``gym.make(ENV_ID)`` works once this
-# module is imported (importing ENV_ID from it does that).
-if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="guardrl.env:UnicycleObstacleEnv")
+# Idempotent: importing guardrl registered the id as gymnasium loaded (guardrl.gym_id).
+register_env_id(gym)

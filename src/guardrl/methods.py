@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from guardrl.cbf import CBFParams, ControlBox, Solver, in_zone, safe_action
 from guardrl.xp import is_numpy, namespace
 
-__all__ = ["METHODS", "REGISTRY", "GuardStep", "MethodSpec", "beta", "guard", "method_names", "spec"]
+__all__ = ["REGISTRY", "GuardStep", "MethodSpec", "beta", "guard", "method_names", "spec"]
 
 
 @dataclass(frozen=True)
@@ -68,11 +68,6 @@ REGISTRY: dict[str, MethodSpec] = {
         MethodSpec("cbf_decay", "CBF Decay", "tab:blue", decays=True),
     )
 }
-
-#: The paper's four methods (the registry as shipped); code that must follow a method added
-#: at run time reads :func:`method_names` instead.
-METHODS = tuple(REGISTRY)
-
 
 def method_names() -> tuple[str, ...]:
     """The names of the registered methods, in registry order."""

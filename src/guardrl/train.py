@@ -29,10 +29,7 @@ from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfi
 from guardrl.config import Config, ConfigError, validate
 from guardrl.identity import run_identity
 from guardrl.layout import DONE
-from guardrl.env import make_env
-from guardrl.wrappers import make_training_env
-
-__all__ = ["checkpoint_step", "make_env", "make_training_env", "train", "train_seeds"]
+__all__ = ["train", "train_seeds"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,11 +42,6 @@ def train(cfg: Config, method: str, seed: int, out: str | Path, progress: bool |
     Refuses (:class:`~guardrl.checkpoints.RunConfigMismatch`) a folder made with another config.
     """
     return train_seeds(cfg, method, [seed], [out], progress, command)[0]
-
-
-def checkpoint_step(run_dir: Path) -> int:
-    """The step of a run folder's resume checkpoint (0 if it has none)."""
-    return _step(latest_checkpoint(run_dir))
 
 
 def _step(folder: Path | None) -> int:

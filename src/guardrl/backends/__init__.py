@@ -8,8 +8,8 @@ values and export read. :func:`guardrl.train.train_seeds` drives either.
 
 :data:`BACKENDS` is the one place a backend is named: the config schema's enum, the workflow's
 training jobs (one per seed, or chunks of ``train.seeds_per_job`` seeds) and the SLURM runtime
-read it. Adding a backend is a module with its learner class and an entry here
-(:func:`register_backend` adds one at run time, as the tests' fake backend does).
+read it. Adding a backend is a module with its learner class and an entry here (the tests add
+a fake one to the mapping itself).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from guardrl.backends.common import Backend
 
-__all__ = ["BACKENDS", "BackendSpec", "backend", "backend_names", "backend_spec", "register_backend"]
+__all__ = ["BACKENDS", "BackendSpec", "backend", "backend_names", "backend_spec"]
 
 
 @dataclass(frozen=True)
@@ -58,11 +58,6 @@ BACKENDS: dict[str, BackendSpec] = {
 def backend_names() -> tuple[str, ...]:
     """The names of the registered backends, in registry order."""
     return tuple(BACKENDS)
-
-
-def register_backend(spec: BackendSpec) -> None:
-    """Add (or replace) a backend; configs validated afterwards accept its name."""
-    BACKENDS[spec.name] = spec
 
 
 def backend_spec(name: str) -> BackendSpec:
