@@ -150,7 +150,9 @@ def _module_imports() -> dict[str, set[str]]:
 
 def test_no_import_circle_among_guardrls_modules():
     graph = _module_imports()
-    assert "guardrl.config" in graph and graph["guardrl"] == {"guardrl.kernels"}
+    # the package imports only its two standard-library modules: the pin, and the env id's registration
+    assert "guardrl.config" in graph and graph["guardrl"] == {"guardrl.kernels", "guardrl.gym_id"}
+    assert graph["guardrl.kernels"] == set() and graph["guardrl.gym_id"] == set()
     state: dict[str, int] = {}
 
     def walk(node: str, path: list[str]) -> None:
