@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, barrier_gradient, shifted_point
-from guardrl.env import EnvConfig
+from guardrl.config import EnvConfig
 
 # One torch thread, as every training job runs (sac.torch_threads): on a machine whose other
 # core is busy, torch's second thread waits on it, and SB3's [256, 256] update ran 50x slower

@@ -12,7 +12,7 @@ from guardrl.cbf import (
     shifted_point,
 )
 from guardrl.cbf import safe_action as _safe_action
-from guardrl.env import EnvConfig
+from guardrl.config import EnvConfig
 from guardrl.methods import guard, spec
 
 P = CBFParams()

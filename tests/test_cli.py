@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,11 +13,22 @@ from guardrl.cli import build_parser, main
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: The commands of ``guardrl`` (docs/internals.md's module table names them).
+COMMANDS = {"train", "evaluate", "values", "demo", "sim-limo", "supersede", "docs"}
+
+
 def test_help_lists_every_command(capsys):
+    """Every command is a subcommand with a help line of its own, and the help lists each."""
+    import argparse
+
     parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    assert set(sub.choices) == COMMANDS
+    helps = {a.dest: a.help for a in sub._choices_actions}
     text = parser.format_help()
-    for command in ("train", "evaluate", "values", "demo"):
-        assert command in text
+    for command in COMMANDS:
+        assert helps.get(command), f"{command} has no help line"
+        assert re.search(rf"^\s+{re.escape(command)}\s+\S", text, re.M), f"{command} is not listed with its help"
 
 
 def test_console_script_runs():
@@ -38,7 +50,9 @@ def test_slurm_profile_dry_run_at_paper_scale():
                           "--forceall", "--quiet", "rules", "--config", "scale=paper"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "train" in res.stdout and "40" in res.stdout
+    counts = {m[1]: int(m[2]) for m in re.finditer(r"^(\w+)\s+(\d+)$", res.stdout, re.M)}
+    # the paper scale: 4 methods x 10 seeds on SB3 (one seed a job), each evaluated and mapped
+    assert counts.get("train") == 40 and counts.get("evaluate") == 40 and counts.get("values") == 40, counts
 
 
 #: docs/cluster.md, "The paper's T on a cluster": CBF Decay and CBF Filter at the paper's T (the budget scale trains on jax), through SLURM.

@@ -523,7 +523,7 @@ def test_demo_refuses_zero_episodes(capsys):
 @pytest.mark.parametrize("draw", range(8))
 def test_closed_form_equals_cvxpy_for_random_valid_params(draw):
     """Property test: random valid CBFParams and env boxes, half of them with a zero-width v box (v_min == v_des)."""
-    from guardrl.env import EnvConfig
+    from guardrl.config import EnvConfig
 
     rng = np.random.default_rng(1000 + draw)
     v_des = float(rng.uniform(0.05, 0.5))

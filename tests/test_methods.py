@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, safe_action
-from guardrl.env import ENV_ID, EnvConfig
+from guardrl.config import EnvConfig
+from guardrl.env import ENV_ID
 from guardrl.config import PAPER_METHODS
 from guardrl.methods import beta, method_names, spec
 from guardrl.wrappers import Guardrail

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from guardrl.node_params import (
+    META_KEYS,
     POLICY_NODE,
     POSE_TOPIC,
     SIM_LIMO,
@@ -20,7 +21,6 @@ from guardrl.node_params import (
     read_params,
     sim_plant,
 )
-from guardrl.recordings import META_KEYS
 
 REPO = Path(__file__).resolve().parents[1]
 POLICY = REPO / "docs" / "policies" / "laptop_sac_seed0.npz"

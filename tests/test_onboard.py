@@ -19,7 +19,8 @@ from guardrl.methods import guard, spec
 from guardrl.checkpoints import load_policy, save_policy
 from guardrl.registries import from_dict
 from guardrl.deploy import export_numpy_policy
-from guardrl.env import EnvConfig, observe
+from guardrl.config import EnvConfig
+from guardrl.env import observe
 from guardrl.onboard import STOP_REASONS, Controller, Limits, NumpyActor
 from guardrl.robots.skid_steer import SkidSteerParams
 from guardrl.trajectories import plant_trajectories

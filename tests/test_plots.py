@@ -5,7 +5,7 @@ import pytest
 from matplotlib.patches import Circle
 
 from guardrl.cbf import CBFParams, shifted_point
-from guardrl.env import EnvConfig
+from guardrl.config import EnvConfig
 from guardrl.plots import unicycle
 
 
@@ -47,3 +47,14 @@ def test_trajectory_figure_draws_a_row_per_deployment_mode(tmp_path, monkeypatch
     if len(modes) == 2:
         assert titles[0].endswith("w/o CBF)") and titles[-1].endswith("w/ CBF)")
     assert all(len(ax.lines) == 2 + 1 for ax in drawn["axes"])  # sim + real + the arena's outline
+
+
+def test_drawing_a_figure_loads_no_gymnasium():
+    """Issue 46: the plot modules took EnvConfig through guardrl.env, which loads gymnasium."""
+    import subprocess
+    import sys
+
+    code = ("import sys, pkgutil, importlib, guardrl.plots as p\n"
+            "for m in pkgutil.iter_modules(p.__path__): importlib.import_module('guardrl.plots.' + m.name)\n"
+            "print('gymnasium' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"

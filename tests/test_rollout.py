@@ -12,7 +12,8 @@ from guardrl.checkpoints import load_policy
 from guardrl.config import ConfigError
 from guardrl.registries import from_dict
 from guardrl.demo import steer_at_obstacle
-from guardrl.env import ENV_ID, EnvConfig
+from guardrl.config import EnvConfig
+from guardrl.env import ENV_ID
 from guardrl.evaluate import COLUMNS, MODES, deterministic_act, evaluate_policies, scenarios
 from guardrl.rollout import Scenes, Unicycle, rollout
 from guardrl.trajectories import plant_trajectories, sim_trajectories

@@ -103,6 +103,8 @@ def test_same_seed_same_noise():
     a = drive(LIMO, COMMANDS, seed=3)[1]
     b = drive(LIMO, COMMANDS, seed=3)[1]
     np.testing.assert_array_equal(a, b)
+    other = drive(LIMO, COMMANDS, seed=4)[1]
+    assert not np.array_equal(a, other)  # the noise is the seed's, not fixed
 
 
 @pytest.mark.parametrize("field, bad", [("icr_expansion", 0.5), ("motor_tau", -1.0), ("latency_steps", 1.5),

@@ -198,6 +198,43 @@ def test_the_rules_and_the_figure_table_build_no_path_of_their_own():
             code = line.split("#")[0]
             literal = re.search(r'"[^"]*\.(?:csv|md|npz|json|pdf|png|tsv)"', code)
             assert not literal, f"{path.name}:{n}: a file name outside guardrl.layout: {line.strip()}"
-    writers = [p.relative_to(ROOT) for p in (ROOT / "src/guardrl").rglob("*.py")
-               if re.search(r"\bDONE\b\)|/ DONE\b", p.read_text()) and "replace(run_dir / DONE)" in p.read_text()]
-    assert writers == [Path("src/guardrl/train.py")]
+    assert sorted(_done_writers()) == [Path("src/guardrl/train.py")]
+
+
+#: Calls that write, move or create a file.
+_WRITES = {"write_text", "write_bytes", "replace", "rename", "touch", "open", "dump", "to_csv", "savez", "copy",
+           "copyfile", "move", "symlink_to", "hardlink_to", "link"}
+
+
+def _done_writers(root: Path = ROOT / "src/guardrl") -> list[Path]:
+    """The modules with a writing call (:data:`_WRITES`) one of whose arguments (or receiver) names the
+    done file: ``layout.DONE``, or a literal ``done.json``, however the path is built around it."""
+    import ast
+
+    def names_done(node: ast.AST) -> bool:
+        return any((isinstance(n, ast.Name) and n.id == "DONE") or (isinstance(n, ast.Attribute) and n.attr == "DONE")
+                   or (isinstance(n, ast.Constant) and isinstance(n.value, str) and "done.json" in n.value)
+                   for n in ast.walk(node))
+
+    out = []
+    for path in root.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
+            f = call.func
+            name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else None
+            receiver = [f.value] if isinstance(f, ast.Attribute) else []
+            if name in _WRITES and any(names_done(a) for a in [*call.args, *(k.value for k in call.keywords), *receiver]):
+                out.append(path.relative_to(root.parents[1]))
+                break
+    return out
+
+
+def test_the_done_file_check_finds_a_writer_however_it_is_spelt(tmp_path):
+    """The check above reads the code, not one literal line: each way of writing done.json is found."""
+    pkg = tmp_path / "src" / "guardrl"
+    pkg.mkdir(parents=True)
+    for k, line in enumerate(['(run / DONE).write_text("{}")', 'open(run / "done.json", "w")',
+                              'Path(run, layout.DONE).touch()', 'tmp.replace(out / DONE)']):
+        (pkg / f"m{k}.py").write_text(f"def f(run, out, tmp):\n    {line}\n")
+    (pkg / "reader.py").write_text("def f(run):\n    return (run / DONE).exists()\n")
+    assert {p.name for p in _done_writers(pkg)} == {"m0.py", "m1.py", "m2.py", "m3.py"}

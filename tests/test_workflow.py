@@ -84,7 +84,7 @@ def test_laptop_is_the_default_scale():
     assert "results/laptop/base/" in subprocess.run([*SNAKEMAKE, "-n", "--nolock", "--forceall"], cwd=ROOT,
                                                capture_output=True, text=True, timeout=300).stdout
     jobs = job_counts(out)
-    assert jobs["train_seeds0_9"] == 4 and "train" not in jobs  # vectorized: one job per method
+    assert jobs["train_seeds0_9"] == 4 and "train" not in jobs  # jax, 10 seeds a job: one job per method
     assert jobs["evaluate"] == 40
 
 

@@ -6,7 +6,8 @@ import pytest
 
 from guardrl.cbf import CBFParams, safe_action
 from guardrl.demo import steer_at_obstacle
-from guardrl.env import ENV_ID, EnvConfig
+from guardrl.config import EnvConfig
+from guardrl.env import ENV_ID
 from guardrl.rollout import Scenes, Unicycle, rollout
 from guardrl.wrappers import CBFFilter
 

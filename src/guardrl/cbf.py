@@ -3,7 +3,7 @@
 Pure functions of arrays (paper section III-C, SPEC section 2). Nothing here knows about
 gymnasium or the learner; :func:`guardrl.methods.guard` applies these functions. The QP's box is
 the environment's action box: every solver takes it as ``box``, any object with ``v_min``,
-``v_des`` and ``omega_max`` (a :class:`guardrl.env.EnvConfig`, which owns them).
+``v_des`` and ``omega_max`` (a :class:`guardrl.config.EnvConfig`, which owns them).
 
 For a pose ``(x, y, theta)`` the shifted point is ``p' = p + eps (cos theta, sin theta)`` and the
 barrier ``h = |p' - o|^2 - (delta + eps)^2``. Under unicycle dynamics
@@ -55,7 +55,7 @@ _NO_EFFECT = 1e-9
 
 
 class ControlBox(Protocol):
-    """The controls' box the QP keeps to: :class:`guardrl.env.EnvConfig` is one."""
+    """The controls' box the QP keeps to: :class:`guardrl.config.EnvConfig` is one."""
 
     v_min: float
     v_des: float
@@ -65,7 +65,7 @@ class ControlBox(Protocol):
 @dataclass(frozen=True)
 class CBFParams:
     """Parameters of the barrier and its QP (paper Table I; SPEC section 2). The box of the
-    controls is the env's (:class:`guardrl.env.EnvConfig`'s ``v_min``, ``v_des``, ``omega_max``)."""
+    controls is the env's (:class:`guardrl.config.EnvConfig`'s ``v_min``, ``v_des``, ``omega_max``)."""
 
     delta: float = 0.45
     """Safe distance delta (m), Table I."""

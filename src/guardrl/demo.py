@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 
 from guardrl.cbf import CBFParams
-from guardrl.env import EnvConfig, events
+from guardrl.config import EnvConfig
+from guardrl.env import events
 from guardrl.methods import beta, method_names, spec
 from guardrl.rollout import MODES, Scenes, Unicycle, rollout
 

@@ -61,7 +61,7 @@ def export_policy(snapshot: str | Path, out: str | Path) -> Path:
 def export_numpy_policy(snapshot: str | Path, out: str | Path, env: Any, cbf: Any, **meta: Any) -> Path:
     """Export a policy snapshot to the ``.npz`` file of :class:`guardrl.onboard.NumpyActor`.
 
-    ``env`` and ``cbf`` (an :class:`~guardrl.env.EnvConfig` and a :class:`~guardrl.cbf.CBFParams`)
+    ``env`` and ``cbf`` (an :class:`~guardrl.config.EnvConfig` and a :class:`~guardrl.cbf.CBFParams`)
     are the parameters the policy was trained with; ``meta`` (method, seed, ...) is stored beside them.
     """
     from guardrl.evaluate import load_policy

@@ -134,7 +134,7 @@ def guard(
     (a batch of one), by the vectorised and jax backends (one state per seed), and, as the
     deployment filter (``cbf_filter``'s guard: the QP's action in the zone, the policy's
     outside), by the rollout (:mod:`guardrl.rollout`) and the robot's controller. ``box`` is
-    the env's action box (:class:`guardrl.env.EnvConfig`). Inside the zone the
+    the env's action box (:class:`guardrl.config.EnvConfig`). Inside the zone the
     applied action is ``w a_cbf + (1 - w) (v_des, omega_rl)`` with ``w = method.cbf_weight(beta)``;
     outside it, ``(v_des, omega_rl)``. NumPy or jax arrays (:mod:`guardrl.xp`); with jax the
     QP is solved wherever the method uses it (a traced zone mask cannot skip it).

@@ -1,4 +1,6 @@
-"""What the ROS 1 and the ROS 2 adapters share: the nodes' parameters, topics and their reading.
+"""What the ROS 1 and the ROS 2 adapters share: the nodes' parameters, topics and their reading,
+and what a recording holds (:data:`TOPICS`, :data:`MSGTYPES`, :data:`META_KEYS`; read back, with no
+ROS, by :mod:`guardrl.recordings`).
 
 No ROS here. Each node's parameters are one table (:data:`POLICY_NODE`, :data:`SIM_LIMO`):
 name, type, default and one line of doc. The ROS 1 nodes read them as private parameters
@@ -16,7 +18,8 @@ import os
 from dataclasses import dataclass, fields
 from typing import Any, Callable, Literal
 
-__all__ = ["CMD_TOPIC", "POLICY_NODE", "POSE_TOPIC", "POSE_TYPES", "SIM_LIMO", "STOP_TOPIC", "Onboard", "Param",
+__all__ = ["CMD_TOPIC", "META_KEYS", "MSGTYPES", "POLICY_NODE", "POSE_TOPIC", "POSE_TYPES", "SIM_LIMO", "STOP_TOPIC", "TOPICS",
+           "Onboard", "Param",
            "PolicyNodeParams", "SimLimoCore", "SimLimoParams", "odometry_of", "onboard", "read_params",
            "sim_plant"]
 
@@ -29,6 +32,17 @@ POSE_TYPES = ("PoseStamped", "Odometry")
 CMD_TOPIC = "cmd_vel"
 #: The stop topic (relative; latched in ROS 1, transient-local in ROS 2): ``"<reason>: <detail>"``.
 STOP_TOPIC = "guardrl/stop"
+
+#: The topics a recording holds, and their message types.
+TOPICS = {"meta": "/guardrl/meta", "pose": "/guardrl/pose", "mocap": "/guardrl/mocap", "cmd_vel": "/guardrl/cmd_vel",
+          "stop": "/guardrl/stop"}
+#: Their message types: "pose" is the pose each control tick used, "mocap" every pose received
+#: (both in the arena frame), "cmd_vel" each twist sent, "stop" ``"<reason>: <detail>"`` once.
+MSGTYPES = {"meta": "std_msgs/msg/String", "pose": "geometry_msgs/msg/PoseStamped",
+            "mocap": "geometry_msgs/msg/PoseStamped", "cmd_vel": "geometry_msgs/msg/Twist",
+            "stop": "std_msgs/msg/String"}
+#: The keys a recording's metadata must hold (the policy node writes them).
+META_KEYS = ("method", "mode", "goal", "obstacle")
 
 ROS = Literal["ros1", "ros2"]
 _REQUIRED = object()
@@ -244,7 +258,7 @@ class Onboard:
     controller: Any
     """The :class:`guardrl.onboard.Controller`."""
     meta: dict[str, Any]
-    """The recording's metadata (``guardrl.recordings.META_KEYS`` and the run's labels)."""
+    """The recording's metadata (:data:`META_KEYS` and the run's labels)."""
     period: float
     """The control period (s): the policy's ``env.dt``."""
 

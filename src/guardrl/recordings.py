@@ -1,7 +1,7 @@
 """Recordings of robot runs: what the policy node writes, read back for the trajectory figure.
 
 The policy node (:mod:`guardrl.ros1.policy_node`, :mod:`guardrl.ros2.policy_node`) records each run to a bag under the topic
-names of :data:`TOPICS`: the run's metadata (JSON: method, seed, mode, goal, obstacle, the
+names of :data:`guardrl.node_params.TOPICS`: the run's metadata (JSON: method, seed, mode, goal, obstacle, the
 policy's SHA-256, the env and CBF), every pose the controller saw (arena frame), every twist
 it sent, and its stop reason. :func:`read_recording` reads one with ``rosbags`` (pure Python:
 a ROS 1 ``.bag`` file or a ROS 2 bag folder, from this node or from its ROS 2 twin
@@ -21,25 +21,15 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
-if TYPE_CHECKING:  # pandas is not on the robot, which imports TOPICS from here
+from guardrl.node_params import META_KEYS, MSGTYPES, TOPICS  # the nodes' facts: what a recording holds
+
+if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["TOPICS", "Recording", "find_recordings", "paired_sim_runs", "read_recording", "recording_files",
+__all__ = ["Recording", "find_recordings", "paired_sim_runs", "read_recording", "recording_files",
            "recordings_table", "robot_trajectories", "write_recording"]
 
 log = logging.getLogger(__name__)
-
-#: The topics a recording holds, and their message types.
-TOPICS = {"meta": "/guardrl/meta", "pose": "/guardrl/pose", "mocap": "/guardrl/mocap", "cmd_vel": "/guardrl/cmd_vel",
-          "stop": "/guardrl/stop"}
-#: The keys a recording's metadata must hold (the policy node writes them).
-META_KEYS = ("method", "mode", "goal", "obstacle")
-#: Their message types: "pose" is the pose each control tick used, "mocap" every pose received
-#: (both in the arena frame), "cmd_vel" each twist sent, "stop" ``"<reason>: <detail>"`` once.
-MSGTYPES = {"meta": "std_msgs/msg/String", "pose": "geometry_msgs/msg/PoseStamped",
-            "mocap": "geometry_msgs/msg/PoseStamped", "cmd_vel": "geometry_msgs/msg/Twist",
-            "stop": "std_msgs/msg/String"}
-
 
 @dataclass
 class Recording:

@@ -37,7 +37,8 @@ from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
 from guardrl.cbf import CBFParams, barrier_gradient
-from guardrl.env import EnvConfig, clipped_obs, draw_scenario, drive, events, reward
+from guardrl.config import EnvConfig
+from guardrl.env import clipped_obs, draw_scenario, drive, events, reward
 from guardrl.methods import MethodSpec, guard, spec
 
 __all__ = ["MODES", "Act", "Plant", "Rollout", "Scenes", "Unicycle", "World", "rollout"]

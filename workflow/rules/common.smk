@@ -1,5 +1,5 @@
 # Helpers shared by the rules: the checked config and its variants, every path, the targets.
-# Every path of the workflow is built here (from guardrl.pipeline's layout); rules call these.
+# Every path of the workflow is built here (from guardrl.layout's Layout); rules call these.
 import re
 
 from guardrl.backends import backend_spec

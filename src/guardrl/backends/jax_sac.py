@@ -62,7 +62,8 @@ from guardrl.backends.common import (  # noqa: E402
 from guardrl.checkpoints import save_policy  # noqa: E402
 from guardrl.config import Config  # noqa: E402
 from guardrl.cbf import CBFParams  # noqa: E402
-from guardrl.env import MAX_RESET_TRIES, EnvConfig, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
+from guardrl.config import EnvConfig  # noqa: E402
+from guardrl.env import MAX_RESET_TRIES, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.methods import MethodSpec, beta, guard, spec  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)

@@ -8,7 +8,7 @@ import pandas as pd
 from matplotlib.patches import Circle
 
 from guardrl.cbf import CBFParams
-from guardrl.env import EnvConfig
+from guardrl.config import EnvConfig
 from guardrl.plots.style import plt, save
 
 

@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.patches import Circle, FancyArrowPatch
 
 from guardrl.cbf import CBFParams, shifted_point
-from guardrl.env import EnvConfig
+from guardrl.config import EnvConfig
 from guardrl.plots.style import plt, save
 
 

@@ -25,9 +25,8 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from guardrl.frames import quaternion_yaw, to_arena
-from guardrl.node_params import CMD_TOPIC, POLICY_NODE, STOP_TOPIC, onboard
+from guardrl.node_params import CMD_TOPIC, POLICY_NODE, STOP_TOPIC, TOPICS, onboard
 from guardrl.onboard import Command
-from guardrl.recordings import TOPICS
 from guardrl.ros1.common import pose_msg, private_params, run_node
 
 __all__ = ["PolicyNode", "main"]

@@ -27,9 +27,8 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from guardrl.frames import quaternion_yaw, to_arena
-from guardrl.node_params import CMD_TOPIC, POLICY_NODE, STOP_TOPIC, onboard
+from guardrl.node_params import CMD_TOPIC, MSGTYPES, POLICY_NODE, STOP_TOPIC, TOPICS, onboard
 from guardrl.onboard import Command
-from guardrl.recordings import MSGTYPES, TOPICS
 from guardrl.ros2.common import CMD_QOS, POSE_QOS, STOP_QOS, Bag, declare_params, pose_msg, run_node, seconds
 
 __all__ = ["PolicyNode", "main"]
