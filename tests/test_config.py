@@ -247,6 +247,36 @@ def test_the_budget_sweeps_base_trains_what_the_laptop_scale_trains(method):
     assert {budget.variant(v).train.backend for v in budget.budgets} == {laptop.train.backend}
 
 
+def test_a_scale_extends_another_and_says_only_how_it_differs(tmp_path):
+    """Issue 46: ``extends:`` merges the named scale file under this one (mappings key by key,
+    lists replaced); the scales that build on laptop hold only their differences."""
+    (tmp_path / "a.yaml").write_text(yaml.safe_dump({"scale": "a", "seeds": [0, 1, 2],
+                                                     "train": {"total_steps": 2000, "eval_every": 200,
+                                                               "checkpoint_every": 800}}))
+    (tmp_path / "b.yaml").write_text(yaml.safe_dump({"extends": "a", "scale": "b", "seeds": [5],
+                                                     "train": {"eval_every": 400}, "trajectories": {"seed": 5}}))
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump({"extends": "b", "scale": "c", "evaluation": {"episodes": 2}}))
+    c = load_config(tmp_path / "c.yaml")
+    assert c.scale == "c" and c.seeds == (5,) and c.evaluation.episodes == 2
+    assert (c.train.total_steps, c.train.eval_every) == (2000, 400)  # a's length, b's cadence
+    for name in ("workstation", "ablation", "budget"):
+        text = (ROOT / "workflow/config" / f"{name}.yaml").read_text()
+        assert "\nextends: laptop\n" in text and "net_arch" not in text  # the laptop block is not copied
+
+
+@pytest.mark.parametrize("files, said", [
+    ({"x": {"extends": "nope", "scale": "x"}}, r"x.yaml: extends: 'nope', but there is no .*nope.yaml"),
+    ({"x": {"extends": "y", "scale": "x"}, "y": {"extends": "x", "scale": "y"}}, r"makes a circle \(x -> y -> x\)"),
+    ({"x": {"extends": "y"}, "y": {"scale": "y"}}, r"x.yaml: a file that extends 'y' must set its own scale"),
+    ({"x": {"extends": "../y", "scale": "x"}}, r"extends must name a scale file beside it"),
+])
+def test_a_bad_extends_is_refused_naming_the_file(tmp_path, files, said):
+    for name, data in files.items():
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=said):
+        load_config(tmp_path / "x.yaml")
+
+
 def test_plant_params_are_checked_against_the_plants_row(monkeypatch):
     from dataclasses import dataclass
 

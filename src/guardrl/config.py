@@ -9,6 +9,7 @@ with the offending key named; cross-field rules are checked in :meth:`Config.che
 from __future__ import annotations
 
 import math
+import re
 
 from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from importlib import resources
@@ -35,6 +36,7 @@ __all__ = [
     "TrajectoryConfig",
     "ValuesConfig",
     "from_dict",
+    "read_scale",
     "schema",
     "validate",
 ]
@@ -546,12 +548,47 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
+#: A scale file's key naming the scale it builds on (a file beside it): :func:`read_scale`.
+EXTENDS = "extends"
+
+
+def read_scale(path: str | Path) -> dict[str, Any]:
+    """A scale file's mapping with ``extends: <scale>`` resolved: the named file beside it read
+    first (its own ``extends`` resolved likewise), this file's keys merged over it (mappings key
+    by key, lists and values replaced). A file that extends another must name its own ``scale``
+    (or its results would land in the other's folder); an unknown base or a circle is refused."""
+    chain: list[tuple[Path, dict[str, Any]]] = []
+    path = Path(path)
+    while True:
+        data = read_yaml(path)
+        base = data.pop(EXTENDS, None)
+        chain.append((path, data))
+        if base is None:
+            break
+        if not isinstance(base, str) or not re.fullmatch(r"[a-z][a-z0-9_-]*", base):
+            raise ConfigError(f"{path}: {EXTENDS} must name a scale file beside it (a scale's name), got {base!r}")
+        if "scale" not in data:
+            raise ConfigError(f"{path}: a file that extends {base!r} must set its own scale (its results would "
+                              f"go to {base!r}'s folder)")
+        nxt = path.with_name(f"{base}.yaml")
+        if any(nxt.resolve() == p.resolve() for p, _ in chain):
+            raise ConfigError(f"{path}: {EXTENDS}: {base!r} makes a circle ("
+                              + " -> ".join(p.stem for p, _ in chain) + f" -> {base})")
+        if not nxt.exists():
+            raise ConfigError(f"{path}: {EXTENDS}: {base!r}, but there is no {nxt}")
+        path = nxt
+    out: dict[str, Any] = {}
+    for _, data in reversed(chain):
+        out = _merge(out, data)
+    return out
+
+
 def workflow_config(scale_file: str | Path, configfiles: list[str | Path] = (),
                     overrides: dict[str, Any] | None = None) -> tuple[dict[str, Any], str]:
     """The workflow's config and a name for its source: the scale file, then each ``--configfile``
     merged over it, then each ``--config KEY=VALUE`` (a VALUE Snakemake hands over as text, a
     mapping or a list, is read as YAML and merged like a file's). Not yet validated."""
-    data = read_yaml(scale_file)
+    data = read_scale(scale_file)
     source = str(scale_file)
     for f in configfiles:
         data = _merge(data, read_yaml(f))

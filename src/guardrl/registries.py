@@ -65,6 +65,6 @@ def from_dict(data: dict[str, Any] | None, source: str = "config") -> Config:
 
 def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> Config:
     """Load a YAML config file (plus optional top-level overrides), checked against the registries too."""
-    data = _config.read_yaml(path)
+    data = _config.read_scale(path)
     data.update(overrides or {})
     return from_dict(data, source=str(path))

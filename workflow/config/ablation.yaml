@@ -4,22 +4,15 @@
 # Sized to run in about an hour on 2 cores: the laptop scale's settings ([64, 64] networks,
 # the jax backend, kernels pinned) with 5 seeds instead of 10 and 40k steps instead of 120k, so that
 # five variants cost what one laptop run does (docs/variants.md).
+# It extends the laptop scale: only what differs is here.
+extends: laptop
 scale: ablation
-methods: [sac, cbf_filter, cbf_reward, cbf_decay]
 seeds: [0, 1, 2, 3, 4]
-sac:
-  net_arch: [64, 64]
 train:
-  backend: jax
   seeds_per_job: 5
   total_steps: 40000
   eval_every: 4000
   checkpoint_every: 8000
-evaluation:
-  episodes: 15
-values:
-  grid: 20
-  fractions: [0.2, 1.0]
 trajectories:
   seed: 0
 variants:

@@ -2,25 +2,12 @@
 # six lengths T, each run's beta schedule ending at its own T (a step of a longer run is not a
 # shorter run: at 60k steps of a 120k run Decay's beta is still 0.5). The laptop scale's settings
 # ([64, 64] networks, the jax backend, 10 seeds, 15 evaluation episodes, 10 evaluations per run,
-# heatmaps at 20% and 100%): base is the laptop scale's training config exactly, T = 120,000
+# heatmaps at 20% and 100%): it extends the laptop scale, so base trains what laptop does, T = 120,000
 # (docs/results/budget.md). Every T trains on jax with the kernels pinned (the vectorized backend
 # pays 38% for the pin, docs/reproducibility.md).
+extends: laptop
 scale: budget
 methods: [cbf_decay, cbf_filter]
-seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-sac:
-  net_arch: [64, 64]
-train:
-  backend: jax
-  seeds_per_job: 10
-  total_steps: 120000
-  eval_every: 12000
-  checkpoint_every: 24000
-evaluation:
-  episodes: 15
-values:
-  grid: 20
-  fractions: [0.2, 1.0]
 variants:
   t30k: {train: {total_steps: 30000, eval_every: 3000, checkpoint_every: 6000}}
   t60k: {train: {total_steps: 60000, eval_every: 6000, checkpoint_every: 12000}}

@@ -4,19 +4,10 @@
 # steps train in about 1 h 40 min, and their 20 evaluations each take about 35 min more.
 # Deviations from the paper: the jax backend, [64, 64] networks, total_steps 5e6 -> 2.8e5 (5.6%),
 # eval_every 1e5 -> 1.4e4 (20 evaluations, not 50).
+# It extends the laptop scale: only what differs is here.
+extends: laptop
 scale: workstation
-methods: [sac, cbf_filter, cbf_reward, cbf_decay]
-seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
-sac:
-  net_arch: [64, 64]
 train:
-  backend: jax
-  seeds_per_job: 10
   total_steps: 280000
   eval_every: 14000
   checkpoint_every: 28000
-evaluation:
-  episodes: 15
-values:
-  grid: 20
-  fractions: [0.2, 1.0]
