@@ -18,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 
 from guardrl.config import Config
-from guardrl.demo import steer_at_obstacle
+from guardrl.front_page import steer_at_obstacle
 from guardrl.rollout import Scenes
 from guardrl.sim2real import plant_rollout
 

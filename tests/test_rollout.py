@@ -11,7 +11,7 @@ from guardrl import plants
 from guardrl.checkpoints import load_policy
 from guardrl.config import ConfigError
 from guardrl.registries import from_dict
-from guardrl.demo import steer_at_obstacle
+from guardrl.front_page import steer_at_obstacle
 from guardrl.config import EnvConfig
 from guardrl.env import ENV_ID
 from guardrl.evaluate import COLUMNS, MODES, deterministic_act, evaluate_policies, scenarios

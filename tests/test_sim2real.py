@@ -9,7 +9,7 @@ import pytest
 
 from guardrl.checkpoints import snapshot_path
 from guardrl.registries import from_dict
-from guardrl.demo import steer_at_obstacle
+from guardrl.front_page import steer_at_obstacle
 from guardrl.deploy import export_numpy_policy, export_policy, load_exported
 from guardrl.evaluate import load_policy
 from guardrl.sim2real import collision_rate, gap_table, plant_rollout

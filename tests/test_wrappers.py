@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from guardrl.cbf import CBFParams, safe_action
-from guardrl.demo import steer_at_obstacle
+from guardrl.front_page import steer_at_obstacle
 from guardrl.config import EnvConfig
 from guardrl.env import ENV_ID
 from guardrl.rollout import Scenes, Unicycle, rollout

@@ -49,7 +49,7 @@ def _cmd_values(args: argparse.Namespace) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> None:
-    from guardrl.demo import filter_demo_rollouts
+    from guardrl.front_page import filter_demo_rollouts
     from guardrl.plots import filter_demo
 
     table = filter_demo_rollouts(range(args.episodes), steps=args.steps)

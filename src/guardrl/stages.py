@@ -135,7 +135,7 @@ def export(env: EnvConfig, cbf: CBFParams, sac: SACConfig, train: TrainConfig) -
 
 @stage
 def front_page_table(env: EnvConfig, cbf: CBFParams, values: ValuesConfig) -> None:
-    """The front page's rollouts of a hand-written policy under each guardrail (:func:`guardrl.demo.front_page_rollouts`)."""
+    """The front page's rollouts of a hand-written policy under each guardrail (:func:`guardrl.front_page.front_page_rollouts`)."""
 
 
 @stage

@@ -1,5 +1,5 @@
 """Rule front_page_table (stage guardrl.stages.front_page_table): the guardrails on a hand-written policy."""
-from guardrl.demo import front_page_rollouts
+from guardrl.front_page import front_page_rollouts
 from guardrl.pipeline import setup_logging
 from guardrl.stages import config_of
 

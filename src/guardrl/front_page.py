@@ -1,4 +1,5 @@
-"""A training-free demonstration: a policy that steers at the obstacle, with and without the filter.
+"""The front page and ``guardrl demo``, with no training: a policy that steers at the obstacle,
+under each guardrail (the front page's table) and with and without the filter (the demo's).
 
 Both tables are :func:`guardrl.rollout.rollout` on the unicycle.
 """
