@@ -132,6 +132,11 @@ class _Paths:
         configs = {v: scale.variant(v) for v in scale.variant_names()}
         self.owner = {stage: owner(configs, stage, self.variant) for stage in ("train", "evaluate", "values")}
 
+    @property
+    def runs(self) -> Path:
+        """The folder of the run folders: the training owner's ``runs/``."""
+        return self.root / self.layout.variant(self.owner["train"]) / "runs"
+
     def __call__(self, what: str, *args) -> Path:
         stage = {"run_dir": "train", "eval_csv": "evaluate", "values_csv": "values"}.get(what)
         variant = self.owner[stage] if stage else self.variant
@@ -143,8 +148,7 @@ def check_runs(paths: _Paths, cfg) -> list[Path]:
     from guardrl.checkpoints import OUTPUTS_MANIFEST, DamagedRun, verify_outputs
 
     wanted = [paths("run_dir", m, s) for m in cfg.methods for s in cfg.seeds]
-    runs_root = paths("run_dir", cfg.methods[0], cfg.seeds[0]).parents[1]
-    extra = sorted(set(runs_root.glob("*/seed*")) - set(wanted))
+    extra = sorted(set(paths.runs.glob("*/seed*")) - set(wanted))
     if extra:
         raise SystemExit(f"{extra[0]} is not a run of the config's methods and seeds ({list(cfg.methods)}, "
                          f"{list(cfg.seeds)}): move it aside (guardrl supersede) before publishing")
@@ -238,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = variant_config(variant_dir, args.configs)
     paths = _Paths(variant_dir, scale)
     check_runs(paths, cfg)
-    prov = provenance(paths("run_dir", cfg.methods[0], cfg.seeds[0]).parents[1].parent)
+    prov = provenance(paths.runs.parent)
     derived, read = check_tables(paths, cfg)
     from guardrl.layout import T
 

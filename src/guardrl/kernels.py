@@ -129,17 +129,20 @@ def cpu_supports_isa(flags: frozenset[str] | None = None, machine: str | None = 
     return machine in ("x86_64", "AMD64") and _V3_FLAGS <= flags
 
 
+def _pinned_name(flag: str) -> bool:
+    """Whether ``flag`` (``--name=value``) sets a flag the pin sets."""
+    return flag.split("=", 1)[0] in {f.split("=", 1)[0] for f in XLA_PINNED_FLAGS}
+
+
 def merged_xla_flags(current: str) -> str:
     """``current`` XLA flags with the pinned ones in place of any that set the same flag."""
-    names = {f.split("=", 1)[0] for f in XLA_PINNED_FLAGS}
-    kept = [w for w in current.split() if w.split("=", 1)[0] not in names and w.startswith("--")]
+    kept = [w for w in current.split() if not _pinned_name(w) and w.startswith("--")]
     return " ".join(kept + list(XLA_PINNED_FLAGS))
 
 
 def foreign_xla_flags(current: str) -> list[str]:
     """The flags of ``current`` (``XLA_FLAGS``) that the pin neither sets nor knows to change no number."""
-    names = {f.split("=", 1)[0] for f in XLA_PINNED_FLAGS}
-    return [w for w in current.split() if w.startswith("--") and w.split("=", 1)[0] not in names
+    return [w for w in current.split() if w.startswith("--") and not _pinned_name(w)
             and not w.startswith(XLA_NEUTRAL_PREFIXES)]
 
 

@@ -60,9 +60,8 @@ from guardrl.backends.common import (  # noqa: E402
     sb3_policy,
 )
 from guardrl.checkpoints import save_policy  # noqa: E402
-from guardrl.config import Config  # noqa: E402
+from guardrl.config import Config, EnvConfig  # noqa: E402
 from guardrl.cbf import CBFParams  # noqa: E402
-from guardrl.config import EnvConfig  # noqa: E402
 from guardrl.env import MAX_RESET_TRIES, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.methods import MethodSpec, beta, guard, spec  # noqa: E402
 
@@ -364,8 +363,8 @@ def make_chunk(cfg: Config, method: MethodSpec, length: int, seed_axis: str = "m
     def updates(c: Carry) -> SACState:
         """The ``gradient_steps`` updates of every seed after step ``c.t``: each gathers all the seeds'
         minibatches, then runs the mapped update. Only the learners are carried through the loop (and
-        the ``lax.cond`` around it); the replay buffer is read, never passed through, so that XLA
-        does not copy it on every step."""
+        the ``lax.cond`` around it); the replay buffer is read, never passed through (measured no
+        faster than carrying it, within noise; the same bits)."""
         upper = jnp.minimum(c.t, c.buf.obs.shape[1])
 
         def update(i: jax.Array, sac: SACState) -> SACState:
