@@ -260,3 +260,21 @@ def test_the_step_profile_loops_every_piece_and_counts_an_updates_flops_as_the_t
     assert stats["one update: dots"] > 0 and stats["chunk: while loops"] > 0
     names = set(profile.pieces(cfg, carry))
     assert {"critics: forward and backward", "the whole update (sac_update)"} <= names
+
+
+def test_the_levers_stacked_critics_are_the_backends_two_critics_and_its_bits_check_tells_them_apart():
+    import jax
+    import jax.numpy as jnp
+
+    levers = _load("step_levers")
+    keys = iter(jax.random.split(jax.random.PRNGKey(0), 16))
+    sizes = [(16, 5), (16, 16), (1, 16)]  # obs 4 + action 1 -> 16 -> 16 -> 1
+    critic = {f"qf{q}.{2 * i}.{part}": jax.random.normal(next(keys), shape if part == "weight" else shape[:1])
+              for q in range(2) for i, shape in enumerate(sizes) for part in ("weight", "bias")}
+    obs, action = jax.random.normal(next(keys), (8, 4)), jax.random.normal(next(keys), (8, 1))
+    stacked, two = levers.q_values_stacked(critic, obs, action), levers.J.q_values(critic, obs, action)
+    assert stacked.shape == two.shape == (2, 8, 1)
+    assert jnp.allclose(stacked, two, atol=1e-4) and not jnp.allclose(two[0], two[1])  # each critic its own
+    assert levers.same_bits((two,), (two,)) and not levers.same_bits((two,), (two + 1e-3,))
+    flops = levers.update_flops([16, 16], seeds=2)
+    assert flops == pytest.approx(_load("training_throughput").update_flops([16, 16]), rel=0.1)
