@@ -36,7 +36,7 @@ from pathlib import Path
 import pandas as pd
 
 from guardrl.analysis.aggregate import bootstrap_ci
-from guardrl.registries import from_dict, load_config
+from guardrl.config_loader import from_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("sac", "cbf_filter")

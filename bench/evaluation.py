@@ -26,9 +26,9 @@ import numpy as np
 import pandas as pd
 
 from guardrl.cbf import barrier_gradient
-from guardrl.checkpoints import load_snapshot
+from guardrl.run_folder import load_snapshot
 from guardrl.config import Config
-from guardrl.registries import load_config
+from guardrl.config_loader import load_config
 from guardrl.env import make_env
 from guardrl.evaluate import COLUMNS, MODES, evaluate_run, read_run, scenarios
 from guardrl.layout import Layout

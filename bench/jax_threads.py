@@ -28,7 +28,7 @@ import guardrl, sys, time, jax
 if sys.argv[1] != "default":
     jax.config.update("jax_cpu_enable_async_dispatch", sys.argv[1] == "async")
 from guardrl.backends import backend
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 cfg = from_dict({"sac": {"net_arch": [64, 64]}, "train": {"backend": "jax", "total_steps": 120000,
                  "eval_every": 12000, "checkpoint_every": 24000}})
 learner = backend("jax").build(cfg, "cbf_filter", list(range(int(sys.argv[2]))))

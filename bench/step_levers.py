@@ -33,7 +33,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +43,7 @@ from jax import lax
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from step_profile import _best, _looped, dot_rate, pieces, warm_carry  # noqa: E402
+from training_throughput import timed_rate  # noqa: E402
 
 from guardrl.backends import jax_sac as J  # noqa: E402
 from guardrl.kernels import state as kernel_state  # noqa: E402
@@ -78,14 +78,8 @@ def blas_rate(size: int = 512, seconds: float = 2.0) -> float:
     """FLOP/s of NumPy's float32 ``size``^3 matmul (OpenBLAS on one thread; its Haswell kernel where
     pinned), best of 5."""
     a, b = np.random.default_rng(0).random((2, size, size), dtype=np.float32)
-    out, best = np.empty((size, size), np.float32), 0.0
-    for _ in range(5):
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds / 5:
-            np.matmul(a, b, out=out)
-            n += 1
-        best = max(best, 2 * size**3 * n / (time.perf_counter() - t0))
-    return best
+    out = np.empty((size, size), np.float32)
+    return timed_rate(lambda: np.matmul(a, b, out=out), 2 * size**3, seconds)
 
 
 def update_time(net: list[int], seeds: int, steps: int, reps: int, stacked: bool) -> tuple[float, Any]:

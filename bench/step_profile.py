@@ -46,7 +46,7 @@ from jax import lax
 from guardrl.backends import jax_sac as J
 from guardrl.kernels import state as kernel_state
 from guardrl.methods import spec
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 
 LAPTOP_T = 120_000
 METHOD = "cbf_decay"

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.evaluate import evaluate_run
 from guardrl.methods import METHODS
 from guardrl.train import train

@@ -39,23 +39,28 @@ from pathlib import Path
 
 import torch
 
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.kernels import PINNED_ENV
 
 OBS, ACT = 4, 1
 
 
-def matmul_peak(size: int = 256, seconds: float = 2.0) -> float:
-    """FLOP/s of a float32 ``size``^3 matmul on one thread (best of 5 timed blocks)."""
-    a, b, out = torch.randn(size, size), torch.randn(size, size), torch.empty(size, size)
+def timed_rate(op, flops: float, seconds: float = 2.0) -> float:
+    """FLOP/s of ``op()``, ``flops`` a call: the best of 5 timed blocks of ``seconds / 5`` each."""
     best = 0.0
     for _ in range(5):
         n, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds / 5:
-            torch.mm(a, b, out=out)
+            op()
             n += 1
-        best = max(best, 2 * size**3 * n / (time.perf_counter() - t0))
+        best = max(best, flops * n / (time.perf_counter() - t0))
     return best
+
+
+def matmul_peak(size: int = 256, seconds: float = 2.0) -> float:
+    """FLOP/s of a float32 ``size``^3 matmul on one thread (best of 5 timed blocks)."""
+    a, b, out = torch.randn(size, size), torch.randn(size, size), torch.empty(size, size)
+    return timed_rate(lambda: torch.mm(a, b, out=out), 2 * size**3, seconds)
 
 
 def update_flops(net_arch: list[int], batch: int = 256) -> float:

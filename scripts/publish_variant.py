@@ -84,7 +84,7 @@ def scale_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "config"
     """The scale's config (``results/<scale>/<variant>``: its file under ``configs``), refused where
     there is none or the variant is not one of its variants."""
     from guardrl.config import ConfigError
-    from guardrl.registries import load_config
+    from guardrl.config_loader import load_config
 
     scale_file = configs / f"{variant_dir.parent.name}.yaml"
     if not scale_file.exists():
@@ -104,7 +104,7 @@ def variant_config(variant_dir: Path, configs: Path = ROOT / "workflow" / "confi
     """The variant's config, from its scale's file (``results/<scale>/<variant>``): the heatmap
     steps, the value grid and the lengths the figures draw are the scale's, not the defaults. A run
     folder that this config would not train (the scale file changed since) is refused, naming it."""
-    from guardrl.checkpoints import DamagedRun
+    from guardrl.run_folder import DamagedRun
     from guardrl.config import ConfigError
     from guardrl.evaluate import read_run
 
@@ -145,7 +145,7 @@ class _Paths:
 
 def check_runs(paths: _Paths, cfg) -> list[Path]:
     """The config's run folders: exactly its methods x seeds, each finished and matching its manifest."""
-    from guardrl.checkpoints import OUTPUTS_MANIFEST, DamagedRun, verify_outputs
+    from guardrl.run_folder import OUTPUTS_MANIFEST, DamagedRun, verify_outputs
 
     wanted = [paths("run_dir", m, s) for m in cfg.methods for s in cfg.seeds]
     extra = sorted(set(paths.runs.glob("*/seed*")) - set(wanted))
@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     variant_dir, name = args.variant_dir, args.variant_dir.name
 
     # -- every check, before anything is written --
-    from guardrl.checkpoints import git_state
+    from guardrl.run_folder import git_state
 
     scale = scale_config(variant_dir, args.configs)
     cfg = variant_config(variant_dir, args.configs)

@@ -21,7 +21,7 @@ import torch  # noqa: E402
 
 torch.set_num_threads(1)
 
-# The tests' checkpoints are signed with a key of their own, not the user's (guardrl.checkpoints.key_file).
+# The tests' checkpoints are signed with a key of their own, not the user's (guardrl.run_folder.key_file).
 import os  # noqa: E402
 import tempfile  # noqa: E402
 
@@ -97,7 +97,7 @@ def box_max(pose, obstacle, params: CBFParams = CBFParams(), box: EnvConfig = En
 
 def kill_at_first_checkpoint(cmd: list[str], run_dir: Path, sig: int, timeout: float = 120) -> None:
     """Start ``cmd``, and send it ``sig`` as soon as ``run_dir`` holds a resume checkpoint."""
-    from guardrl.checkpoints import latest_checkpoint
+    from guardrl.run_folder import latest_checkpoint
 
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + timeout
@@ -202,7 +202,7 @@ def ten_starts_on_the_simulated_limo(session, policy: Path, mode: str, out: Path
     of 10 outcomes agree with the in-process plant runs from the same starts (printed with -s)."""
     import time
 
-    from guardrl.registries import from_dict
+    from guardrl.config_loader import from_dict
     from guardrl.node_runner import simulated_runs
     from guardrl.onboard import NumpyActor
     from guardrl.recordings import read_recording, recordings_table

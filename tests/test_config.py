@@ -9,7 +9,7 @@ import yaml
 
 from guardrl.cbf import CBFParams
 from guardrl.config import Config, ConfigError
-from guardrl.registries import from_dict, load_config, schema
+from guardrl.config_loader import from_dict, load_config, schema
 from guardrl.identity import run_identity
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,7 +169,7 @@ def test_the_speed_limits_moved_to_env_and_the_old_place_is_refused_by_name(key)
 def test_a_run_recorded_before_the_move_is_the_same_run(tmp_path):
     """A run folder whose run.yaml has the limits under cbf (made before they moved) is accepted as
     this config's run, and one with another limit is still refused, naming it."""
-    from guardrl.checkpoints import RunConfigMismatch, check_run
+    from guardrl.run_folder import RunConfigMismatch, check_run
     from guardrl.config import upgrade_sections
 
     cfg = from_dict({})

@@ -19,7 +19,7 @@ import yaml
 
 from conftest import kill_at_first_checkpoint, random_states, tiny, train_interrupted
 from guardrl.cbf import CBFParams, barrier_gradient, safe_action
-from guardrl.checkpoints import (
+from guardrl.run_folder import (
     RunConfigMismatch,
     RunFolderBusy,
     latest_checkpoint,
@@ -30,9 +30,9 @@ from guardrl.checkpoints import (
 )
 from guardrl.cli import main
 from guardrl.config import ConfigError, workflow_config
-from guardrl.registries import from_dict, load_config
+from guardrl.config_loader import from_dict, load_config
 from guardrl.evaluate import evaluate_run
-from guardrl.pipeline import stale_runs, supersede
+from guardrl.workflow_glue import stale_runs, supersede
 from guardrl.train import train_seeds
 
 #: The backends every fault is tried on. The default run tries them on ``vectorized``: the
@@ -107,7 +107,7 @@ def test_two_concurrent_trainings_one_refused_at_once(tmp_path):
 
 def test_the_lock_dies_with_its_holder(tmp_path):
     out = tmp_path / "run"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from guardrl.checkpoints import run_lock\n"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from guardrl.run_folder import run_lock\n"
                                f"with run_lock({str(out)!r}):\n    print('held', flush=True); time.sleep(60)"],
                               stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "held"
@@ -174,7 +174,7 @@ def test_a_damaged_checkpoint_is_named_kept_aside_and_the_run_ends_the_same(refe
 @pytest.mark.slow
 def test_a_checkpoint_that_matches_its_manifest_but_does_not_load_is_kept_aside(reference, backend, tmp_path,
                                                                                 caplog):
-    from guardrl.checkpoints import replace_dir
+    from guardrl.run_folder import replace_dir
 
     cfg, ref = reference
     out, _ = killed_at_checkpoint(backend, tmp_path)
@@ -294,7 +294,7 @@ def test_values_at_a_step_without_a_snapshot_names_the_steps_there_are(reference
     superseding a healthy run; it now names the steps that exist. A step named twice is one."""
     import pandas as pd
 
-    from guardrl.checkpoints import snapshot_steps_on_disk
+    from guardrl.run_folder import snapshot_steps_on_disk
 
     cfg, ref = reference
     cfg_file = config_file(tmp_path, tiny(backend))
@@ -414,7 +414,7 @@ def test_supersede_refuses_a_folder_being_read_and_a_reader_names_a_superseded_o
     says it was superseded."""
     import shutil
 
-    from guardrl.checkpoints import reading
+    from guardrl.run_folder import reading
 
     cfg, ref = reference
     run = tmp_path / "results" / "laptop" / "base" / "runs" / "cbf_filter" / "seed5"
@@ -599,7 +599,7 @@ def test_supersede_never_moves_a_folder_being_written(tmp_path):
         run.mkdir(parents=True)
         (run / "done.json").write_text("{}")
     holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pathlib import Path; "
-                               "from guardrl.checkpoints import run_lock\n"
+                               "from guardrl.run_folder import run_lock\n"
                                f"with run_lock(Path({str(runs[1])!r}), ['holder-job']):\n"
                                "    print('held', flush=True); time.sleep(60)"], stdout=subprocess.PIPE, text=True)
     try:
@@ -627,7 +627,7 @@ def test_supersede_all_moves_any_run_folder_aside(reference, backend, tmp_path):
 # -- a finished run's outputs damaged afterwards (issue 20, item 4) --------------------------------
 
 
-#: The manifest checks live in guardrl.train and guardrl.checkpoints, above the backends: tried on one.
+#: The manifest checks live in guardrl.train and guardrl.run_folder, above the backends: tried on one.
 DAMAGE_BACKEND = "vectorized"
 
 
@@ -653,7 +653,7 @@ def finished(finished_reference, tmp_path):
 @pytest.mark.parametrize("damage", ["truncated", pytest.param("zero-filled", marks=pytest.mark.slow),
                                     pytest.param("from another run", marks=pytest.mark.slow)])
 def test_a_damaged_snapshot_of_a_finished_run_is_named_by_training_and_evaluation(finished, damage, tmp_path):
-    from guardrl.checkpoints import DamagedRun
+    from guardrl.run_folder import DamagedRun
 
     cfg, run = finished
     snap = snapshot_path(run, cfg.snapshot_steps()[1])
@@ -675,7 +675,7 @@ def test_a_damaged_snapshot_of_a_finished_run_is_named_by_training_and_evaluatio
 
 
 def test_a_damaged_training_log_or_run_yaml_is_named(finished):
-    from guardrl.checkpoints import DamagedRun
+    from guardrl.run_folder import DamagedRun
 
     cfg, run = finished
     log = run / "train_log.csv"
@@ -693,7 +693,7 @@ def test_a_damaged_training_log_or_run_yaml_is_named(finished):
 def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypatch):
     """Mid-run (a checkpoint, no done.json): a zero-filled log once gave a raw KeyError, a truncated one
     silently lost rows; the checkpoint now records how many rows the log held."""
-    from guardrl.checkpoints import DamagedRun
+    from guardrl.run_folder import DamagedRun
 
     cfg = from_dict(tiny(DAMAGE_BACKEND))
     run = tmp_path / "run"
@@ -709,7 +709,7 @@ def test_a_damaged_training_log_is_refused_on_resume(damage, tmp_path, monkeypat
 def test_a_resume_checks_each_checkpoint_once(tmp_path, monkeypatch):
     """Checking a checkpoint hashes its files (the replay buffer among them): a resume does it once
     per run and pass, not again for the bar, the load and the log."""
-    import guardrl.checkpoints as ck
+    import guardrl.run_folder as ck
 
     cfg = from_dict(tiny(DAMAGE_BACKEND))
     runs = [tmp_path / "a", tmp_path / "b"]
@@ -726,7 +726,7 @@ def test_a_deleted_done_json_loses_nothing_else(finished):
     """Snakemake deletes a train job's output (done.json) before it reruns the job, also when the
     job is then refused (issue 20, item 8): the manifest lives apart, so nothing else is lost, and
     the same config re-makes done.json from the checked files."""
-    from guardrl.checkpoints import OUTPUTS_MANIFEST
+    from guardrl.run_folder import OUTPUTS_MANIFEST
 
     cfg, run = finished
     before = {p.relative_to(run): p.read_bytes() for p in run.rglob("*") if p.is_file() and p.name != "provenance.json"}
@@ -746,7 +746,7 @@ def test_a_checkpoint_signed_by_someone_who_can_write_the_run_folder_is_not_load
     import hashlib
     import hmac
 
-    import guardrl.checkpoints as ck
+    import guardrl.run_folder as ck
 
     monkeypatch.setenv("GUARDRL_KEY_FILE", str(tmp_path / "home" / "checkpoint.key"))
     run = tmp_path / "run"
@@ -777,7 +777,7 @@ def test_a_checkpoint_from_outside_the_run_folder_is_never_loaded(tmp_path, monk
     import hashlib
     import shutil
 
-    from guardrl.checkpoints import KEY_FILE
+    from guardrl.run_folder import KEY_FILE
 
     cfg = from_dict(tiny("sb3"))
     a, b = tmp_path / "a", tmp_path / "b"

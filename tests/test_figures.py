@@ -12,7 +12,7 @@ from guardrl.config import ConfigError
 from guardrl.figures import FIGURES, by_name, draw
 from guardrl.identity import decided
 from guardrl.layout import T, VARIANT_TABLES
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.stages import STAGES
 
 

@@ -29,7 +29,7 @@ import pytest
 
 from conftest import tiny
 from guardrl.backends import BACKENDS
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.kernels import ISA, cpu_supports_isa, pin
 from guardrl.config import PAPER_METHODS
 from guardrl.train import train_seeds

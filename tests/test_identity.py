@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from guardrl.config import ConfigError
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.identity import DECIDED_BY, NOT_IN_IDENTITY, TRAINED_BY, decided, mismatch, recorded, run_identity
 from guardrl.layout import Layout, parse_run_dir, scale_of, superseded
 

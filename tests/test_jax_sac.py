@@ -26,8 +26,8 @@ from guardrl.backends.jax_sac import (  # noqa: E402
     seed_keys,
     to_sb3,
 )
-from guardrl.checkpoints import load_policy  # noqa: E402
-from guardrl.registries import from_dict  # noqa: E402
+from guardrl.run_folder import load_policy  # noqa: E402
+from guardrl.config_loader import from_dict  # noqa: E402
 from guardrl.env import VecUnicycle, clipped_obs, goal_fits, start_fits, transition  # noqa: E402
 from guardrl.config import PAPER_METHODS  # noqa: E402
 from guardrl.methods import guard, spec  # noqa: E402

@@ -118,7 +118,7 @@ def test_torch_matmuls_take_mkls_branch_of_every_vendor():
 
 
 def test_a_runs_provenance_records_the_kernels(tmp_path):
-    from guardrl.checkpoints import open_run
+    from guardrl.run_folder import open_run
 
     out = open_run(tmp_path / "run", {"train": {"seed": 0}})
     (start,) = json.loads((out / "provenance.json").read_text())
@@ -171,7 +171,7 @@ def test_an_xla_backend_started_before_guardrl_is_reported_not_pinned():
 def test_a_resume_with_other_kernels_is_refused(tmp_path, monkeypatch):
     """Issue 45, case 5: a pinned run resumed with GUARDRL_KERNELS=native ended "complete" with
     snapshots that matched neither run; a resume with the run's own kernels goes on."""
-    from guardrl.checkpoints import RunConfigMismatch, open_run
+    from guardrl.run_folder import RunConfigMismatch, open_run
 
     out = open_run(tmp_path / "run", {"train": {"seed": 0}})
     open_run(out, {"train": {"seed": 0}})  # the same kernels: a second start

@@ -109,7 +109,7 @@ def test_a_fifth_method_is_one_registry_entry(monkeypatch, tmp_path):
 
     from guardrl.cli import build_parser
     from guardrl.config import ConfigError
-    from guardrl.registries import from_dict, schema
+    from guardrl.config_loader import from_dict, schema
     from guardrl.methods import REGISTRY, MethodSpec, method_names
     from guardrl.plots import rew_ep_length
     from guardrl.plots.style import colour, in_order, label

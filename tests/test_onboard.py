@@ -16,9 +16,9 @@ from stable_baselines3.sac.policies import SACPolicy
 
 from guardrl.cbf import CBFParams
 from guardrl.methods import guard, spec
-from guardrl.checkpoints import load_policy, save_policy
-from guardrl.registries import from_dict
-from guardrl.deploy import export_numpy_policy
+from guardrl.run_folder import load_policy, save_policy
+from guardrl.config_loader import from_dict
+from guardrl.export import export_numpy_policy
 from guardrl.config import EnvConfig
 from guardrl.env import observe
 from guardrl.onboard import STOP_REASONS, Controller, Limits, NumpyActor

@@ -50,7 +50,7 @@ def test_the_variants_config_is_its_scales_and_a_run_it_would_not_train_is_refus
     """The figures read the scale's config (its heatmap steps, checkpoints: not the defaults, which
     refused every budget T but 1e6), and a run folder made by another config is refused."""
     from guardrl.identity import run_identity
-    from guardrl.registries import load_config
+    from guardrl.config_loader import load_config
 
     configs = tmp_path / "config"
     configs.mkdir()
@@ -83,11 +83,11 @@ def _toy_checkout(root: Path) -> tuple[Path, Path]:
     import pandas as pd
 
     from guardrl.analysis.derive import claims_table, eval_tables, value_table
-    from guardrl.checkpoints import OUTPUTS_MANIFEST, outputs_manifest, snapshot_path
+    from guardrl.run_folder import OUTPUTS_MANIFEST, outputs_manifest, snapshot_path
     from guardrl.evaluate import COLUMNS
     from guardrl.identity import run_identity
     from guardrl.layout import Layout, T
-    from guardrl.registries import load_config
+    from guardrl.config_loader import load_config
 
     configs = root / "config"
     configs.mkdir(parents=True)
@@ -207,10 +207,10 @@ def test_a_missing_or_foreign_run_folder_is_refused(toy):
     shutil.move(run, moved)
     _refused_and_nothing_written(variant, args, out, r"runs/cbf_decay/seed7 holds the run of cbf_decay seed 1")
     from guardrl.identity import run_identity
-    from guardrl.registries import load_config
+    from guardrl.config_loader import load_config
 
     cfg = load_config(configs / "toy.yaml").variant("base")
-    from guardrl.checkpoints import outputs_manifest
+    from guardrl.run_folder import outputs_manifest
 
     (moved / "run.yaml").write_text(yaml.safe_dump(run_identity(cfg, "cbf_decay", 7), sort_keys=False))
     (moved / "outputs.json").write_text(json.dumps(outputs_manifest(moved, cfg.snapshot_steps())))
@@ -245,7 +245,7 @@ def test_dirty_counts_untracked_files(tmp_path):
     """Case 7: runs of an untracked scale file read dirty: False."""
     import subprocess
 
-    from guardrl.checkpoints import git_state
+    from guardrl.run_folder import git_state
 
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     (tmp_path / "a.txt").write_text("a")

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.onboard import file_sha256
 from guardrl.recordings import (Recording, find_recordings, paired_sim_runs, read_recording, recording_files,
                                 recordings_table, robot_trajectories, write_recording)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from guardrl import plants
-from guardrl.checkpoints import load_policy
+from guardrl.run_folder import load_policy
 from guardrl.config import ConfigError
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.front_page import steer_at_obstacle
 from guardrl.config import EnvConfig
 from guardrl.env import ENV_ID

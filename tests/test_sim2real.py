@@ -7,10 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from guardrl.checkpoints import snapshot_path
-from guardrl.registries import from_dict
+from guardrl.run_folder import snapshot_path
+from guardrl.config_loader import from_dict
 from guardrl.front_page import steer_at_obstacle
-from guardrl.deploy import export_numpy_policy, export_policy, load_exported
+from guardrl.export import export_numpy_policy, export_policy, load_exported
 from guardrl.evaluate import load_policy
 from guardrl.sim2real import collision_rate, gap_table, plant_rollout
 from guardrl.train import train

@@ -16,8 +16,8 @@ import yaml
 
 from conftest import kill_at_first_checkpoint, tiny, train_interrupted
 from guardrl.backends.common import TRAIN_LOG_COLUMNS
-from guardrl.checkpoints import latest_checkpoint, snapshot_path
-from guardrl.registries import from_dict
+from guardrl.run_folder import latest_checkpoint, snapshot_path
+from guardrl.config_loader import from_dict
 from guardrl.train import train_seeds
 
 #: jax's tests compile its loop once per batch size (1, 2, 3 seeds here), a few seconds each.

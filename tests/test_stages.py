@@ -12,7 +12,7 @@ import pytest
 
 from guardrl.config import ConfigError
 from guardrl.identity import DECIDED_BY, decided
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.stages import SECTIONS, STAGES, SectionNotAnInput, config_of, decided_sections, stage
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,54 +62,69 @@ def test_a_missing_or_an_extra_section_is_an_error(change, message):
         config_of("evaluate", change(sections))
 
 
-def _params_blocks(text: str) -> list[tuple[str, str]]:
-    """(rule, params text) of every rule of a .smk file."""
-    out, rule = [], None
-    lines = text.splitlines()
-    for i, line in enumerate(lines):
-        m = re.match(r"\s*rule (\w+):|\s*rule:", line)
-        if m:
-            rule = m[1] or "<generated>"
-        if re.match(r"\s+params:\s*$", line):
-            indent = len(line) - len(line.lstrip())
-            block = []
-            for nxt in lines[i + 1:]:
-                if nxt.strip() and len(nxt) - len(nxt.lstrip()) <= indent:
-                    break
-                block.append(nxt)
-            out.append((rule, "\n".join(block)))
+#: The rule files, each a list of ``job(...)`` calls (common.smk, which defines ``job``, aside).
+JOB_FILES = [p for p in RULES if p.name != "common.smk"]
+
+
+def _jobs() -> list[tuple[str, str, dict[str, str], str]]:
+    """Every ``job(...)`` call of the rule files: (file, its name's source, its params' source by key,
+    its script's name or None where it is the rule's name)."""
+    out = []
+    for smk in JOB_FILES:
+        text = smk.read_text()
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "job":
+                kw = {k.arg: k.value for k in node.keywords}
+                params = ({ast.literal_eval(k): ast.get_source_segment(text, v) for k, v in
+                           zip(kw["params"].keys, kw["params"].values)} if "params" in kw else {})
+                script = ast.literal_eval(kw["script_name"]) if "script_name" in kw else None
+                out.append((smk.name, ast.get_source_segment(text, node.args[0]), params, script))
     return out
 
 
+def test_every_rule_is_a_job_with_its_directives_from_one_place():
+    """No rule file writes a ``rule`` block of its own: each rule is a ``job(...)`` call, whose log,
+    benchmark, conda env, threads, resources and script ``common.smk``'s ``job`` makes."""
+    for smk in JOB_FILES:
+        assert not re.search(r"^\s*rule\b.*:", smk.read_text(), re.M), f"{smk.name} writes a rule block"
+    common = (ROOT / "workflow/rules/common.smk").read_text()
+    assert len(re.findall(r"^\s*rule\b.*:", common, re.M)) == 1  # job's own
+    assert len(_jobs()) >= 17
+
+
 def test_every_rule_param_that_carries_config_comes_from_a_stage():
-    """A scan of the rules: every param line that reads the config's sections does so through
-    ``decided(<variant>, "<stage>")`` of a known stage; every rule with a ``cfg`` param names one."""
+    """Every param of a job that reads the config's sections does so through
+    ``decided(<variant>, "<stage>")`` of a known stage."""
     seen = 0
-    for smk in RULES:
-        for rule, block in _params_blocks(smk.read_text()):
-            for line in block.splitlines():
-                if not CONFIG_NAMES.search(line):
-                    continue
-                assert re.search(r'decided\([^,]+, "[a-z_]+"\)', line) or "fig.sections" in line, \
-                    f"{smk.name} rule {rule}: a param reads the config itself: {line.strip()}"
-            for stage_name in re.findall(r'decided\([^,]+, "([a-z_]+)"\)', block):
-                assert stage_name in STAGES, f"{smk.name} rule {rule}: unknown stage {stage_name!r}"
+    for smk, rule, params, _ in _jobs():
+        for key, source in params.items():
+            if CONFIG_NAMES.search(source):
+                assert re.search(r'decided\([^,]+, "[a-z_]+"\)', source) or "fig.sections" in source, \
+                    f"{smk} rule {rule}: param {key} reads the config itself: {source}"
+            for stage_name in re.findall(r'decided\([^,]+, "([a-z_]+)"\)', source):
+                assert stage_name in STAGES, f"{smk} rule {rule}: unknown stage {stage_name!r}"
                 seen += 1
-    assert seen >= 10
+    assert seen >= 12
 
 
-def test_each_jobs_script_builds_its_config_from_the_stage_its_rule_names():
-    """The rule hands ``decided(..., "<stage>")``; its script reads ``config_of("<stage>", ...)``."""
-    checked = 0
-    for smk in RULES:
-        text = smk.read_text()
-        for m in re.finditer(r'decided\([^,]+, "([a-z_]+)"\)(?:(?!\n\s*rule).)*?script:\s*\n\s*"\.\./scripts/([\w.]+)"',
-                             text, re.S):
-            script = (ROOT / "workflow" / "scripts" / m[2]).read_text()
-            named = set(re.findall(r'config_of\("([a-z_]+)"', script))
-            assert named == {m[1]}, f"{smk.name}: the rule gives stage {m[1]!r}, {m[2]} reads {named or 'none'}"
-            checked += 1
-    assert checked >= 9
+def test_a_stage_is_one_name_its_rule_its_script_and_its_config():
+    """A job that hands ``decided(..., "<stage>")`` is named ``<stage>`` (the training chunks:
+    ``train_*``), its script is ``workflow/scripts/<stage>.py`` and reads ``config_of("<stage>", ...)``."""
+    checked = set()
+    for smk, rule, params, script in _jobs():
+        stages = {m for source in params.values() for m in re.findall(r'decided\([^,]+, "([a-z_]+)"\)', source)}
+        if not stages:
+            continue
+        (name,) = stages
+        assert rule == f'"{name}"' or (name == "train" and rule == "chunk_rule_name(chunk)"), \
+            f"{smk}: the rule {rule} hands stage {name!r}"
+        assert script in (None, name), f"{smk}: rule {rule} runs {script}.py, not its stage's {name}.py"
+        text = (ROOT / "workflow" / "scripts" / f"{name}.py").read_text()
+        named = set(re.findall(r'config_of\("([a-z_]+)"', text))
+        assert named == {name}, f"{smk}: the rule gives stage {name!r}, {name}.py reads {named or 'none'}"
+        checked.add(name)
+    figure_stages = {s for s in STAGES if s.startswith("figure_")}
+    assert checked == set(STAGES) - figure_stages  # every other stage has its one rule
 
 
 def _module_imports() -> dict[str, set[str]]:

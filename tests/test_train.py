@@ -12,9 +12,9 @@ import pytest
 import torch
 import yaml
 
-from guardrl.checkpoints import RunConfigMismatch, latest_checkpoint, snapshot_path
+from guardrl.run_folder import RunConfigMismatch, latest_checkpoint, snapshot_path
 from guardrl.config import ConfigError
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.identity import run_identity
 from guardrl.evaluate import COLUMNS, evaluate_run
 from guardrl.train import train, train_seeds
@@ -285,7 +285,7 @@ class FrozenLearner:
         return [[] for _ in self.seeds]
 
     def save_snapshot(self, k, path):
-        from guardrl.checkpoints import save_policy
+        from guardrl.run_folder import save_policy
 
         save_policy(self.policies[k], path)
 

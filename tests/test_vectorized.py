@@ -14,7 +14,7 @@ import torch
 
 from conftest import sb3_model, sb3_moments, sb3_stepper, sb3_update_batches
 from guardrl.backends.vectorized import VecSACLearner, stacked_from_sb3
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.env import VecUnicycle
 from guardrl.config import PAPER_METHODS
 from guardrl.methods import guard, spec

@@ -237,10 +237,10 @@ def test_robot_figure_reads_recordings_and_the_exported_policies_only():
     rc, out = dry_run("figures/paper/traj_robot.pdf", config=["scale=paper"])
     assert rc == 0, out
     jobs = job_counts(out)
-    assert jobs["export_policy"] == 4 and jobs["robot_trajectory_table"] == 1 and jobs["fig_traj_robot"] == 1
+    assert jobs["export"] == 4 and jobs["robot_table"] == 1 and jobs["fig_traj_robot"] == 1
     assert "evaluate" not in jobs and "trajectories" not in jobs
     rc, out = dry_run(config=["scale=paper"])  # not part of `all`: it needs a user's recordings
-    assert "robot_trajectory_table" not in job_counts(out)
+    assert "robot_table" not in job_counts(out)
 
 
 @pytest.mark.slow
@@ -266,3 +266,24 @@ def test_regrouping_seeds_or_checkpointing_more_often_reruns_nothing_finished(tm
     assert "Nothing to be done" in planned("train={seeds_per_job: 1}")
     assert "Nothing to be done" in planned("train={checkpoint_every: 500}")
     assert "Nothing to be done" not in planned("train={total_steps: 1000}")  # a number does rerun
+
+
+def test_the_workflow_is_lint_clean():
+    res = subprocess.run([*SNAKEMAKE, "--lint"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and "Congratulations, your workflow is in a good condition" in res.stdout + res.stderr, \
+        res.stdout + res.stderr
+
+
+def test_a_job_gets_its_log_benchmark_and_resources_from_the_one_place(tmp_path):
+    """``job()`` in common.smk: the rule's name (or its ``each``) gives its log and benchmark; its own
+    memory and minutes are kept, its priority too; a figure keeps the profile's defaults."""
+    code, out = dry_run("results/smoke/base/eval/cbf_decay/seed0.csv", "figures/smoke/unicycle.pdf",
+                        config=["scale=smoke"], quiet=False, workdir=tmp_path)
+    assert code == 0, out
+    rules = {m[1]: m[2] for m in re.finditer(r"^rule (\w+):\n((?:    .*\n?)*)", out, re.M)}
+    ev, fig, train = rules["evaluate"], rules["fig_unicycle"], rules["train_seeds0_1"]
+    assert "log: results/smoke/base/logs/evaluate/cbf_decay/seed0.log" in ev
+    assert "benchmark: results/smoke/base/benchmarks/evaluate/cbf_decay/seed0.tsv" in ev
+    assert "runtime=10, mem_mb=1500" in ev and "priority" not in ev
+    assert "log: results/smoke/logs/figures/unicycle.log" in fig and "mem_mb" not in fig
+    assert "priority: 1" in train and "mem_mb=1400" in train  # 1000 + 200 a seed

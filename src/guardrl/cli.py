@@ -14,7 +14,7 @@ logger = logging.getLogger("guardrl")
 
 def _config(args: argparse.Namespace):
     from guardrl.config import Config
-    from guardrl.registries import load_config
+    from guardrl.config_loader import load_config
 
     return load_config(args.config) if args.config else Config()
 
@@ -81,9 +81,9 @@ def _cmd_sim_limo(args: argparse.Namespace) -> None:
 
 def _cmd_supersede(args: argparse.Namespace) -> None:
     from guardrl.config import ConfigError, workflow_config
-    from guardrl.registries import from_dict
+    from guardrl.config_loader import from_dict
     from guardrl.layout import scale_file as scale_file_of, scale_of
-    from guardrl.pipeline import run_folders, stale_runs, supersede
+    from guardrl.workflow_glue import run_folders, stale_runs, supersede
 
     runs = []
     for root in map(Path, args.path):
@@ -269,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    from guardrl.checkpoints import DamagedRun, NoSnapshot, NoSpace, RunConfigMismatch, RunFolderBusy
+    from guardrl.run_folder import DamagedRun, NoSnapshot, NoSpace, RunConfigMismatch, RunFolderBusy
     from guardrl.config import ConfigError
 
     try:

@@ -417,10 +417,10 @@ def _leaves(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def schema() -> dict[str, Any]:
     """The JSON schema of the configuration's structure (``guardrl/schemas/config.schema.yaml``); the
-    registries' names join it as enums one layer above (:func:`guardrl.registries.schema`).
+    registries' names join it as enums one layer above (:func:`guardrl.config_loader.schema`).
 
     The Snakefile validates the file's structure with Snakemake's ``validate`` against the same
-    file, then builds the config through :func:`guardrl.registries.from_dict`.
+    file, then builds the config through :func:`guardrl.config_loader.from_dict`.
     """
     text = resources.files("guardrl").joinpath("schemas/config.schema.yaml").read_text()
     return yaml.safe_load(text)
@@ -503,7 +503,7 @@ def from_dict(data: dict[str, Any] | None, source: str = "config", check: bool =
     """Build a :class:`Config` from a (partial) dict, validated; missing fields take defaults.
 
     ``against``: the schema to validate with (default :func:`schema`, the structure; the entry
-    points pass the registries' full one through :func:`guardrl.registries.from_dict`).
+    points pass the registries' full one through :func:`guardrl.config_loader.from_dict`).
     ``check=False`` skips the cross-field rules.
     """
     data = dict(data or {})

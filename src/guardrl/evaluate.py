@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from guardrl.cbf import CBFParams
-from guardrl.checkpoints import load_policy, load_snapshot, reading, snapshot_steps_on_disk, verify_outputs
+from guardrl.run_folder import load_policy, load_snapshot, reading, snapshot_steps_on_disk, verify_outputs
 from guardrl.config import Config, ConfigError
 from guardrl.identity import TRAINED_BY, mismatch, recorded, run_identity
 from guardrl.layout import parse_run_dir

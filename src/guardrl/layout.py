@@ -2,7 +2,7 @@
 
     results/<scale>/                        a scale: tables/, logs/, benchmarks/ about all its variants
     results/<scale>/<variant>/              one variant (``base``: the scale's own config)
-        runs/<method>/seed<seed>/           a training run (guardrl.checkpoints)
+        runs/<method>/seed<seed>/           a training run (guardrl.run_folder)
         eval/<method>/seed<seed>.csv        its evaluation
         values/<method>/seed<seed>.csv      its critic value maps
         policies/<method>/seed<seed>.npz    its exported final policy (.pt: TorchScript)

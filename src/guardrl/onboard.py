@@ -1,7 +1,7 @@
 """What runs on the robot: the policy from NumPy arrays, and a controller core with no ROS in it.
 
 The robot's computer needs NumPy and gymnasium (for :func:`guardrl.env.observe`), not torch or
-stable-baselines3: :func:`guardrl.deploy.export_numpy_policy` writes the SB3 actor's weights to
+stable-baselines3: :func:`guardrl.export.export_numpy_policy` writes the SB3 actor's weights to
 an ``.npz`` file with the env and CBF parameters it was trained with, and :class:`NumpyActor`
 runs it. :class:`Controller` turns a pose (and its time stamp) into a twist at the env's
 control period, exactly as the env and :mod:`guardrl.rollout` do: the observation is

@@ -5,7 +5,7 @@ The config's ``plant`` names one (the schema's enum is this registry's names); t
 figure's "real" runs, the robot's collision check and the plant benchmark build it here.
 Adding a plant kind is a module with its model (and, if it has tunable parameters, their
 dataclass) and an entry here: a config then names it (``plant: <name>``) and sets its parameters
-under ``plant_params`` (checked against ``PlantSpec.params`` by :mod:`guardrl.registries`); the
+under ``plant_params`` (checked against ``PlantSpec.params`` by :mod:`guardrl.config_loader`); the
 trajectory stage reads both, so a change reruns the trajectory jobs. :func:`register_plant` adds
 one at run time, as the tests' fake plant does.
 """

@@ -130,7 +130,7 @@ def trajectories(env: EnvConfig, cbf: CBFParams, sac: SACConfig, train: TrainCon
 
 @stage
 def export(env: EnvConfig, cbf: CBFParams, sac: SACConfig, train: TrainConfig) -> None:
-    """A run's final policy as NumPy weights with its env and CBF, and as TorchScript (:mod:`guardrl.deploy`)."""
+    """A run's final policy as NumPy weights with its env and CBF, and as TorchScript (:mod:`guardrl.export`)."""
 
 
 @stage
@@ -151,6 +151,17 @@ CLAIMS_VALUE_METHODS = ("cbf_decay", "cbf_filter")
 def claims(train: TrainConfig) -> None:
     """SPEC section 6's verdicts on a variant's stored tables (:func:`guardrl.analysis.claims.claims`):
     the final window is the last fifth of ``train.total_steps``."""
+
+
+@stage
+def ablation_table(train: TrainConfig) -> None:
+    """The ablation's final-window metrics per swept value; the window is each variant's last fifth
+    of ``train.total_steps`` (:func:`guardrl.analysis.ablation.ablation_table`)."""
+
+
+@stage
+def budget_sweep_table(train: TrainConfig) -> None:
+    """The budget sweep: each budget variant's verdicts beside its T (``train.total_steps``)."""
 
 
 @stage

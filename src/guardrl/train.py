@@ -23,7 +23,7 @@ import pandas as pd
 
 from guardrl.backends import backend, backend_spec
 from guardrl.backends.common import TRAIN_LOG_COLUMNS, require_device
-from guardrl.checkpoints import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
+from guardrl.run_folder import (OUTPUTS_MANIFEST, DamagedRun, NoSpace, RunConfigMismatch, check_run, latest_checkpoint, load_policy, open_run,
                                  outputs_manifest, quarantine, remake_hint, replace_dir, run_lock, snapshot_path,
                                  verify_outputs)
 from guardrl.config import Config, ConfigError, validate
@@ -39,7 +39,7 @@ def train(cfg: Config, method: str, seed: int, out: str | Path, progress: bool |
     """Train one (method, seed) into ``out``; resume if it holds a checkpoint of this run.
 
     ``progress``: a progress bar (None: only on a terminal). Returns the run folder.
-    Refuses (:class:`~guardrl.checkpoints.RunConfigMismatch`) a folder made with another config.
+    Refuses (:class:`~guardrl.run_folder.RunConfigMismatch`) a folder made with another config.
     """
     return train_seeds(cfg, method, [seed], [out], progress, command)[0]
 
@@ -182,7 +182,7 @@ _NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 @contextlib.contextmanager
 def _out_of_space(what: str, run_dir: Path, step: int):
-    """Turn a write's want of space into one :class:`~guardrl.checkpoints.NoSpace` line (the
+    """Turn a write's want of space into one :class:`~guardrl.run_folder.NoSpace` line (the
     half-written checkpoint removed, so that what it held is free again); other errors pass."""
     try:
         yield

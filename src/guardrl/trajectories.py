@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from guardrl.checkpoints import reading
+from guardrl.run_folder import reading
 from guardrl.config import Config
 from guardrl.evaluate import read_run
 from guardrl.rollout import Act, Rollout, Scenes, Unicycle, rollout
@@ -77,7 +77,7 @@ def plant_trajectories(act: Act, cfg: Config, mode: str = "without_cbf", seed: i
 def run_trajectories(run_dir: str | Path, cfg: Config, policy_file: str | Path, mode: str = "without_cbf") -> pd.DataFrame:
     """Simulated and "real" trajectories of a run's exported final policy, from the same starts.
 
-    Both use the exported NumPy policy (``guardrl.deploy.export_numpy_policy``), as the robot does.
+    Both use the exported NumPy policy (``guardrl.export.export_numpy_policy``), as the robot does.
     """
     from guardrl.onboard import NumpyActor
 

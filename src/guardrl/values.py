@@ -15,7 +15,7 @@ import pandas as pd
 import torch
 from stable_baselines3.sac.policies import SACPolicy
 
-from guardrl.checkpoints import load_snapshot, reading
+from guardrl.run_folder import load_snapshot, reading
 from guardrl.config import Config
 from guardrl.env import observe
 from guardrl.evaluate import read_run

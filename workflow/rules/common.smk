@@ -4,7 +4,7 @@ import re
 
 from guardrl.backends import backend_spec
 from guardrl.config import BASE_VARIANT
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.identity import decided as decided_by, owner as owner_of, resolved
 from guardrl.figures import FIGURES as FIGURE_ROWS
 from guardrl.layout import VARIANT_TABLES, Layout, T
@@ -165,3 +165,50 @@ if SWEEPS:
     TABLES += [scale_table(T.ablation), scale_table(T.ablation_md)]
 if BUDGETS:
     TABLES += [scale_table(T.budget_sweep)]
+
+
+# -- every rule, from one place ---------------------------------------------------------------
+#: The conda environment every job runs in.
+ENV = "../envs/guardrl.yaml"
+
+
+def _args(value):
+    """A directive's positional and named arguments from a list (positional) or a dict (named)."""
+    return (list(value), {}) if isinstance(value, (list, tuple)) else ([], dict(value))
+
+
+def job(name, *, input=(), output=(), at=None, each=None, params=None, threads=1, priority=0,
+        mem_mb=1000, runtime=5, script_name=None):
+    """Rule ``name``: its inputs, outputs and params as given (a list, or a dict of named ones),
+    and what every job shares made here, once: its log and benchmark under ``at``'s folder (a
+    variant, or None for the scale's) as ``each`` (the rule's name by default), its threads,
+    priority, memory (MB) and minutes (None: the profile's default), the conda env, and its
+    script, ``workflow/scripts/<script_name or name>.py``. (Not ``script``: the rule's run function
+    calls Snakemake's ``script()``, which a parameter of that name would hide.)"""
+    inputs, named_inputs = _args(input)
+    outputs, named_outputs = _args(output)
+    resources = {k: v for k, v in (("mem_mb", mem_mb), ("runtime", runtime)) if v is not None}
+
+    rule:
+        name:
+            name
+        input:
+            *inputs,
+            **named_inputs,
+        output:
+            *outputs,
+            **named_outputs,
+        log:
+            log(at, each or name),
+        benchmark:
+            bench(at, each or name)
+        params:
+            **(params or {}),
+        threads: threads
+        priority: priority
+        resources:
+            **resources,
+        conda:
+            ENV
+        script:
+            f"../scripts/{script_name or name}.py"

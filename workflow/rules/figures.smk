@@ -3,25 +3,11 @@
 # names one. The default scale's figures go to figures/, another's to figures/<scale>/.
 for fig in FIGURE_ROWS:
     for name in figure_names(fig):
-
-        rule:
-            name:
-                figure_rule_name(name)
-            input:
-                figure_inputs(fig),
-            output:
-                pdf=figure(name),
-                png=report(figure(name, "png"), caption="../report/figure.rst", category=fig.category),
-            log:
-                log(None, f"figures/{name}"),
-            benchmark:
-                bench(None, f"figures/{name}")
-            params:
-                name=name,
-                caption=fig.caption,
-                scale=SCALE,
-                cfg=decided(BASE, fig.sections) if fig.sections else {},
-            conda:
-                "../envs/guardrl.yaml"
-            script:
-                "../scripts/figure.py"
+        job(figure_rule_name(name),
+            input=figure_inputs(fig),
+            output={"pdf": figure(name),
+                    "png": report(figure(name, "png"), caption="../report/figure.rst", category=fig.category)},
+            each=f"figures/{name}",
+            params={"name": name, "caption": fig.caption, "scale": SCALE,
+                    "cfg": decided(BASE, fig.sections) if fig.sections else {}},
+            mem_mb=None, runtime=None, script_name="figure")

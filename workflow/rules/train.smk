@@ -7,46 +7,20 @@
 # Training is the critical path: its jobs go first when cores free up (priority), so that the
 # last method's training does not wait behind the first methods' evaluations.
 if BACKEND.max_seeds == 1:
-
-    rule train:
-        output:
-            run_done("{variant}", "{method}", "{seed}"),
-        log:
-            log("{variant}", "train/{method}/seed{seed}"),
-        benchmark:
-            bench("{variant}", "train/{method}/seed{seed}")
-        params:
-            cfg=lambda wc: decided(wc.variant, "train"),
-        threads: CFG.sac.torch_threads
-        priority: 1
-        resources:
-            mem_mb=lambda wc, attempt: 2000 * attempt,
-            runtime=lambda wc, attempt: train_runtime(wc.variant, 1) * attempt,
-        conda:
-            "../envs/guardrl.yaml"
-        script:
-            "../scripts/train.py"
-
+    job("train",
+        output=[run_done("{variant}", "{method}", "{seed}")],
+        at="{variant}", each="train/{method}/seed{seed}",
+        params={"cfg": lambda wc: decided(wc.variant, "train")},
+        threads=CFG.sac.torch_threads, priority=1,
+        mem_mb=lambda wc, attempt: 2000 * attempt,
+        runtime=lambda wc, attempt: train_runtime(wc.variant, 1) * attempt)
 else:
     for chunk in SEED_CHUNKS:
-
-        rule:
-            name:
-                chunk_rule_name(chunk)
-            output:
-                [run_done("{variant}", "{method}", seed) for seed in chunk],
-            log:
-                log("{variant}", f"train/{{method}}/{chunk_label(chunk)}"),
-            benchmark:
-                bench("{variant}", f"train/{{method}}/{chunk_label(chunk)}")
-            params:
-                cfg=lambda wc: decided(wc.variant, "train"),
-            threads: CFG.sac.torch_threads
-            priority: 1
-            resources:
-                mem_mb=lambda wc, attempt, chunk=chunk: (1000 + 200 * len(chunk)) * attempt,
-                runtime=lambda wc, attempt, chunk=chunk: train_runtime(wc.variant, len(chunk)) * attempt,
-            conda:
-                "../envs/guardrl.yaml"
-            script:
-                "../scripts/train.py"
+        job(chunk_rule_name(chunk),
+            output=[run_done("{variant}", "{method}", seed) for seed in chunk],
+            at="{variant}", each=f"train/{{method}}/{chunk_label(chunk)}",
+            params={"cfg": lambda wc: decided(wc.variant, "train")},
+            threads=CFG.sac.torch_threads, priority=1,
+            mem_mb=lambda wc, attempt, n=len(chunk): (1000 + 200 * n) * attempt,
+            runtime=lambda wc, attempt, n=len(chunk): train_runtime(wc.variant, n) * attempt,
+            script_name="train")

@@ -2,7 +2,7 @@
 
 from guardrl.analysis.aggregate import markdown
 from guardrl.analysis.derive import eval_tables
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 
 setup_logging(snakemake.log[0])
 runs, summary, final = eval_tables(snakemake.input)

@@ -3,7 +3,7 @@ from pathlib import Path
 
 from guardrl.analysis.claims import markdown, per_seed_table, save_samples
 from guardrl.analysis.derive import claims_table
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])

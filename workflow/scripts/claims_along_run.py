@@ -1,7 +1,7 @@
 """Rule claims_along_run (stage guardrl.stages.claims_along_run): the verdicts at every evaluation step."""
 from guardrl.analysis.claims import along_run_claims
 from guardrl.evaluate import read_episodes
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])

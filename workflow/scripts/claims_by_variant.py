@@ -4,7 +4,7 @@ from pathlib import Path
 import pandas as pd
 
 from guardrl.analysis.claims import by_variant
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 
 setup_logging(snakemake.log[0])
 tables = {v: pd.read_csv(p) for v, p in zip(snakemake.params.variants, snakemake.input)}

@@ -2,7 +2,7 @@
 from pathlib import Path
 
 from guardrl.evaluate import evaluate_run
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])

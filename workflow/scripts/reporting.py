@@ -3,7 +3,7 @@ from pathlib import Path
 
 from guardrl.analysis import reporting
 from guardrl.evaluate import read_episodes
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])

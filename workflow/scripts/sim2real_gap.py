@@ -1,7 +1,7 @@
 """Rule sim2real_gap: outcome agreement and paired distance between sim and real runs."""
 import pandas as pd
 
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.sim2real import write_gap_table
 
 setup_logging(snakemake.log[0])

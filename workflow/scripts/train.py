@@ -7,10 +7,10 @@ workflow's config, not from params: so regrouping seeds or checkpointing more of
 from dataclasses import replace
 from pathlib import Path
 
-from guardrl.registries import from_dict
+from guardrl.config_loader import from_dict
 from guardrl.identity import NOT_IN_IDENTITY
 from guardrl.layout import parse_run_dir
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 from guardrl.train import train_seeds
 

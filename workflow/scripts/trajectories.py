@@ -1,7 +1,7 @@
 """Rule trajectories (stage guardrl.stages.trajectories): one method's runs, simulated and on the plant."""
 from pathlib import Path
 
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 from guardrl.trajectories import run_trajectories
 

@@ -1,7 +1,7 @@
 """Rule values (stage guardrl.stages.values): a run's critic value maps."""
 from pathlib import Path
 
-from guardrl.pipeline import setup_logging
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 from guardrl.values import run_values
 

@@ -59,7 +59,7 @@ from guardrl.backends.common import (  # noqa: E402
     sb3_initial_states,
     sb3_policy,
 )
-from guardrl.checkpoints import save_policy  # noqa: E402
+from guardrl.run_folder import save_policy  # noqa: E402
 from guardrl.config import Config, EnvConfig  # noqa: E402
 from guardrl.cbf import CBFParams  # noqa: E402
 from guardrl.env import MAX_RESET_TRIES, clipped_obs, goal_fits, start_fits, transition  # noqa: E402

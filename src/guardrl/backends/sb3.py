@@ -22,7 +22,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from guardrl.backends.common import EpisodeStats
-from guardrl.checkpoints import load_state, save_policy, save_state
+from guardrl.run_folder import load_state, save_policy, save_state
 from guardrl.config import Config
 from guardrl.wrappers import Guardrail, make_training_env
 

@@ -36,7 +36,7 @@ from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN, SACPolicy
 
 from guardrl.backends.common import (LOG_SQRT_2PI, TANH_EPS, EpisodeStats, policy_spaces, sb3_initial_states,
                                      sb3_policy)
-from guardrl.checkpoints import save_policy
+from guardrl.run_folder import save_policy
 from guardrl.config import Config
 from guardrl.env import VecUnicycle
 from guardrl.methods import beta, guard, spec

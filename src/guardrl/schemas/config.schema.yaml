@@ -11,13 +11,13 @@ $defs:
   # numpy's and torch's seeding take 32-bit seeds
   seed: {type: integer, minimum: 0, maximum: 4294967295}
   point: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-  # The names of guardrl.methods.REGISTRY; guardrl.registries.schema() adds them as an enum.
+  # The names of guardrl.methods.REGISTRY; guardrl.config_loader.schema() adds them as an enum.
   method: {type: string, description: "a method of guardrl.methods.REGISTRY"}
 properties:
   scale: {type: string, pattern: "^[a-z][a-z0-9_-]*$", description: "name of the scale; results go to results/<scale>/"}
   methods: {type: array, items: {$ref: "#/$defs/method"}, minItems: 1, uniqueItems: true}
   seeds: {type: array, items: {$ref: "#/$defs/seed"}, minItems: 1, uniqueItems: true}
-  # The names of guardrl.plants.PLANTS; guardrl.registries.schema() adds them as an enum.
+  # The names of guardrl.plants.PLANTS; guardrl.config_loader.schema() adds them as an enum.
   plant: {type: string, description: "the sim2real runs' plant, a name of guardrl.plants.PLANTS"}
   plant_params:
     type: object
@@ -91,7 +91,7 @@ properties:
       total_steps: {$ref: "#/$defs/step_count"}
       eval_every: {$ref: "#/$defs/step_count"}
       checkpoint_every: {$ref: "#/$defs/step_count"}
-      # The names of guardrl.backends.BACKENDS; guardrl.registries.schema() adds them as an enum.
+      # The names of guardrl.backends.BACKENDS; guardrl.config_loader.schema() adds them as an enum.
       backend: {type: string, description: "a backend of guardrl.backends.BACKENDS (sb3: one seed per job; vectorized, jax: seeds_per_job seeds per job)"}
       seeds_per_job: {$ref: "#/$defs/step_count"}
       seed_axis: {enum: [map, vmap], description: "jax on CPU: the seeds as a loop (map) or one vmap-ped program"}

@@ -1,5 +1,5 @@
-"""Rule robot_trajectory_table (stage guardrl.stages.robot_table): the robot's recordings and the gap table."""
-from guardrl.pipeline import setup_logging
+"""Rule robot_table (stage guardrl.stages.robot_table): the robot's recordings and the gap table."""
+from guardrl.workflow_glue import setup_logging
 from guardrl.recordings import robot_trajectories
 from guardrl.sim2real import write_gap_table
 from guardrl.stages import config_of

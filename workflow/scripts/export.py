@@ -1,9 +1,9 @@
-"""Rule export_policy (stage guardrl.stages.export): a run's final policy as NumPy weights and TorchScript."""
+"""Rule export (stage guardrl.stages.export, module guardrl.export): a run's final policy as NumPy weights and TorchScript."""
 from pathlib import Path
 
-from guardrl.checkpoints import snapshot_path
-from guardrl.deploy import export_numpy_policy, export_policy
-from guardrl.pipeline import setup_logging
+from guardrl.run_folder import snapshot_path
+from guardrl.export import export_numpy_policy, export_policy
+from guardrl.workflow_glue import setup_logging
 from guardrl.stages import config_of
 
 setup_logging(snakemake.log[0])

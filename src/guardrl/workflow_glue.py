@@ -15,7 +15,7 @@ __all__ = ["run_folders", "setup_logging", "stale_runs", "supersede"]
 
 def run_folders(root: Path) -> list[Path]:
     """Run folders at or under ``root`` (a run.yaml or training output), outside superseded/."""
-    from guardrl.checkpoints import TRAINING_OUTPUT
+    from guardrl.run_folder import TRAINING_OUTPUT
 
     def is_run(p: Path) -> bool:
         return (p / "run.yaml").exists() or any((p / n).exists() for n in TRAINING_OUTPUT)
@@ -50,12 +50,12 @@ def supersede(runs: list[Path]) -> list[tuple[Path, Path]]:
     ``results/<scale>/superseded/X`` (``X.1``, ``X.2``, ... if taken). Returns (from, to) pairs.
 
     A folder a process is writing (its run lock held) is never moved: every folder's lock is
-    taken first, and if one is held nothing moves (:class:`~guardrl.checkpoints.RunFolderBusy`
+    taken first, and if one is held nothing moves (:class:`~guardrl.run_folder.RunFolderBusy`
     names the holder).
     """
     import contextlib
 
-    from guardrl.checkpoints import run_lock
+    from guardrl.run_folder import run_lock
 
     runs = [Path(r) for r in runs]
     moved = []
