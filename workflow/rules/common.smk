@@ -168,8 +168,8 @@ if BUDGETS:
 
 
 # -- every rule, from one place ---------------------------------------------------------------
-# A function, not a loop of rule blocks: Snakemake evaluates a rule's script expression again when
-# its job runs, where a loop's variable holds its last value; a function's arguments stay each rule's.
+# A function, not a loop of rules (Snakemake evaluates a rule's script expression again when
+# its job runs, where a loop's variable holds its last value): a function's arguments stay each rule's.
 #: The conda environment every job runs in.
 ENV = "../envs/guardrl.yaml"
 
