@@ -75,6 +75,27 @@ def test_the_paper_t_command_plans_two_training_jobs_of_ten_seeds_at_5e6():
     assert counts["evaluate"] == 20 and counts["values"] == 20 and counts["total"] == 48
 
 
+#: docs/cluster.md, "At the paper's network size": the same at [256, 256], a job per seed.
+PAPER_T_256_COMMAND = ["--profile", "workflow/profiles/slurm", "--config", "scale=budget",
+                       "sac={net_arch: [256, 256]}", "train={seeds_per_job: 1}",
+                       "--", "results/budget/t5m/tables/claims.md"]
+
+
+def test_the_paper_t_command_at_the_papers_networks_plans_a_job_per_seed_asking_more_than_the_measured_time(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--nolock", "-s", str(ROOT / "Snakefile"),
+                          "-d", str(tmp_path), *PAPER_T_256_COMMAND], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    trains = [block for block in res.stdout.split("\n\n") if re.search(r"rule train_seed\d+:", block)]
+    assert len(trains) == 20  # 2 methods x 10 seeds, one seed a job
+    for block in trains:
+        minutes = int(re.search(r"runtime=(\d+)", block)[1])
+        assert 13.5 * 60 < minutes < 48 * 60  # above the 13.5 h measured (docs/cluster.md), under two days
+    counts = {line.split()[0]: int(line.split()[1]) for line in res.stdout.split("Job stats:")[1].splitlines()[3:]
+              if len(line.split()) == 2 and line.split()[1].isdigit()}
+    assert counts["evaluate"] == 20 and counts["values"] == 20 and counts["total"] == 66
+
+
 @pytest.mark.parametrize("argv, said", [
     (["evaluate", "--run", "r", "--out", "{dir}"], "is a folder"),
     (["values", "--run", "r", "--out", "{ro}/sub/v.csv"], "not writable"),

@@ -145,3 +145,18 @@ def test_the_site_builds_strictly_and_every_local_link_and_image_resolves(tmp_pa
     assert not broken, broken[:10]
     assert images >= 20  # every results page shows its figures
     assert (site / "results/budget/index.html").exists() and "mermaid" in (site / "pipeline/index.html").read_text()
+
+
+@pytest.mark.parametrize("scale", ["laptop", "workstation", "ablation", "budget"])
+def test_each_results_page_names_the_networks_its_scale_trains(scale):
+    """A results page says which network size judged its verdicts (issue 42): the one its scale's
+    config resolves to, every variant included, and not the paper's."""
+    from guardrl.config_loader import load_config
+    from guardrl.layout import scale_file
+
+    cfg = load_config(scale_file(scale, ROOT))
+    sizes = {tuple(cfg.variant(v).sac.net_arch) for v in cfg.variant_names()}
+    page = (ROOT / "docs" / "results" / f"{scale}.md").read_text()
+    named = re.findall(r"^Networks: \[([\d, ]+)\]", page, re.M)
+    assert len(named) == 1 and sizes == {tuple(int(n) for n in named[0].split(","))}, (scale, sizes, named)
+    assert sizes != {(256, 256)}
