@@ -64,9 +64,8 @@ def q_values_stacked(critic: J.Params, obs: jax.Array, action: jax.Array) -> jax
     return x
 
 
-def update_flops(net: list[int], seeds: int) -> float:
+def update_flops(cfg: Any, carry: Any) -> float:
     """One seed's update in FLOPs, as XLA's cost analysis counts them."""
-    cfg, carry = warm_carry(net, seeds, 2)
     c = J._consts(cfg)
     _, state, data = pieces(cfg, carry)[WHOLE]
     one = jax.tree.map(lambda x: x[0], (state, data))
@@ -82,9 +81,8 @@ def blas_rate(size: int = 512, seconds: float = 2.0) -> float:
     return timed_rate(lambda: np.matmul(a, b, out=out), 2 * size**3, seconds)
 
 
-def update_time(net: list[int], seeds: int, steps: int, reps: int, stacked: bool) -> tuple[float, Any]:
-    """Seconds per update for all seeds, and one update's new state (for the bits)."""
-    cfg, carry = warm_carry(net, seeds, steps)
+def update_time(cfg: Any, carry: Any, steps: int, reps: int, stacked: bool) -> tuple[float, Any]:
+    """Seconds per update for all seeds from the warm ``carry``, and one update's new state (for the bits)."""
     piece, state, data = pieces(cfg, carry)[WHOLE]
     original = J.q_values
     J.q_values = q_values_stacked if stacked else original
@@ -103,7 +101,7 @@ def same_bits(a: Any, b: Any) -> bool:
 
 def child(net: list[int], seeds: int, steps: int, reps: int) -> None:
     """One process's rates (its kernels as the environment set them), as JSON on stdout."""
-    update, _ = update_time(net, seeds, steps, reps, stacked=False)
+    update, _ = update_time(*warm_carry(net, seeds, steps), steps, reps, stacked=False)
     h = net[0]
     out = {"pinned": kernel_state()["pinned"], "update_s": update,
            "dot_main": dot_rate(256, h, h, steps, reps), "dot_256": dot_rate(256, 256, 256, steps // 4 or 1, reps),
@@ -125,8 +123,9 @@ def ceiling(net: list[int], seeds: int, steps: int, reps: int, rounds: int) -> d
 
 
 def report(net: list[int], seeds: int, steps: int, reps: int, rounds: int) -> list[str]:
-    base, base_state = update_time(net, seeds, steps, reps, stacked=False)
-    stacked, stacked_state = update_time(net, seeds, steps, reps, stacked=True)
+    cfg, carry = warm_carry(net, seeds, steps)  # both updates from the same state
+    base, base_state = update_time(cfg, carry, steps, reps, stacked=False)
+    stacked, stacked_state = update_time(cfg, carry, steps, reps, stacked=True)
     runs = ceiling(net, seeds, steps, reps, rounds)
     best = {k: {m: (min(r[m] for r in v) if m == "update_s" else max(r[m] for r in v))
                 for m in ("update_s", "dot_main", "dot_256", "blas_512")} for k, v in runs.items()}
@@ -158,7 +157,7 @@ def report(net: list[int], seeds: int, steps: int, reps: int, rounds: int) -> li
     lines += ["", f"native / pinned: update {best['pinned']['update_s'] / best['native']['update_s']:.2f}x, "
                   f"main dot {best['native']['dot_main'] / best['pinned']['dot_main']:.2f}x, "
                   f"256^3 dot {best['native']['dot_256'] / best['pinned']['dot_256']:.2f}x.", ""]
-    flops = update_flops(net, seeds)
+    flops = update_flops(cfg, carry)
     rate = flops * seeds / best["pinned"]["update_s"]
     ceiling_rate = max(best["pinned"]["blas_512"], best["pinned"]["dot_256"], best["pinned"]["dot_main"])
     lines += [f"One update is {flops / 1e6:.1f} MFLOP (XLA's count): pinned, the update runs at {rate / 1e9:.1f} GFLOP/s. "
@@ -185,7 +184,7 @@ def main() -> None:
     lines = [f"# The jax step's levers and its ceiling ({cpu}, jax {jax.__version__})", ""]
     for net in args.nets:
         sizes = [int(n) for n in net.split("x")]
-        steps = max(1, args.steps * 64 // max(sizes)) if max(sizes) > 64 else args.steps  # [256, 256]: 16x the work
+        steps = max(1, args.steps * 64 // max(sizes))  # fewer steps for wider networks ([256, 256]: a quarter)
         lines += report(sizes, args.seeds, steps, args.reps, args.rounds)
     text = "\n".join(lines)
     print(text)

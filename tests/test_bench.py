@@ -276,5 +276,5 @@ def test_the_levers_stacked_critics_are_the_backends_two_critics_and_its_bits_ch
     assert stacked.shape == two.shape == (2, 8, 1)
     assert jnp.allclose(stacked, two, atol=1e-4) and not jnp.allclose(two[0], two[1])  # each critic its own
     assert levers.same_bits((two,), (two,)) and not levers.same_bits((two,), (two + 1e-3,))
-    flops = levers.update_flops([16, 16], seeds=2)
+    flops = levers.update_flops(*levers.warm_carry([16, 16], 2, 2))
     assert flops == pytest.approx(_load("training_throughput").update_flops([16, 16]), rel=0.1)
