@@ -26,7 +26,8 @@ starts, whether any start was dirty, the kernels' pin, the SHA-256 of its ``outp
 (this checkout's commit and whether it was dirty, untracked files included: the code that checked
 and judged the tables; the command; the SHA-256 of every per-seed table read and every file
 written). With ``--sweep``, the variant's rows of the budget-sweep table, marked with the claims
-rules that judged them (``rules``).
+rules that judged them (``rules``); ``--was ROUND`` where the variant's rows were first published
+under an earlier round (its runs re-made): the rows then say "re-judged after the fact".
 """
 
 from __future__ import annotations
@@ -196,9 +197,16 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
     return derived, digests
 
 
+def rules_label(was: str | None = None) -> str:
+    """The ``rules`` column of a sweep row: the round that judged it, and, for a run first published
+    under an earlier round (``was``), that it was re-judged after the fact."""
+    return RULES if not was else f"{RULES}, re-judged after the fact (first published under {was})"
+
+
 def sweep_rows(sweep: Path, scale, variant: str, claims: pd.DataFrame, total_steps: int,
-               replace: bool) -> pd.DataFrame:
-    """The budget-sweep table with the variant's rows put in (keyed by scale and variant)."""
+               replace: bool, was: str | None = None) -> pd.DataFrame:
+    """The budget-sweep table with the variant's rows put in (keyed by scale and variant), marked
+    with :func:`rules_label`."""
     from guardrl.analysis.claims import budget_sweep
 
     if variant not in scale.budgets:
@@ -218,10 +226,20 @@ def sweep_rows(sweep: Path, scale, variant: str, claims: pd.DataFrame, total_ste
         raise SystemExit(f"{sweep} already has {int(mine.sum())} rows of {scale.scale}/{variant}: pass --replace "
                          "to put this run's in their place")
     new = budget_sweep({variant: claims}, {variant: total_steps})
-    new["rules"] = RULES
+    new["rules"] = rules_label(was)
     new.insert(0, "scale", scale.scale)
     out = pd.concat([old[~mine], new], ignore_index=True)
     return out.sort_values(["total_steps", "id"], kind="stable", ignore_index=True)
+
+
+def write_sweep(table: pd.DataFrame, sweep: Path, scale_name: str) -> list[Path]:
+    """Write the budget-sweep table and its figure (the PNG: docs/ publishes no PDFs); the files written."""
+    from guardrl.plots import budget_sweep as budget_fig
+
+    table.to_csv(sweep, index=False)
+    budget_fig.plot(table, sweep.with_suffix(".pdf"), scale=scale_name)
+    sweep.with_suffix(".pdf").unlink(missing_ok=True)
+    return [sweep, sweep.with_suffix(".png")]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -230,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="folder under docs/ for the published files")
     ap.add_argument("--sweep", type=Path, help="the published budget-sweep table to put the variant's rows in")
     ap.add_argument("--replace", action="store_true", help="replace files (and sweep rows) already published")
+    ap.add_argument("--was", help="the round of the rules the variant's rows were first published under, where "
+                    "they were (its runs re-made): the rows say they were re-judged after the fact")
     ap.add_argument("--configs", type=Path, default=ROOT / "workflow" / "config",
                     help="the scale files' folder (default: this checkout's workflow/config)")
     args = ap.parse_args(argv)
@@ -246,7 +266,8 @@ def main(argv: list[str] | None = None) -> int:
     derived, read = check_tables(paths, cfg)
     from guardrl.layout import T
 
-    sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace)
+    sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace,
+                        was=args.was)
              if args.sweep else None)
     files = [args.out / f for f in (f"provenance_{name}.csv", f"provenance_{name}.md", f"rew_ep_length_{name}.png",
                                     f"value_func_{name}.png", f"published_{name}.json")]
@@ -273,17 +294,12 @@ def main(argv: list[str] | None = None) -> int:
     pdfs = [files[2].with_suffix(".pdf"), files[3].with_suffix(".pdf")]
     written = files[:4]
     if sweep is not None:
-        sweep.to_csv(args.sweep, index=False)
-        from guardrl.plots import budget_sweep as budget_fig
-
-        budget_fig.plot(sweep, args.sweep.with_suffix(".pdf"), scale=scale.scale)
-        pdfs.append(args.sweep.with_suffix(".pdf"))
-        written += [args.sweep, args.sweep.with_suffix(".png")]
+        written += write_sweep(sweep, args.sweep, scale.scale)
     for pdf in pdfs:
         pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
     commit, dirty = git_state(ROOT)
     record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
-              "rules": RULES, "runs": len(prov), "read": read,
+              "rules": rules_label(args.was), "runs": len(prov), "read": read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}
     files[4].write_text(json.dumps(record, indent=1) + "\n")
     print(f"published {len(prov)} runs of {variant_dir} to {args.out}")

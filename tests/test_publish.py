@@ -164,8 +164,14 @@ def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_whe
         publish.main([str(variant), *args, "--sweep", str(sweep)])
     with pytest.raises(SystemExit, match="provenance_base.csv is published already"):
         publish.main([str(variant), *args])
-    assert publish.main([str(variant), *args, "--sweep", str(sweep), "--replace"]) == 0
-    assert len(pd.read_csv(sweep)) == len(table)
+    assert set(table.loc[table["variant"] == "base", "rules"]) == {publish.RULES}
+    # re-made runs of rows first published under an earlier round say they were re-judged after the fact
+    assert publish.main([str(variant), *args, "--sweep", str(sweep), "--replace", "--was", "round two"]) == 0
+    again = pd.read_csv(sweep)
+    label = f"{publish.RULES}, re-judged after the fact (first published under round two)"
+    assert len(again) == len(table) and set(again.loc[again["variant"] == "base", "rules"]) == {label}
+    assert set(again.loc[again["variant"] == "t2k", "rules"]) == {"round three"}
+    assert json.loads((out / "published_base.json").read_text())["rules"] == label
 
 
 def _refused_and_nothing_written(variant, args, out, match):

@@ -37,3 +37,46 @@ def test_a_partial_sample_file_leaves_the_other_rules_not_computed(tmp_path):
     table = pd.read_csv(tmp_path / "claims.csv").set_index("id")
     assert table.loc["F2a", "verdict"] == "reproduced" and table.loc["F2a", "interval"] == "betting"
     assert (table.drop(index="F2a")["verdict"] == "not computed").all()
+
+
+def _rejudge(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / "rejudge.py"), *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_the_budget_sweeps_base_point_is_the_laptop_runs_judged_on_the_sweeps_two_methods(tmp_path):
+    sweep = tmp_path / "budget_sweep.csv"
+    published = pd.read_csv(ROOT / "docs" / "figures" / "budget_sweep.csv")
+    published.to_csv(sweep, index=False)
+    res = _rejudge(str(ROOT / "bench" / "calibration_shapes" / "laptop_38d781b.npz"), "--total-steps", "120000",
+                   "--out", str(tmp_path / "base"), "--was", "round two", "--methods", "cbf_decay", "cbf_filter",
+                   "--sweep", str(sweep), "--variant", "results/budget/base", "--replace")
+    assert res.returncode == 0, res.stderr
+    table = pd.read_csv(sweep)
+    base = table[table["variant"] == "base"].set_index("id")
+    assert set(base["rules"]) == {f"{RULES}, re-judged after the fact (first published under round two)"}
+    for cid in ("F1a", "F1b", "F2b", "F3a", "F3b"):  # the rules SAC's or CBF Reward's runs make
+        assert base.loc[cid, "verdict"] == "not computed" and "not trained at this scale" in base.loc[cid, "note"]
+    # F8 on the two methods' starts alone: the laptop run's 40 starts of four policies are 20 of two
+    assert base.loc["F8", "n"] == "20 starts, 2 policies" and base.loc["F8", "value"] == 0.75
+    # the other points' rows are as they were; the figure is drawn beside the table
+    others = table[table["variant"] != "base"].reset_index(drop=True)
+    pd.testing.assert_frame_equal(others, published[published["variant"] != "base"].reset_index(drop=True))
+    assert sweep.with_suffix(".png").exists() and not sweep.with_suffix(".pdf").exists()
+
+
+def test_another_runs_samples_are_refused_before_anything_is_written(tmp_path):
+    sweep = tmp_path / "budget_sweep.csv"
+    sweep.write_bytes((ROOT / "docs" / "figures" / "budget_sweep.csv").read_bytes())
+    res = _rejudge(str(ROOT / "bench" / "calibration_shapes" / "workstation_611b8c5.npz"), "--total-steps", "120000",
+                   "--out", str(tmp_path / "base"), "--was", "round two", "--methods", "cbf_decay", "cbf_filter",
+                   "--sweep", str(sweep), "--variant", "results/budget/base", "--replace")
+    assert res.returncode != 0 and "not that variant's runs" in res.stderr
+    assert sweep.read_bytes() == (ROOT / "docs" / "figures" / "budget_sweep.csv").read_bytes()
+    assert not (tmp_path / "base").exists()
+
+
+def test_an_unknown_method_is_refused_by_name(tmp_path):
+    res = _rejudge(str(ROOT / "bench" / "calibration_shapes" / "laptop_38d781b.npz"), "--total-steps", "120000",
+                   "--out", str(tmp_path), "--was", "round two", "--methods", "cbf_decay", "cbf_fliter")
+    assert res.returncode != 0 and "'cbf_fliter'" in res.stderr
