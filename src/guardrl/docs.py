@@ -67,7 +67,8 @@ def _steps(n: float) -> str:
     return str(n)
 
 
-def _interval(row: pd.Series) -> str:
+def interval_text(row: pd.Series) -> str:
+    """A claims row's value and 95% interval as the pages print them: ``8.53 [5.27, 10]``."""
     if pd.isna(row["value"]):
         return ""
     def num(x: float) -> str:
@@ -101,7 +102,7 @@ def headline(root: Path, prefix: str = "") -> str:
             continue
         r = best.loc[cid]
         link = f"[{r['source']}]({prefix}results/{r['source']}.md)"
-        lines.append(f"| {cid} | {r['finding']} ({r['claimed']}) | **{r['verdict']}** | {_interval(r)} | "
+        lines.append(f"| {cid} | {r['finding']} ({r['claimed']}) | **{r['verdict']}** | {interval_text(r)} | "
                      f"{_steps(r['total_steps'])} | {r['n']} | {link} | {r['rules']} |")
     return "\n".join(lines)
 
@@ -119,7 +120,7 @@ def claims_table(root: Path, path: str, variant: str | None = None) -> str:
     for _, r in table.iterrows():
         def text(key: str) -> str:
             return "" if key not in r or pd.isna(r[key]) else str(r[key])
-        lines.append(f"| {r['id']} | {r['finding']} ({r['claimed']}) | {r['verdict']} | {_interval(r)} | "
+        lines.append(f"| {r['id']} | {r['finding']} ({r['claimed']}) | {r['verdict']} | {interval_text(r)} | "
                      f"{text('interval')} | {r['n']} | {text('n_needed')} | {text('holm')} | {text('rules')} |")
     if len(skipped):
         lines += ["", "Not computed (no runs of their methods): " + ", ".join(skipped["id"]) + "."]

@@ -1,0 +1,74 @@
+"""The verdicts that moved between two publications of a claims table, as a Markdown table.
+
+Usage::
+
+    .venv/bin/python scripts/moved_verdicts.py d004490~1:docs/figures/budget_sweep.csv \
+        docs/figures/budget_sweep.csv --was "round two" --now "round three"
+
+``OLD`` and ``NEW`` are paths, or ``REV:PATH`` for a file as a commit holds it. Rows are matched
+on ``variant`` (where both tables have one: the budget sweep) and ``id``; a row is listed where
+its verdict changed, with its value, interval and interval method before and after. The count of
+rows compared and moved is printed under the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def read_table(spec: str) -> pd.DataFrame:
+    """A claims table from a path or from ``REV:PATH`` (git, in this checkout)."""
+    if ":" in spec and not Path(spec).exists():
+        rev, path = spec.split(":", 1)
+        got = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{path}"], capture_output=True, text=True)
+        if got.returncode != 0:
+            raise SystemExit(f"{spec}: {got.stderr.strip()}")
+        return pd.read_csv(io.StringIO(got.stdout))
+    return pd.read_csv(spec)
+
+
+def _cell(r: pd.Series) -> str:
+    from guardrl.docs import interval_text
+
+    method = "" if pd.isna(r.get("interval")) or r.get("interval") == "" else f" {r['interval']}"
+    return f"{r['verdict']}, {interval_text(r)}{method}"
+
+
+def moved(old: pd.DataFrame, new: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """(the rows whose verdict moved: keys, old cell, new cell; the number of rows compared)."""
+    keys = [k for k in ("variant", "id") if k in old and k in new]
+    both = old.merge(new, on=keys, suffixes=("_old", "_new"))
+    both = both[(both["verdict_old"] != "not computed") | (both["verdict_new"] != "not computed")]
+    rows = []
+    for _, r in both.iterrows():
+        if r["verdict_old"] != r["verdict_new"]:
+            side = {s: pd.Series({c: r.get(f"{c}_{s}") for c in ("verdict", "value", "ci_low", "ci_high", "interval")})
+                    for s in ("old", "new")}
+            rows.append({**{k: r[k] for k in keys}, "old": _cell(side["old"]), "new": _cell(side["new"])})
+    return pd.DataFrame(rows, columns=[*keys, "old", "new"]), len(both)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("old")
+    ap.add_argument("new")
+    ap.add_argument("--was", default="old", help="the old table's round, for its column's header")
+    ap.add_argument("--now", default="new", help="the new table's round")
+    args = ap.parse_args(argv)
+    table, compared = moved(read_table(args.old), read_table(args.new))
+    shown = table.rename(columns={"old": f"before ({args.was})", "new": f"now ({args.now})"})
+    print(shown.to_markdown(index=False) if len(shown) else "(no verdict moved)")
+    print(f"\n{len(table)} of {compared} verdicts moved.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
