@@ -22,7 +22,8 @@ Everything is checked before anything is written, and a refusal names what it re
 Writes, under ``--out``: ``provenance_<variant>.csv`` and ``.md`` (one row per run: method, seed,
 total_steps, backend, seed axis, seeds per job, every commit that trained it in order of its
 starts, whether any start was dirty, the kernels' pin, the SHA-256 of its ``outputs.json``);
-``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``published_<variant>.json``
+``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``claims_samples_<variant>.npz``
+(the rules' samples, which ``scripts/rejudge.py`` re-judges without a rerun); ``published_<variant>.json``
 (this checkout's commit and whether it was dirty, untracked files included: the code that checked
 and judged the tables; the command; the SHA-256 of every per-seed table read and every file
 written). With ``--sweep``, the variant's rows of the budget-sweep table, marked with the claims
@@ -165,10 +166,10 @@ def check_runs(paths: _Paths, cfg) -> list[Path]:
     return wanted
 
 
-def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str, str]]:
+def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str, str], dict]:
     """The tables publishing reads, re-derived here from the per-seed tables and compared with the
-    workflow's (``tables/``): ({table name: derived table}, {per-seed table: SHA-256}). An edited
-    (or stale) table is refused, naming its first difference."""
+    workflow's (``tables/``): ({table name: derived table}, {per-seed table: SHA-256}, the claims
+    rules' samples). An edited (or stale) table is refused, naming its first difference."""
     from guardrl.analysis.derive import claims_table, eval_tables, first_difference, value_table
     from guardrl.layout import T
     from guardrl.stages import CLAIMS_VALUE_METHODS
@@ -184,7 +185,7 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
     derived |= {T.values.format(method=m): value_table(ps) for m, ps in values.items()}
     traj = paths("table", T.traj_without_cbf)
     claim_values = [p for m in CLAIMS_VALUE_METHODS if m in cfg.methods for p in values[m]]
-    derived[T.claims] = claims_table(episodes, claim_values, traj, cfg.train.total_steps)[0]
+    derived[T.claims], samples = claims_table(episodes, claim_values, traj, cfg.train.total_steps)
     for name, table in derived.items():
         written = paths("table", name)
         if not written.exists():
@@ -194,7 +195,7 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
             raise SystemExit(f"{written} is not what its per-seed tables give in this checkout: {problem}; "
                              f"re-make it (snakemake --forcerun ... {written.relative_to(paths.root)}) or find who edited it")
     digests = {str(p.relative_to(paths.root)): _sha256(p) for p in [*read, traj]}
-    return derived, digests
+    return derived, digests, samples
 
 
 def rules_label(was: str | None = None) -> str:
@@ -263,14 +264,14 @@ def main(argv: list[str] | None = None) -> int:
     paths = _Paths(variant_dir, scale)
     check_runs(paths, cfg)
     prov = provenance(paths.runs.parent)
-    derived, read = check_tables(paths, cfg)
+    derived, read, samples = check_tables(paths, cfg)
     from guardrl.layout import T
 
     sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace,
                         was=args.was)
              if args.sweep else None)
     files = [args.out / f for f in (f"provenance_{name}.csv", f"provenance_{name}.md", f"rew_ep_length_{name}.png",
-                                    f"value_func_{name}.png", f"published_{name}.json")]
+                                    f"value_func_{name}.png", f"claims_samples_{name}.npz", f"published_{name}.json")]
     there = [f for f in files if f.exists()]
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
@@ -292,7 +293,10 @@ def main(argv: list[str] | None = None) -> int:
                     obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
                     half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
     pdfs = [files[2].with_suffix(".pdf"), files[3].with_suffix(".pdf")]
-    written = files[:4]
+    from guardrl.analysis.claims import save_samples
+
+    save_samples(samples, files[4])  # what the verdicts were computed from: a later round re-judges it, no rerun
+    written = files[:5]
     if sweep is not None:
         written += write_sweep(sweep, args.sweep, scale.scale)
     for pdf in pdfs:
@@ -301,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
     record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
               "rules": rules_label(args.was), "runs": len(prov), "read": read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}
-    files[4].write_text(json.dumps(record, indent=1) + "\n")
+    files[5].write_text(json.dumps(record, indent=1) + "\n")
     print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
     return 0
 

@@ -157,7 +157,17 @@ def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_whe
     record = json.loads((out / "published_base.json").read_text())
     assert record["variant"] == "toy/base" and record["runs"] == 4 and len(record["commit"] or "x" * 40) == 40
     assert any(k.endswith("eval/cbf_decay/seed0.csv") for k in record["read"])
-    assert {Path(k).name for k in record["written"]} >= {"provenance_base.csv", "value_func_base.png", "budget_sweep.csv"}
+    assert {Path(k).name for k in record["written"]} >= {"provenance_base.csv", "value_func_base.png", "budget_sweep.csv",
+                                                         "claims_samples_base.npz"}
+    # the rules' samples are published: judged again, they give the variant's claims table
+    from guardrl.analysis.claims import CLAIMS, claims, load_samples
+
+    stored = load_samples(out / "claims_samples_base.npz")
+    assert stored, "no samples published"
+    again = claims(None, None, None, 1000, samples={c.id: stored.get(c.id, "not computed") for c in CLAIMS})
+    judged = pd.read_csv(variant / "tables" / "claims.csv").set_index("id")
+    for _, r in again[again["verdict"] != "not computed"].iterrows():
+        assert r["verdict"] == judged.loc[r["id"], "verdict"]
     table = pd.read_csv(sweep)
     assert set(table["variant"]) == {"t2k", "base"} and set(table["scale"]) == {"toy"}  # t2k's row kept
     with pytest.raises(SystemExit, match="already has .* rows of toy/base: pass --replace"):
