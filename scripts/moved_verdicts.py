@@ -5,7 +5,9 @@ Usage::
     .venv/bin/python scripts/moved_verdicts.py d004490~1:docs/figures/budget_sweep.csv \
         docs/figures/budget_sweep.csv --was "round two" --now "round three"
 
-``OLD`` and ``NEW`` are paths, or ``REV:PATH`` for a file as a commit holds it. Rows are matched
+``OLD`` and ``NEW`` are paths, or ``REV:PATH`` for a file as a commit holds it: claims tables
+(``.csv``), or the ablation's ``claims_by_variant.md`` (its cells carry 3 significant digits and
+no interval method). Rows are matched
 on ``variant`` (where both tables have one: the budget sweep) and ``id``; a row is listed where
 its verdict changed, with its value, interval and interval method before and after. The count of
 rows compared and moved is printed under the table.
@@ -24,15 +26,43 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _number(text: str) -> float:
+    return float(text)  # "inf" and "-inf" included
+
+
+def from_by_variant(text: str) -> pd.DataFrame:
+    """The rows of a ``claims_by_variant.md`` (``guardrl.analysis.claims.by_variant``: a column per
+    variant, each cell "verdict: value [low, high]"), as a claims table keyed by variant and id."""
+    lines = [line for line in text.splitlines() if line.startswith("|")]
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    rows = []
+    for line in lines[2:]:
+        cells = dict(zip(header, (c.strip() for c in line.strip("|").split("|"))))
+        for variant in header[2:]:
+            verdict, _, rest = cells[variant].partition(": ")
+            value = low = high = float("nan")
+            if rest != "n/a":
+                number, _, ends = rest.partition(" [")
+                value = _number(number)
+                if ends != "no interval]":
+                    low, high = (_number(x) for x in ends.rstrip("]").split(", "))
+            rows.append({"variant": variant, "id": cells["id"], "verdict": verdict, "value": value, "ci_low": low,
+                         "ci_high": high, "interval": ""})
+    return pd.DataFrame(rows)
+
+
 def read_table(spec: str) -> pd.DataFrame:
-    """A claims table from a path or from ``REV:PATH`` (git, in this checkout)."""
+    """A claims table (``.csv``, or a ``claims_by_variant.md``) from a path or from ``REV:PATH``
+    (git, in this checkout)."""
     if ":" in spec and not Path(spec).exists():
         rev, path = spec.split(":", 1)
         got = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:{path}"], capture_output=True, text=True)
         if got.returncode != 0:
             raise SystemExit(f"{spec}: {got.stderr.strip()}")
-        return pd.read_csv(io.StringIO(got.stdout))
-    return pd.read_csv(spec)
+        text = got.stdout
+    else:
+        path, text = spec, Path(spec).read_text()
+    return from_by_variant(text) if path.endswith(".md") else pd.read_csv(io.StringIO(text))
 
 
 def _cell(r: pd.Series) -> str:

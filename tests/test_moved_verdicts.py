@@ -37,3 +37,22 @@ def test_a_table_is_read_from_a_commit_and_a_bad_revision_is_named(tmp_path):
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "moved_verdicts.py"), f"no-such-rev:{path}",
                           str(ROOT / path)], capture_output=True, text=True, timeout=60)
     assert res.returncode != 0 and "no-such-rev" in res.stderr
+
+
+def test_the_ablations_side_by_side_table_is_read_back_as_the_claims_that_made_it(tmp_path):
+    from guardrl.analysis.claims import by_variant
+
+    def table(verdict, value, low, high):
+        return pd.DataFrame({"id": ["F2a", "F3a"], "claimed": ["> 5", "< 2"], "verdict": [verdict, "not computed"],
+                             "value": [value, float("nan")], "ci_low": [low, float("nan")],
+                             "ci_high": [high, float("nan")]})
+
+    md = tmp_path / "claims_by_variant.md"
+    md.write_text(by_variant({"base": table("inconclusive", 3.93, 0.0193, 6.83),
+                              "eps_0.2": table("reproduced", 4.13, float("-inf"), 23.0)}))
+    back = moved_verdicts.read_table(str(md)).set_index(["variant", "id"])
+    assert back.loc[("base", "F2a"), "verdict"] == "inconclusive" and back.loc[("base", "F2a"), "ci_low"] == 0.0193
+    assert back.loc[("eps_0.2", "F2a"), "ci_low"] == float("-inf") and back.loc[("eps_0.2", "F2a"), "ci_high"] == 23
+    assert back.loc[("base", "F3a"), "verdict"] == "not computed" and pd.isna(back.loc[("base", "F3a"), "value"])
+    table_, compared = moved_verdicts.moved(back.reset_index(), back.reset_index().assign(verdict="reproduced"))
+    assert compared == 4 and len(table_) == 3  # base's F2a and both F3a rows moved (F3a: not computed -> reproduced)
