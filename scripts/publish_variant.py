@@ -21,7 +21,8 @@ Everything is checked before anything is written, and a refusal names what it re
 
 Writes, under ``--out``: ``provenance_<variant>.csv`` and ``.md`` (one row per run: method, seed,
 total_steps, backend, seed axis, seeds per job, every commit that trained it in order of its
-starts, whether any start was dirty, the kernels' pin, the SHA-256 of its ``outputs.json``);
+starts, whether any start was dirty, the kernels' pin, the CPU of each start (in order), the SHA-256
+of its ``outputs.json``);
 ``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``claims_samples_<variant>.npz``
 (the rules' samples, which ``scripts/rejudge.py`` re-judges without a rerun); ``published_<variant>.json``
 (this checkout's commit and whether it was dirty, untracked files included: the code that checked
@@ -70,12 +71,14 @@ def provenance(variant_dir: Path) -> pd.DataFrame:
         cfg = yaml.safe_load((run / "run.yaml").read_text())
         starts = json.loads((run / "provenance.json").read_text())
         commits = list(dict.fromkeys(s["git_commit"][:7] for s in starts))
+        cpus = list(dict.fromkeys(s.get("kernels", {}).get("cpu", "unknown") for s in starts))
         train = cfg["train"]
         rows.append({"method": cfg["method"], "seed": int(cfg["seed"]), "total_steps": int(train["total_steps"]),
                      "backend": train["backend"], "seed_axis": train.get("seed_axis", "map"),
                      "seeds_per_job": train.get("seeds_per_job", _job_size(starts)), "starts": len(starts),
                      "commits": " -> ".join(commits), "dirty": any(s.get("git_dirty") for s in starts),
                      "kernels_pinned": all(s.get("kernels", {}).get("pinned") for s in starts),
+                     "cpu": " -> ".join(cpus),
                      "outputs_sha256": _sha256(manifest)})
     if not rows:
         raise SystemExit(f"no run folders under {variant_dir / 'runs'}")

@@ -22,7 +22,8 @@ def _run(root: Path, method: str, seed: int, commits: list[str], finished: bool 
     (run / "run.yaml").write_text(yaml.safe_dump({"method": method, "seed": seed, "train": {
         "total_steps": 1000, "backend": "jax", "seeds_per_job": 2}}))
     (run / "provenance.json").write_text(json.dumps([{"git_commit": c * 40, "git_dirty": False,
-                                                      "kernels": {"pinned": True}} for c in commits]))
+                                                      "kernels": {"pinned": True, "cpu": "Intel Xeon" if c == "c" else
+                                                                  "AMD EPYC"}} for c in commits]))
     if finished:
         (run / "outputs.json").write_text(json.dumps({"train_log.csv": {"sha256": f"{method}{seed}"}}))
     return run
@@ -34,6 +35,7 @@ def test_one_row_per_run_with_its_commits_in_order_and_its_manifests_digest(tmp_
     table = publish.provenance(tmp_path)
     assert table[["method", "seed"]].values.tolist() == [["cbf_decay", 0], ["cbf_filter", 1]]
     assert table["commits"].tolist() == ["aaaaaaa -> bbbbbbb", "bbbbbbb -> ccccccc"]
+    assert table["cpu"].tolist() == ["AMD EPYC", "AMD EPYC -> Intel Xeon"]  # each start's CPU, in order, once
     assert table["starts"].tolist() == [3, 2] and table["seed_axis"].tolist() == ["map", "map"]
     assert table["total_steps"].tolist() == [1000, 1000] and table["kernels_pinned"].all()
     assert table["outputs_sha256"].iloc[1] == hashlib.sha256((a / "outputs.json").read_bytes()).hexdigest()
