@@ -160,3 +160,27 @@ def test_each_results_page_names_the_networks_its_scale_trains(scale):
     named = re.findall(r"^Networks: \[([\d, ]+)\]", page, re.M)
     assert len(named) == 1 and sizes == {tuple(int(n) for n in named[0].split(","))}, (scale, sizes, named)
     assert sizes != {(256, 256)}
+
+
+def test_the_budget_sweep_along_t_has_a_column_per_point_and_each_cell_from_its_row():
+    import pandas as pd
+
+    table = pd.read_csv(ROOT / "docs" / "figures" / "budget_sweep.csv")
+    text = docs.sweep_trend(ROOT)
+    lines = [line for line in text.splitlines() if line.startswith("| F")]
+    points = docs.budget_variants(ROOT)
+    assert [v for v, _ in points] == list(dict.fromkeys(table.sort_values("total_steps")["variant"]))
+    judged = set(table.loc[table["verdict"] != "not computed", "id"])
+    assert {line.split(" | ")[0].strip("| ") for line in lines} == judged  # no row for a rule no point judged
+    cells = table.set_index(["variant", "id"])
+    for line in lines:
+        cid, *row = [c.strip() for c in line.strip("|").split("|")]
+        assert len(row) == len(points)
+        for (variant, _), cell in zip(points, row):
+            r = cells.loc[(variant, cid)]
+            assert cell.strip("*").endswith({"reproduced": "R", "not reproduced": "NR", "inconclusive": "inc",
+                                              "not computed": "not computed"}[r["verdict"]])
+            assert cell.startswith("**") == (r["verdict"] == "reproduced")
+            assert docs.interval_text(r) in cell
+    for label in set(table["rules"]):
+        assert label in text  # every round that judged a point is named

@@ -26,6 +26,7 @@ from typing import Any
 import pandas as pd
 
 __all__ = ["PUBLISHED", "Published", "TEMPLATES", "check", "config_reference", "context", "figure_table", "headline",
+           "interval_text", "sweep_trend",
            "render", "rulegraph", "write"]
 
 #: Where the templates live, relative to the repository's root.
@@ -124,6 +125,37 @@ def claims_table(root: Path, path: str, variant: str | None = None) -> str:
                      f"{text('interval')} | {r['n']} | {text('n_needed')} | {text('holm')} | {text('rules')} |")
     if len(skipped):
         lines += ["", "Not computed (no runs of their methods): " + ", ".join(skipped["id"]) + "."]
+    return "\n".join(lines)
+
+
+#: A verdict as the along-T table abbreviates it.
+_SHORT = {"reproduced": "R", "not reproduced": "NR", "inconclusive": "inc", "not computed": "not computed"}
+
+
+def sweep_trend(root: Path, path: str = "docs/figures/budget_sweep.csv") -> str:
+    """The budget sweep as one table along T: a row per rule any point judged, a column per point
+    (shortest first), each cell "value [95% interval] verdict", reproduced in bold; the key below."""
+    table = pd.read_csv(root / path)
+    points = budget_variants(root, path)
+    judged = table[table["verdict"] != "not computed"]["id"].unique()
+    cells = table.set_index(["variant", "id"])
+    head = " | ".join(f"T = {_steps(t)}" + (" (base)" if v == "base" else "") for v, t in points)
+    lines = [f"| id | {head} |", "| --- |" + " --- |" * len(points)]
+    for cid in [c for c in dict.fromkeys(table["id"]) if c in judged]:
+        row = []
+        for variant, _ in points:
+            if (variant, cid) not in cells.index:
+                row.append("")
+                continue
+            r = cells.loc[(variant, cid)]
+            text = f"{interval_text(r)} {_SHORT[r['verdict']]}".strip()
+            row.append(f"**{text}**" if r["verdict"] == "reproduced" else text)
+        lines.append(f"| {cid} | " + " | ".join(row) + " |")
+    by_rules: dict[str, list[str]] = {}
+    for v, t in points:
+        by_rules.setdefault(table.loc[table["variant"] == v, "rules"].iloc[0], []).append(_steps(t))
+    rules = "; ".join(f"{label}: {', '.join(ts)}" for label, ts in by_rules.items())
+    lines += ["", f"R reproduced, NR not reproduced, inc inconclusive. The rules that judged each T: {rules}."]
     return "\n".join(lines)
 
 
@@ -259,6 +291,7 @@ def context(root: Path) -> dict[str, Any]:
         "headline": lambda prefix="": headline(root, prefix),
         "claims_table": lambda path, variant=None: claims_table(root, path, variant),
         "budget_variants": lambda: budget_variants(root),
+        "sweep_trend": lambda: sweep_trend(root),
         "include": lambda path: include(root, path),
         "figure_table": lambda: figure_table(root),
         "config_reference": config_reference,
