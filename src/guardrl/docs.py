@@ -26,8 +26,7 @@ from typing import Any
 import pandas as pd
 
 __all__ = ["PUBLISHED", "Published", "TEMPLATES", "check", "config_reference", "context", "figure_table", "headline",
-           "interval_text", "sweep_trend",
-           "render", "rulegraph", "write"]
+           "interval_text", "render", "rulegraph", "sweep_trend", "write"]
 
 #: Where the templates live, relative to the repository's root.
 TEMPLATES = "docs/templates"
