@@ -20,6 +20,9 @@ methods than the stored run would (F8 keeps these methods' starts); the others a
 ``--sweep``, with ``--variant results/<scale>/<variant>``: put the rows in that budget-sweep table
 (``scripts/publish_variant.py``'s rows, marked re-judged after the fact), refused where a rule's
 value differs from the value of the row it replaces: the samples must be that variant's runs.
+``--only ID ...``: replace those rules' rows alone (a variant whose stored samples hold only some
+rules: the 1e6 run's F2a); the variant's other rows keep their round, and the rules re-judged alone
+have no Holm entry (its family is the whole table).
 
 A sample holds seed-level values only: a betting rule's range is checked on them (a seed outside
 it voids the rule). The episode-level check (no w/ CBF episode collided) is the claims rule's, on
@@ -86,6 +89,26 @@ def check_values(old: pd.DataFrame, new: pd.DataFrame, variant: str) -> None:
                                  f"{was:.6g}: these are not that variant's runs")
 
 
+def only_rows(old: pd.DataFrame, new: pd.DataFrame, variant: str, ids: list[str]) -> pd.DataFrame:
+    """The published sweep with only ``ids``'s rows of ``variant`` taken from ``new``: the rest of the
+    variant keeps its rows and round. Holm's correction is over a whole table's rules, so a rule
+    re-judged alone has no Holm entry, and its note says why."""
+    unknown = sorted(set(ids) - set(old.loc[old["variant"] == variant, "id"]))
+    if unknown:
+        raise SystemExit(f"--only: {variant} has no row {unknown[0]!r}")
+    pick = (new["variant"] == variant) & new["id"].isin(ids)
+    if (new.loc[pick, "verdict"] == "not computed").any():
+        raise SystemExit(f"--only: the stored samples do not hold {', '.join(new.loc[pick & (new['verdict'] == 'not computed'), 'id'])}")
+    mine = new[pick].copy()
+    mine["holm"] = ""
+    mine["note"] = [("; ".join(filter(None, [n if isinstance(n, str) else "", "re-judged alone: no Holm entry, its "
+                                            "family is the whole table, whose other rows are the earlier round's"])))
+                    for n in mine["note"]]
+    kept = old[~((old["variant"] == variant) & old["id"].isin(ids))]
+    out = pd.concat([kept, mine], ignore_index=True)
+    return out.sort_values(["total_steps", "id"], kind="stable", ignore_index=True)[list(old.columns)]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("samples", type=Path)
@@ -96,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sweep", type=Path, help="the published budget-sweep table to put the rows in")
     parser.add_argument("--variant", type=Path, help="with --sweep: results/<scale>/<variant> the rows are")
     parser.add_argument("--replace", action="store_true", help="with --sweep: replace the variant's rows")
+    parser.add_argument("--only", nargs="+", metavar="ID",
+                        help="with --sweep: replace these rules' rows alone (the others keep their round)")
     args = parser.parse_args(argv)
     if (args.sweep is None) != (args.variant is None):
         parser.error("--sweep and --variant go together")
@@ -109,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
         scale = scale_config(args.variant)
         check_values(pd.read_csv(args.sweep), table, args.variant.name)
         sweep = sweep_rows(args.sweep, scale, args.variant.name, table, args.total_steps, args.replace, was=args.was)
+        if args.only:
+            sweep = only_rows(pd.read_csv(args.sweep), sweep, args.variant.name, args.only)
     args.out.mkdir(parents=True, exist_ok=True)
     table.assign(rules=RULES).to_csv(args.out / "claims.csv", index=False)
     preface = (f"Judged by the rules of {RULES} (`docs/paper-to-code.md`), **re-judged after the fact**: this run was "

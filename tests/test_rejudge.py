@@ -80,3 +80,28 @@ def test_an_unknown_method_is_refused_by_name(tmp_path):
     res = _rejudge(str(ROOT / "bench" / "calibration_shapes" / "laptop_38d781b.npz"), "--total-steps", "120000",
                    "--out", str(tmp_path), "--was", "round two", "--methods", "cbf_decay", "cbf_fliter")
     assert res.returncode != 0 and "'cbf_fliter'" in res.stderr
+
+
+def test_only_the_stored_rules_rows_are_replaced_and_they_carry_no_holm_entry(tmp_path):
+    """The 1e6 run stored F2a's sample alone: its other rows keep round two's verdicts and label."""
+    sweep = tmp_path / "budget_sweep.csv"
+    published = pd.read_csv(ROOT / "docs" / "figures" / "budget_sweep.csv")
+    was = published[published["variant"] == "t1m"].set_index("id")
+    published.to_csv(sweep, index=False)
+    args = [str(ROOT / "bench" / "calibration_shapes" / "budget_t1m_f2a.npz"), "--total-steps", "1000000",
+            "--out", str(tmp_path / "t1m"), "--was", "round two", "--sweep", str(sweep), "--variant", "results/budget/t1m",
+            "--replace"]
+    res = _rejudge(*args, "--only", "F2a")
+    assert res.returncode == 0, res.stderr
+    table = pd.read_csv(sweep)
+    assert list(table.columns) == list(published.columns) and len(table) == len(published)
+    t1m = table[table["variant"] == "t1m"].set_index("id")
+    assert t1m.loc["F2a", "verdict"] == "reproduced" and pd.isna(t1m.loc["F2a", "holm"])
+    assert "re-judged alone" in t1m.loc["F2a", "note"] and "re-judged after the fact" in t1m.loc["F2a", "rules"]
+    rest = t1m.drop(index="F2a")
+    assert (rest["verdict"] == was.drop(index="F2a")["verdict"]).all()
+    assert (rest["rules"] == was.drop(index="F2a")["rules"]).all()
+    # a rule the stored samples do not hold is refused, and nothing is written
+    before = sweep.read_bytes()
+    res = _rejudge(*args, "--only", "F4a")
+    assert res.returncode != 0 and "do not hold F4a" in res.stderr and sweep.read_bytes() == before
