@@ -32,7 +32,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from publish_variant import (  # noqa: E402  (a sibling script)
-    ROOT, _Paths, _sha256, check_runs, check_tables, provenance, rules_label, scale_config, variant_config)
+    ROOT, _Paths, _sha256, check_runs, check_tables, compare_tables, provenance, rules_label, scale_config, variant_config)
 
 #: The tables copied from the variant's ``tables/`` as the workflow wrote them (checked above where
 #: they are derived; ``claims.md`` is written from the checked claims).
@@ -52,20 +52,13 @@ def check_derived(paths: _Paths, cfg) -> dict[str, pd.DataFrame]:
     compared with the workflow's; refused naming the first difference."""
     from guardrl.analysis import reporting
     from guardrl.analysis.claims import along_run_claims
-    from guardrl.analysis.derive import first_difference
     from guardrl.evaluate import read_episodes
     from guardrl.layout import T
 
     episodes = read_episodes([paths("eval_csv", m, s) for m in cfg.methods for s in cfg.seeds])
     derived = {T.claims_along_run: along_run_claims(episodes, None, None, cfg.snapshot_steps(), cfg.train.total_steps),
                T.reporting: reporting.summary(episodes, cfg.train.total_steps)}
-    for name, table in derived.items():
-        written = paths("table", name)
-        if not written.exists():
-            raise SystemExit(f"{written} is missing: make it first (snakemake ... {written.relative_to(paths.root)})")
-        problem = first_difference(written, table)
-        if problem:
-            raise SystemExit(f"{written} is not what its evaluation episodes give in this checkout: {problem}")
+    compare_tables(paths, derived, "its evaluation episodes")
     return {"episodes": episodes, **derived}
 
 

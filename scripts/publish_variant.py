@@ -169,11 +169,26 @@ def check_runs(paths: _Paths, cfg) -> list[Path]:
     return wanted
 
 
+def compare_tables(paths: _Paths, derived: dict[str, pd.DataFrame], source: str) -> None:
+    """Refuse where a table of the variant's ``tables/`` is missing or is not what this checkout
+    derives from ``source``, naming its first difference."""
+    from guardrl.analysis.derive import first_difference
+
+    for name, table in derived.items():
+        written = paths("table", name)
+        if not written.exists():
+            raise SystemExit(f"{written} is missing: make it first (snakemake ... {written.relative_to(paths.root)})")
+        problem = first_difference(written, table)
+        if problem:
+            raise SystemExit(f"{written} is not what {source} give in this checkout: {problem}; "
+                             f"re-make it (snakemake --forcerun ... {written.relative_to(paths.root)}) or find who edited it")
+
+
 def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str, str], dict]:
     """The tables publishing reads, re-derived here from the per-seed tables and compared with the
     workflow's (``tables/``): ({table name: derived table}, {per-seed table: SHA-256}, the claims
     rules' samples). An edited (or stale) table is refused, naming its first difference."""
-    from guardrl.analysis.derive import claims_table, eval_tables, first_difference, value_table
+    from guardrl.analysis.derive import claims_table, eval_tables, value_table
     from guardrl.layout import T
     from guardrl.stages import CLAIMS_VALUE_METHODS
 
@@ -189,14 +204,7 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
     traj = paths("table", T.traj_without_cbf)
     claim_values = [p for m in CLAIMS_VALUE_METHODS if m in cfg.methods for p in values[m]]
     derived[T.claims], samples = claims_table(episodes, claim_values, traj, cfg.train.total_steps)
-    for name, table in derived.items():
-        written = paths("table", name)
-        if not written.exists():
-            raise SystemExit(f"{written} is missing: make it first (snakemake ... {written.relative_to(paths.root)})")
-        problem = first_difference(written, table)
-        if problem:
-            raise SystemExit(f"{written} is not what its per-seed tables give in this checkout: {problem}; "
-                             f"re-make it (snakemake --forcerun ... {written.relative_to(paths.root)}) or find who edited it")
+    compare_tables(paths, derived, "its per-seed tables")
     digests = {str(p.relative_to(paths.root)): _sha256(p) for p in [*read, traj]}
     return derived, digests, samples
 
