@@ -32,7 +32,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from publish_variant import (  # noqa: E402  (a sibling script)
-    ROOT, _Paths, _sha256, check_runs, check_tables, compare_tables, provenance, rules_label, scale_config, variant_config)
+    ROOT, _Paths, _sha256, check_runs, check_tables, compare_tables, provenance, remade_preface, rules_label, scale_config, variant_config)
 
 #: The tables copied from the variant's ``tables/`` as the workflow wrote them (checked above where
 #: they are derived; ``claims.md`` is written from the checked claims).
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     # -- every check, before anything is written --
-    from guardrl.analysis.claims import RULES, markdown, save_samples
+    from guardrl.analysis.claims import markdown, save_samples
     from guardrl.layout import Layout, T
     from guardrl.run_folder import git_state
 
@@ -101,10 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     for name, path in [*((f"{n}.png", p) for n, p in pngs.items()), *tables.items()]:
         shutil.copyfile(path, args.out / name)
-    preface = "" if not args.was else (
-        f"Judged by the rules of {RULES} (`docs/paper-to-code.md`), **re-judged after the fact**: this protocol's "
-        f"run was first published under {args.was}, before these rules were fixed; its runs re-made and judged again.")
-    (args.out / "claims.md").write_text(markdown(derived[T.claims], preface=preface))
+    (args.out / "claims.md").write_text(markdown(derived[T.claims], preface=remade_preface(args.was)))
     prov.to_csv(args.out / "provenance.csv", index=False)
     shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
     (args.out / "provenance.md").write_text(shown.to_markdown(index=False) + "\n")

@@ -24,7 +24,8 @@ total_steps, backend, seed axis, seeds per job, every commit that trained it in 
 starts, whether any start was dirty, the kernels' pin, the CPU of each start (in order), the SHA-256
 of its ``outputs.json``);
 ``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``claims_samples_<variant>.npz``
-(the rules' samples, which ``scripts/rejudge.py`` re-judges without a rerun); ``published_<variant>.json``
+(the rules' samples, which ``scripts/rejudge.py`` re-judges without a rerun); ``claims_<variant>.md`` (the
+claims table; with ``--was``, headed "re-judged after the fact"); ``published_<variant>.json``
 (this checkout's commit and whether it was dirty, untracked files included: the code that checked
 and judged the tables; the command; the SHA-256 of every per-seed table read and every file
 written). With ``--sweep``, the variant's rows of the budget-sweep table, marked with the claims
@@ -215,6 +216,14 @@ def rules_label(was: str | None = None) -> str:
     return RULES if not was else f"{RULES}, re-judged after the fact (first published under {was})"
 
 
+def remade_preface(was: str | None) -> str:
+    """The line above a claims table of re-made runs first published under an earlier round (``was``):
+    that it was re-judged after the fact; none where ``was`` is None."""
+    return "" if not was else (
+        f"Judged by the rules of {RULES} (`docs/paper-to-code.md`), **re-judged after the fact**: these runs' "
+        f"protocol was first published under {was}, before these rules were fixed; its runs re-made and judged again.")
+
+
 def sweep_rows(sweep: Path, scale, variant: str, claims: pd.DataFrame, total_steps: int,
                replace: bool, was: str | None = None) -> pd.DataFrame:
     """The budget-sweep table with the variant's rows put in (keyed by scale and variant), marked
@@ -282,7 +291,8 @@ def main(argv: list[str] | None = None) -> int:
                         was=args.was)
              if args.sweep else None)
     files = [args.out / f for f in (f"provenance_{name}.csv", f"provenance_{name}.md", f"rew_ep_length_{name}.png",
-                                    f"value_func_{name}.png", f"claims_samples_{name}.npz", f"published_{name}.json")]
+                                    f"value_func_{name}.png", f"claims_samples_{name}.npz", f"claims_{name}.md",
+                                    f"published_{name}.json")]
     there = [f for f in files if f.exists()]
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
@@ -307,7 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     from guardrl.analysis.claims import save_samples
 
     save_samples(samples, files[4])  # what the verdicts were computed from: a later round re-judges it, no rerun
-    written = files[:5]
+    from guardrl.analysis.claims import markdown
+
+    files[5].write_text(markdown(derived[T.claims], preface=remade_preface(args.was)))
+    written = files[:6]
     if sweep is not None:
         written += write_sweep(sweep, args.sweep, scale.scale)
     for pdf in pdfs:
@@ -316,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
     record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
               "rules": rules_label(args.was), "runs": len(prov), "read": read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}
-    files[5].write_text(json.dumps(record, indent=1) + "\n")
+    files[6].write_text(json.dumps(record, indent=1) + "\n")
     print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
     return 0
 

@@ -97,7 +97,7 @@ def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_whe
     assert record["variant"] == "toy/base" and record["runs"] == 4 and len(record["commit"] or "x" * 40) == 40
     assert any(k.endswith("eval/cbf_decay/seed0.csv") for k in record["read"])
     assert {Path(k).name for k in record["written"]} >= {"provenance_base.csv", "value_func_base.png", "budget_sweep.csv",
-                                                         "claims_samples_base.npz"}
+                                                         "claims_samples_base.npz", "claims_base.md"}
     # the rules' samples are published: judged again, they give the variant's claims table
     from guardrl.analysis.claims import CLAIMS, claims, load_samples
 
@@ -121,6 +121,7 @@ def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_whe
     assert len(again) == len(table) and set(again.loc[again["variant"] == "base", "rules"]) == {label}
     assert set(again.loc[again["variant"] == "t2k", "rules"]) == {"round three"}
     assert json.loads((out / "published_base.json").read_text())["rules"] == label
+    assert "re-judged after the fact" in (out / "claims_base.md").read_text()
 
 
 def _refused_and_nothing_written(variant, args, out, match):
