@@ -184,3 +184,16 @@ def test_the_budget_sweep_along_t_has_a_column_per_point_and_each_cell_from_its_
             assert docs.interval_text(r) in cell
     for label in set(table["rules"]):
         assert label in text  # every round that judged a point is named
+
+
+def test_an_ablation_cell_is_its_row_of_the_published_table_and_a_missing_one_is_named(tmp_path):
+    import pandas as pd
+
+    path = tmp_path / "docs" / "figures" / "ablation" / "ablation.csv"
+    path.parent.mkdir(parents=True)
+    pd.DataFrame({"key": ["cbf.eps"] * 2, "value": [0.05, 0.1], "variant": ["base", "eps_0.1"],
+                  "method": ["cbf_filter"] * 2, "metric": ["return_with_cbf"] * 2, "mean": [3.93, 2.67],
+                  "ci_low": [2.27, 1.67], "ci_high": [5.4, 3.73], "n_seeds": [5, 5]}).to_csv(path, index=False)
+    assert docs.ablation_cell(tmp_path, "eps_0.1", "cbf_filter", "return_with_cbf") == "2.67 [1.67, 3.73]"
+    with pytest.raises(KeyError, match="variant 'eps_0.2'"):
+        docs.ablation_cell(tmp_path, "eps_0.2", "cbf_filter", "return_with_cbf")

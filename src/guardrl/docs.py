@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["PUBLISHED", "Published", "TEMPLATES", "check", "config_reference", "context", "figure_table", "headline",
+__all__ = ["PUBLISHED", "Published", "TEMPLATES", "ablation_cell", "check", "config_reference", "context", "figure_table", "headline",
            "interval_text", "render", "rulegraph", "sweep_trend", "write"]
 
 #: Where the templates live, relative to the repository's root.
@@ -156,6 +156,18 @@ def sweep_trend(root: Path, path: str = "docs/figures/budget_sweep.csv") -> str:
     rules = "; ".join(f"{label}: {', '.join(ts)}" for label, ts in by_rules.items())
     lines += ["", f"R reproduced, NR not reproduced, inc inconclusive. The rules that judged each T: {rules}."]
     return "\n".join(lines)
+
+
+def ablation_cell(root: Path, variant: str, method: str, metric: str,
+                  path: str = "docs/figures/ablation/ablation.csv") -> str:
+    """One cell of the published ablation table (``guardrl.analysis.ablation``: a variant's final-window
+    seed mean of a metric for a method, with its 95% interval), as the prose quotes it: ``3.93 [2.27, 5.4]``."""
+    table = pd.read_csv(root / path)
+    rows = table[(table["variant"] == variant) & (table["method"] == method) & (table["metric"] == metric)]
+    if rows.empty:
+        raise KeyError(f"{path} has no row for variant {variant!r}, method {method!r}, metric {metric!r}")
+    r = rows.iloc[0]
+    return interval_text(pd.Series({"value": r["mean"], "ci_low": r["ci_low"], "ci_high": r["ci_high"]}))
 
 
 def budget_variants(root: Path, path: str = "docs/figures/budget_sweep.csv") -> list[tuple[str, int]]:
@@ -291,6 +303,7 @@ def context(root: Path) -> dict[str, Any]:
         "claims_table": lambda path, variant=None: claims_table(root, path, variant),
         "budget_variants": lambda: budget_variants(root),
         "sweep_trend": lambda: sweep_trend(root),
+        "ablation_cell": lambda variant, method, metric: ablation_cell(root, variant, method, metric),
         "include": lambda path: include(root, path),
         "figure_table": lambda: figure_table(root),
         "config_reference": config_reference,
