@@ -197,3 +197,18 @@ def test_an_ablation_cell_is_its_row_of_the_published_table_and_a_missing_one_is
     assert docs.ablation_cell(tmp_path, "eps_0.1", "cbf_filter", "return_with_cbf") == "2.67 [1.67, 3.73]"
     with pytest.raises(KeyError, match="variant 'eps_0.2'"):
         docs.ablation_cell(tmp_path, "eps_0.2", "cbf_filter", "return_with_cbf")
+
+
+def test_the_sweeps_prose_cells_are_its_rows():
+    import pandas as pd
+
+    table = pd.read_csv(ROOT / "docs" / "figures" / "budget_sweep.csv").set_index(["variant", "id"])
+    r = table.loc[("base", "F4b")]
+    assert docs.sweep_cell(ROOT, "base", "F4b") == f"{docs.interval_text(r)}, {r['verdict']}"
+    assert docs.sweep_cell(ROOT, "base", "F1a") == "not computed"
+    values, _, steps = docs.sweep_values(ROOT, "F4b").partition(" at ")
+    points = [v for v, _ in docs.budget_variants(ROOT) if table.loc[(v, "F4b"), "verdict"] != "not computed"]
+    assert values.split(", ") == [f"{table.loc[(v, 'F4b'), 'value']:.3g}" for v in points]
+    assert len(steps.split(", ")) == len(points)
+    with pytest.raises(KeyError, match="rule 'F9'"):
+        docs.sweep_cell(ROOT, "base", "F9")

@@ -26,7 +26,7 @@ from typing import Any
 import pandas as pd
 
 __all__ = ["PUBLISHED", "Published", "TEMPLATES", "ablation_cell", "check", "config_reference", "context", "figure_table", "headline",
-           "interval_text", "render", "rulegraph", "sweep_trend", "write"]
+           "interval_text", "render", "rulegraph", "sweep_cell", "sweep_trend", "sweep_values", "write"]
 
 #: Where the templates live, relative to the repository's root.
 TEMPLATES = "docs/templates"
@@ -156,6 +156,25 @@ def sweep_trend(root: Path, path: str = "docs/figures/budget_sweep.csv") -> str:
     rules = "; ".join(f"{label}: {', '.join(ts)}" for label, ts in by_rules.items())
     lines += ["", f"R reproduced, NR not reproduced, inc inconclusive. The rules that judged each T: {rules}."]
     return "\n".join(lines)
+
+
+def sweep_cell(root: Path, variant: str, cid: str, path: str = "docs/figures/budget_sweep.csv") -> str:
+    """One rule at one budget point, as the prose quotes it: ``8.57 [7.71, 9.43], reproduced``."""
+    table = pd.read_csv(root / path)
+    rows = table[(table["variant"] == variant) & (table["id"] == cid)]
+    if rows.empty:
+        raise KeyError(f"{path} has no row for variant {variant!r}, rule {cid!r}")
+    r = rows.iloc[0]
+    return r["verdict"] if r["verdict"] == "not computed" else f"{interval_text(r)}, {r['verdict']}"
+
+
+def sweep_values(root: Path, cid: str, path: str = "docs/figures/budget_sweep.csv") -> str:
+    """One rule's value at every budget point, shortest T first: ``1.47, 2.23, 2.73 at 30k, 60k, 120k``."""
+    table = pd.read_csv(root / path).set_index(["variant", "id"])
+    points = [(v, t) for v, t in budget_variants(root, path) if (v, cid) in table.index
+              and table.loc[(v, cid), "verdict"] != "not computed"]
+    values = ", ".join(f"{table.loc[(v, cid), 'value']:.3g}" for v, _ in points)
+    return f"{values} at {', '.join(_steps(t) for _, t in points)}"
 
 
 def ablation_cell(root: Path, variant: str, method: str, metric: str,
@@ -303,6 +322,8 @@ def context(root: Path) -> dict[str, Any]:
         "claims_table": lambda path, variant=None: claims_table(root, path, variant),
         "budget_variants": lambda: budget_variants(root),
         "sweep_trend": lambda: sweep_trend(root),
+        "sweep_cell": lambda variant, cid: sweep_cell(root, variant, cid),
+        "sweep_values": lambda cid: sweep_values(root, cid),
         "ablation_cell": lambda variant, method, metric: ablation_cell(root, variant, method, metric),
         "include": lambda path: include(root, path),
         "figure_table": lambda: figure_table(root),
