@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     there = [args.out / n for n in names if (args.out / n).exists()]
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
+    commit, dirty = git_state(ROOT)  # the code that checked and judged, before this run's own files dirty the tree
 
     # -- writing --
     args.out.mkdir(parents=True, exist_ok=True)
@@ -107,7 +108,6 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / "provenance.md").write_text(shown.to_markdown(index=False) + "\n")
     save_samples(samples, args.out / "claims_samples.npz")
     episodes.to_csv(args.out / "episodes.csv.gz", index=False, compression={"method": "gzip", "mtime": 0})
-    commit, dirty = git_state(ROOT)
     read |= {str(p.relative_to(paths.root)): _sha256(p) for p in [*pngs.values(), *tables.values()]}
     record = {"variant": f"{scale.scale}/{args.variant_dir.name}", "commit": commit, "dirty": dirty,
               "command": [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])],

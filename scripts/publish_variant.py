@@ -296,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     there = [f for f in files if f.exists()]
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
+    commit, dirty = git_state(ROOT)  # the code that checked and judged, before this run's own files dirty the tree
 
     # -- writing --
     args.out.mkdir(parents=True, exist_ok=True)
@@ -325,7 +326,6 @@ def main(argv: list[str] | None = None) -> int:
         written += write_sweep(sweep, args.sweep, scale.scale)
     for pdf in pdfs:
         pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
-    commit, dirty = git_state(ROOT)
     record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
               "rules": rules_label(args.was), "runs": len(prov), "read": read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}

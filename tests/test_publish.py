@@ -212,3 +212,14 @@ def test_dirty_counts_untracked_files(tmp_path):
     (tmp_path / "scale.yaml").write_text("scale: mine\n")
     commit, dirty = git_state(tmp_path)
     assert dirty is True and len(commit) == 40
+
+
+def test_the_record_reads_the_trees_state_before_its_own_files_are_written(toy, monkeypatch):
+    """A publication into the checkout would read its own new files as a dirty tree."""
+    import guardrl.run_folder
+
+    variant, _, out, args = toy
+    seen = []
+    monkeypatch.setattr(guardrl.run_folder, "git_state", lambda where=None: seen.append(out.exists()) or ("c" * 40, False))
+    assert publish.main([str(variant), *args]) == 0
+    assert seen == [False] and json.loads((out / "published_base.json").read_text())["dirty"] is False

@@ -87,3 +87,13 @@ def test_an_edited_along_run_table_or_a_missing_figure_is_refused_before_any_wri
     with pytest.raises(SystemExit, match=match):
         publish_scale.main([str(variant), *args])
     assert not out.exists()
+
+
+def test_the_record_reads_the_trees_state_before_its_own_files_are_written(toy, monkeypatch):
+    import guardrl.run_folder
+
+    variant, out, args, _ = toy
+    seen = []
+    monkeypatch.setattr(guardrl.run_folder, "git_state", lambda where=None: seen.append(out.exists()) or ("c" * 40, False))
+    assert publish_scale.main([str(variant), *args]) == 0
+    assert seen == [False] and json.loads((out / "published.json").read_text())["dirty"] is False
