@@ -152,7 +152,12 @@ def sweep_trend(root: Path, path: str = "docs/figures/budget_sweep.csv") -> str:
         lines.append(f"| {cid} | " + " | ".join(row) + " |")
     by_rules: dict[str, list[str]] = {}
     for v, t in points:
-        by_rules.setdefault(table.loc[table["variant"] == v, "rules"].iloc[0], []).append(_steps(t))
+        rows = table[(table["variant"] == v) & (table["verdict"] != "not computed")]
+        labels = rows["rules"].value_counts()
+        for label in labels.index:  # a point re-judged in part names its rules under each label
+            ids = list(rows.loc[rows["rules"] == label, "id"])
+            part = "" if len(labels) == 1 or label == labels.index[0] else f" ({', '.join(ids)})"
+            by_rules.setdefault(label, []).append(_steps(t) + part)
     rules = "; ".join(f"{label}: {', '.join(ts)}" for label, ts in by_rules.items())
     lines += ["", f"R reproduced, NR not reproduced, inc inconclusive. The rules that judged each T: {rules}."]
     return "\n".join(lines)
