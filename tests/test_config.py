@@ -230,6 +230,11 @@ def test_sweeps_and_budgets_are_declared_and_a_variant_they_cannot_place_is_refu
 def test_the_ablation_and_budget_scales_declare_their_sweeps():
     ablation = load_config(ROOT / "workflow/config/ablation.yaml")
     assert ablation.sweeps == {"cbf.eps": ("eps_0.1", "eps_0.2"), "cbf.gamma": ("gamma_0.3", "gamma_3.0")}
+    # each key's value in base and its variants, as the ablation places them
+    assert ablation.sweep_points() == {"cbf.eps": {"base": 0.05, "eps_0.1": 0.1, "eps_0.2": 0.2},
+                                       "cbf.gamma": {"base": 1.0, "gamma_0.3": 0.3, "gamma_3.0": 3.0}}
+    moved = from_dict({"cbf": {"eps": 0.07}, "variants": {"e": {"cbf": {"eps": 0.2}}}, "sweeps": {"cbf.eps": ["e"]}})
+    assert moved.sweep_points() == {"cbf.eps": {"base": 0.07, "e": 0.2}}  # base's value is the scale's, not a default
     assert set(load_config(ROOT / "workflow/config/budget.yaml").budgets) == {"t30k", "t60k", "base", "t240k", "t1m", "t5m"}
     with pytest.raises(ConfigError, match="may not set 'sweeps'"):
         from_dict({"variants": {"v": {"sweeps": {"cbf.eps": ["v"]}, "cbf": {"eps": 0.1}}}})

@@ -374,6 +374,13 @@ class Config:
         base, mine = _leaves(self.variant(BASE_VARIANT).to_dict()), _leaves(self.variant(name).to_dict())
         return {k: v for k, v in mine.items() if base.get(k) != v}
 
+    def sweep_points(self) -> dict[str, dict[str, Any]]:
+        """Per swept key (``cbf.eps``), the variants on it and the key's value in each, base first,
+        as ``sweeps:`` declares them (each variant sets its key alone: checked when the file loads)."""
+        base = _leaves(self.variant(BASE_VARIANT).to_dict())
+        return {key: {BASE_VARIANT: base[key], **{v: self.variant_changes(v)[key] for v in variants}}
+                for key, variants in self.sweeps.items()}
+
     def snapshot_steps(self) -> list[int]:
         """Steps at which a run writes a policy snapshot: every eval_every, and the end."""
         return list(range(self.train.eval_every, self.train.total_steps + 1, self.train.eval_every))

@@ -116,17 +116,9 @@ def claims_inputs(variant):
 
 
 # -- the sweeps the scale declares ------------------------------------------------------------
-def _base_value(key):
-    node = RESOLVED[BASE]
-    for part in key.split("."):
-        node = node[part]
-    return node
-
-
 #: Per swept key ("cbf.eps"), the variants on it and the key's value in each (base first), as the
 #: scale's ``sweeps:`` declares them (guardrl.config checked that each variant sets its key alone).
-SWEEPS = {key: {BASE: _base_value(key), **{v: CFG.variant_changes(v)[key] for v in variants}}
-          for key, variants in CFG.sweeps.items()}
+SWEEPS = CFG.sweep_points()
 SWEPT_VARIANTS = sorted({v for points in SWEEPS.values() for v in points}, key=VARIANTS.index)
 
 #: The budget sweep, as the scale's ``budgets:`` declares it: each variant and its T (every run's
