@@ -40,6 +40,7 @@ import hashlib
 import json
 import sys
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import pandas as pd
 import yaml
@@ -263,7 +264,7 @@ def write_sweep(table: pd.DataFrame, sweep: Path, scale_name: str) -> list[Path]
     return [sweep, sweep.with_suffix(".png")]
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("variant_dir", type=Path, help="results/<scale>/<variant>")
     ap.add_argument("--out", type=Path, required=True, help="folder under docs/ for the published files")
@@ -273,10 +274,31 @@ def main(argv: list[str] | None = None) -> int:
                     "they were (its runs re-made): the rows say they were re-judged after the fact")
     ap.add_argument("--configs", type=Path, default=ROOT / "workflow" / "config",
                     help="the scale files' folder (default: this checkout's workflow/config)")
-    args = ap.parse_args(argv)
-    variant_dir, name = args.variant_dir, args.variant_dir.name
+    return ap
 
-    # -- every check, before anything is written --
+
+class Prepared(NamedTuple):
+    """A variant checked for publishing: everything :func:`write` writes, nothing written yet."""
+
+    args: argparse.Namespace
+    command: list[str]
+    scale: Any
+    cfg: Any
+    prov: pd.DataFrame
+    derived: dict[str, pd.DataFrame]
+    read: dict[str, str]
+    samples: dict
+    sweep: pd.DataFrame | None
+    files: list[Path]
+    commit: str | None
+    dirty: bool | None
+
+
+def prepare(argv: list[str] | None = None) -> Prepared:
+    """Every check, before anything is written (a refusal exits naming what it refused)."""
+    args = parser().parse_args(argv)
+    variant_dir, name = args.variant_dir, args.variant_dir.name
+    from guardrl.layout import T
     from guardrl.run_folder import git_state
 
     scale = scale_config(variant_dir, args.configs)
@@ -285,8 +307,6 @@ def main(argv: list[str] | None = None) -> int:
     check_runs(paths, cfg)
     prov = provenance(paths.runs.parent)
     derived, read, samples = check_tables(paths, cfg)
-    from guardrl.layout import T
-
     sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace,
                         was=args.was)
              if args.sweep else None)
@@ -297,40 +317,46 @@ def main(argv: list[str] | None = None) -> int:
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
     commit, dirty = git_state(ROOT)  # the code that checked and judged, before this run's own files dirty the tree
+    command = [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]
+    return Prepared(args, command, scale, cfg, prov, derived, read, samples, sweep, files, commit, dirty)
 
-    # -- writing --
-    args.out.mkdir(parents=True, exist_ok=True)
-    prov.to_csv(files[0], index=False)
-    shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")
-    files[1].write_text(shown.to_markdown(index=False) + "\n")
 
+def write(p: Prepared) -> None:
+    """Write what :func:`prepare` checked."""
+    from guardrl.analysis.claims import markdown, save_samples
+    from guardrl.layout import T
     from guardrl.plots import rew_ep_length, value_func
 
-    label = f"{scale.scale}/{name}"
-    rew_ep_length.plot(derived[T.eval_summary], files[2].with_suffix(".pdf"), scale=label)
-    values = pd.concat([t for n, t in derived.items() if n.startswith("values_")], ignore_index=True)
+    args, cfg, files, name = p.args, p.cfg, p.files, p.args.variant_dir.name
+    args.out.mkdir(parents=True, exist_ok=True)
+    p.prov.to_csv(files[0], index=False)
+    shown = p.prov.assign(outputs_sha256=p.prov["outputs_sha256"].str[:16] + "...")
+    files[1].write_text(shown.to_markdown(index=False) + "\n")
+    label = f"{p.scale.scale}/{name}"
+    rew_ep_length.plot(p.derived[T.eval_summary], files[2].with_suffix(".pdf"), scale=label)
+    values = pd.concat([t for n, t in p.derived.items() if n.startswith("values_")], ignore_index=True)
     steps = cfg.value_steps()  # the heatmap steps (values.fractions of T), as the claims read them
     value_func.plot(values, value_func.panel_list(["cbf_decay", "cbf_filter"], steps, "paper"),
                     files[3].with_suffix(".pdf"), goal=cfg.values.goal, obstacle=cfg.values.obstacle,
                     obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
                     half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
     pdfs = [files[2].with_suffix(".pdf"), files[3].with_suffix(".pdf")]
-    from guardrl.analysis.claims import save_samples
-
-    save_samples(samples, files[4])  # what the verdicts were computed from: a later round re-judges it, no rerun
-    from guardrl.analysis.claims import markdown
-
-    files[5].write_text(markdown(derived[T.claims], preface=remade_preface(args.was)))
+    save_samples(p.samples, files[4])  # what the verdicts were computed from: a later round re-judges it, no rerun
+    files[5].write_text(markdown(p.derived[T.claims], preface=remade_preface(args.was)))
     written = files[:6]
-    if sweep is not None:
-        written += write_sweep(sweep, args.sweep, scale.scale)
+    if p.sweep is not None:
+        written += write_sweep(p.sweep, args.sweep, p.scale.scale)
     for pdf in pdfs:
         pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
-    record = {"variant": label, "commit": commit, "dirty": dirty, "command": [Path(sys.argv[0]).name, *(argv or sys.argv[1:])],
-              "rules": rules_label(args.was), "runs": len(prov), "read": read,
+    record = {"variant": label, "commit": p.commit, "dirty": p.dirty, "command": p.command,
+              "rules": rules_label(args.was), "runs": len(p.prov), "read": p.read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}
     files[6].write_text(json.dumps(record, indent=1) + "\n")
-    print(f"published {len(prov)} runs of {variant_dir} to {args.out}")
+    print(f"published {len(p.prov)} runs of {args.variant_dir} to {args.out}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    write(prepare(argv))
     return 0
 
 

@@ -231,9 +231,12 @@ def ten_starts_on_the_simulated_limo(session, policy: Path, mode: str, out: Path
     return bags
 
 
-def toy_checkout(root: Path) -> tuple[Path, Path]:
-    """A scale file and a finished, consistent variant of it under ``root``: run folders with
-    snapshots and manifests, per-seed tables, and the tables the workflow derives from them."""
+def toy_checkout(root: Path, scale: dict | None = None, made: tuple[str, ...] = ("base",)) -> tuple[Path, Path]:
+    """A scale file (``toy.yaml``: ``scale`` merged over a small one with a budget point ``t2k``, a key
+    set to None dropped) and
+    finished, consistent variants of it under ``root`` (``made``): run folders with snapshots and
+    manifests, per-seed tables, and the tables the workflow derives from them. Returns (the
+    scale files' folder, base's folder)."""
     import json
 
     import pandas as pd
@@ -248,49 +251,50 @@ def toy_checkout(root: Path) -> tuple[Path, Path]:
 
     configs = root / "config"
     configs.mkdir(parents=True)
-    (configs / "toy.yaml").write_text(yaml.safe_dump({
+    (configs / "toy.yaml").write_text(yaml.safe_dump({k: v for k, v in {
         "scale": "toy", "methods": ["cbf_decay", "cbf_filter"], "seeds": [0, 1],
         "train": {"total_steps": 1000, "eval_every": 200, "checkpoint_every": 1000},
         "values": {"grid": 2, "fractions": [0.2, 1.0]},
         "variants": {"t2k": {"train": {"total_steps": 2000, "eval_every": 400, "checkpoint_every": 2000}}},
-        "budgets": ["base", "t2k"]}))
-    cfg = load_config(configs / "toy.yaml").variant("base")
+        "budgets": ["base", "t2k"], **(scale or {})}.items() if v is not None}))
     layout, rng = Layout("toy"), np.random.default_rng(0)
-    for m in cfg.methods:
-        for s in cfg.seeds:
-            run = root / layout.run_dir("base", m, s)
-            run.mkdir(parents=True)
-            (run / "run.yaml").write_text(yaml.safe_dump(run_identity(cfg, m, s), sort_keys=False))
-            (run / "provenance.json").write_text(json.dumps([{"git_commit": "a" * 40, "git_dirty": False,
-                                                              "kernels": {"pinned": True}}]))
-            (run / "train_log.csv").write_text("step,return\n200,1.0\n")
-            for step in cfg.snapshot_steps():
-                snapshot_path(run, step).parent.mkdir(parents=True, exist_ok=True)
-                snapshot_path(run, step).write_bytes(rng.bytes(64))
-            (run / "done.json").write_text("{}")
-            (run / OUTPUTS_MANIFEST).write_text(json.dumps(outputs_manifest(run, cfg.snapshot_steps())))
-            rows = [{c: 0 for c in COLUMNS} | {"method": m, "seed": s, "step": step, "mode": mode, "episode": k,
-                                               "return": float(rng.normal(5, 3)), "length": 100,
-                                               "goal_reached": bool(rng.integers(0, 2)), "out_of_arena": False}
-                    for step in cfg.snapshot_steps() for mode in ("with_cbf", "without_cbf") for k in range(3)]
-            (root / layout.eval_csv("base", m, s)).parent.mkdir(parents=True, exist_ok=True)
-            pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(root / layout.eval_csv("base", m, s), index=False)
-            cells = [{"method": m, "seed": s, "step": step, "facing": f, "x": x, "y": 0.0, "in_obstacle": False,
-                      "in_collision": False, "value": float(rng.normal())}
-                     for step in cfg.value_steps() for f in ("obstacle", "goal") for x in (-0.5, 0.5)]
-            (root / layout.values_csv("base", m, s)).parent.mkdir(parents=True, exist_ok=True)
-            pd.DataFrame(cells).to_csv(root / layout.values_csv("base", m, s), index=False)
-    tables = root / layout.table("base", "")
-    tables.mkdir(parents=True)
-    traj = root / layout.table("base", T.traj_without_cbf)
-    traj.write_text("method,plant,start,t,x,y\n")
-    ev = [root / layout.eval_csv("base", m, s) for m in cfg.methods for s in cfg.seeds]
-    eval_tables(ev)[1].to_csv(root / layout.table("base", T.eval_summary), index=False)
-    vals = {m: [root / layout.values_csv("base", m, s) for s in cfg.seeds] for m in cfg.methods}
-    for m, ps in vals.items():
-        value_table(ps).to_csv(root / layout.table("base", T.values.format(method=m)), index=False)
-    claims, _ = claims_table(ev, [p for ps in vals.values() for p in ps], traj, cfg.train.total_steps)
-    claims.to_csv(root / layout.table("base", T.claims), index=False)
+    for variant in made:
+        cfg = load_config(configs / "toy.yaml").variant(variant)
+        for m in cfg.methods:
+            for s in cfg.seeds:
+                run = root / layout.run_dir(variant, m, s)
+                run.mkdir(parents=True)
+                (run / "run.yaml").write_text(yaml.safe_dump(run_identity(cfg, m, s), sort_keys=False))
+                (run / "provenance.json").write_text(json.dumps([{"git_commit": "a" * 40, "git_dirty": False,
+                                                                  "kernels": {"pinned": True}}]))
+                (run / "train_log.csv").write_text("step,return\n200,1.0\n")
+                for step in cfg.snapshot_steps():
+                    snapshot_path(run, step).parent.mkdir(parents=True, exist_ok=True)
+                    snapshot_path(run, step).write_bytes(rng.bytes(64))
+                (run / "done.json").write_text("{}")
+                (run / OUTPUTS_MANIFEST).write_text(json.dumps(outputs_manifest(run, cfg.snapshot_steps())))
+                rows = [{c: 0 for c in COLUMNS} | {"method": m, "seed": s, "step": step, "mode": mode, "episode": k,
+                                                   "return": float(rng.normal(5, 3)), "length": 100,
+                                                   "goal_reached": bool(rng.integers(0, 2)), "out_of_arena": False}
+                        for step in cfg.snapshot_steps() for mode in ("with_cbf", "without_cbf") for k in range(3)]
+                (root / layout.eval_csv(variant, m, s)).parent.mkdir(parents=True, exist_ok=True)
+                pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(root / layout.eval_csv(variant, m, s), index=False)
+                cells = [{"method": m, "seed": s, "step": step, "facing": f, "x": x, "y": 0.0, "in_obstacle": False,
+                          "in_collision": False, "value": float(rng.normal())}
+                         for step in cfg.value_steps() for f in ("obstacle", "goal") for x in (-0.5, 0.5)]
+                (root / layout.values_csv(variant, m, s)).parent.mkdir(parents=True, exist_ok=True)
+                pd.DataFrame(cells).to_csv(root / layout.values_csv(variant, m, s), index=False)
+        tables = root / layout.table(variant, "")
+        tables.mkdir(parents=True)
+        traj = root / layout.table(variant, T.traj_without_cbf)
+        traj.write_text("method,plant,start,t,x,y\n")
+        ev = [root / layout.eval_csv(variant, m, s) for m in cfg.methods for s in cfg.seeds]
+        eval_tables(ev)[1].to_csv(root / layout.table(variant, T.eval_summary), index=False)
+        vals = {m: [root / layout.values_csv(variant, m, s) for s in cfg.seeds] for m in cfg.methods}
+        for m, ps in vals.items():
+            value_table(ps).to_csv(root / layout.table(variant, T.values.format(method=m)), index=False)
+        claims, _ = claims_table(ev, [p for ps in vals.values() for p in ps], traj, cfg.train.total_steps)
+        claims.to_csv(root / layout.table(variant, T.claims), index=False)
     sweep = root / "docs" / "budget_sweep.csv"
     sweep.parent.mkdir()
     pd.DataFrame({"scale": ["toy"], "variant": ["t2k"], "total_steps": [2000], "id": ["F1a"], "rules": ["round three"]}
