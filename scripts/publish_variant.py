@@ -196,7 +196,9 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
 
     cells = [(m, s) for m in cfg.methods for s in cfg.seeds]
     episodes = [paths("eval_csv", m, s) for m, s in cells]
-    values = {m: [paths("values_csv", m, s) for s in cfg.seeds] for m in cfg.methods}
+    # the value maps the claims read (and the published maps draw): a variant other than a scale's base
+    # makes no others
+    values = {m: [paths("values_csv", m, s) for s in cfg.seeds] for m in cfg.methods if m in CLAIMS_VALUE_METHODS}
     read = episodes + [p for ps in values.values() for p in ps]
     for path in read:
         if not path.exists():
@@ -204,7 +206,7 @@ def check_tables(paths: _Paths, cfg) -> tuple[dict[str, pd.DataFrame], dict[str,
     derived = {T.eval_summary: eval_tables(episodes)[1]}
     derived |= {T.values.format(method=m): value_table(ps) for m, ps in values.items()}
     traj = paths("table", T.traj_without_cbf)
-    claim_values = [p for m in CLAIMS_VALUE_METHODS if m in cfg.methods for p in values[m]]
+    claim_values = [p for ps in values.values() for p in ps]
     derived[T.claims], samples = claims_table(episodes, claim_values, traj, cfg.train.total_steps)
     compare_tables(paths, derived, "its per-seed tables")
     digests = {str(p.relative_to(paths.root)): _sha256(p) for p in [*read, traj]}
