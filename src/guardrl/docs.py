@@ -26,7 +26,7 @@ from typing import Any
 import pandas as pd
 
 __all__ = ["PUBLISHED", "Published", "TEMPLATES", "ablation_cell", "check", "config_reference", "context", "figure_table", "headline",
-           "interval_text", "render", "rulegraph", "sweep_cell", "sweep_trend", "sweep_values", "write"]
+           "interval_text", "render", "rulegraph", "scale_variants", "sweep_cell", "sweep_trend", "sweep_values", "write"]
 
 #: Where the templates live, relative to the repository's root.
 TEMPLATES = "docs/templates"
@@ -161,6 +161,13 @@ def sweep_trend(root: Path, path: str = "docs/figures/budget_sweep.csv") -> str:
     rules = "; ".join(f"{label}: {', '.join(ts)}" for label, ts in by_rules.items())
     lines += ["", f"R reproduced, NR not reproduced, inc inconclusive. The rules that judged each T: {rules}."]
     return "\n".join(lines)
+
+
+def scale_variants(root: Path, scale: str) -> list[str]:
+    """A scale's variants, base first, as its file declares them (``workflow/config/<scale>.yaml``)."""
+    from guardrl.config_loader import load_config
+
+    return load_config(root / "workflow" / "config" / f"{scale}.yaml").variant_names()
 
 
 def sweep_cell(root: Path, variant: str, cid: str, path: str = "docs/figures/budget_sweep.csv") -> str:
@@ -327,6 +334,7 @@ def context(root: Path) -> dict[str, Any]:
         "claims_table": lambda path, variant=None: claims_table(root, path, variant),
         "budget_variants": lambda: budget_variants(root),
         "sweep_trend": lambda: sweep_trend(root),
+        "variants": lambda scale: scale_variants(root, scale),
         "sweep_cell": lambda variant, cid: sweep_cell(root, variant, cid),
         "sweep_values": lambda cid: sweep_values(root, cid),
         "ablation_cell": lambda variant, method, metric: ablation_cell(root, variant, method, metric),
