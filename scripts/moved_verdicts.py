@@ -26,10 +26,6 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _number(text: str) -> float:
-    return float(text)  # "inf" and "-inf" included
-
-
 def from_by_variant(text: str) -> pd.DataFrame:
     """The rows of a ``claims_by_variant.md`` (``guardrl.analysis.claims.by_variant``: a column per
     variant, each cell "verdict: value [low, high]"), as a claims table keyed by variant and id."""
@@ -43,9 +39,9 @@ def from_by_variant(text: str) -> pd.DataFrame:
             value = low = high = float("nan")
             if rest != "n/a":
                 number, _, ends = rest.partition(" [")
-                value = _number(number)
+                value = float(number)  # "inf" and "-inf" included
                 if ends != "no interval]":
-                    low, high = (_number(x) for x in ends.rstrip("]").split(", "))
+                    low, high = (float(x) for x in ends.rstrip("]").split(", "))
             rows.append({"variant": variant, "id": cells["id"], "verdict": verdict, "value": value, "ci_low": low,
                          "ci_high": high, "interval": ""})
     return pd.DataFrame(rows)
