@@ -212,3 +212,19 @@ def test_the_sweeps_prose_cells_are_its_rows():
     assert len(steps.split(", ")) == len(points)
     with pytest.raises(KeyError, match="rule 'F9'"):
         docs.sweep_cell(ROOT, "base", "F9")
+
+
+@pytest.mark.parametrize("page, pub", [("laptop", "docs/figures"), ("workstation", "docs/figures/workstation")])
+def test_a_scale_page_shows_the_reporting_and_provenance_once_they_are_published(tmp_path, monkeypatch, graph, page, pub):
+    root = _copy(tmp_path)
+    monkeypatch.setattr(docs, "rulegraph", lambda _root: graph)
+    target = Path(f"docs/results/{page}.md")
+    before = docs.render(root)[target]
+    assert "are not published for this run yet" in before and "performance_profiles.png" not in before
+    (root / pub / "reporting.md").write_text("| method | IQM |\n| --- | --- |\n| cbf_decay | 8.25 |\n")
+    (root / pub / "performance_profiles.png").write_bytes(b"png")
+    (root / pub / "provenance.md").write_text("| method | seed |\n| --- | --- |\n| sac | 3 |\n")
+    after = docs.render(root)[target]
+    assert "| cbf_decay | 8.25 |" in after and "| sac | 3 |" in after
+    assert "performance_profiles.png)" in after and "are not published for this run yet" not in after
+    assert "\n\n\n" not in after  # the partial's sections keep single blank lines
