@@ -23,7 +23,9 @@ Writes, under ``--out``: ``provenance_<variant>.csv`` and ``.md`` (one row per r
 total_steps, backend, seed axis, seeds per job, every commit that trained it in order of its
 starts, whether any start was dirty, the kernels' pin, the CPU of each start (in order), the SHA-256
 of its ``outputs.json``);
-``rew_ep_length_<variant>.png`` and ``value_func_<variant>.png``; ``claims_samples_<variant>.npz``
+``rew_ep_length_<variant>.png``, ``value_func_<variant>.png``, ``traj_<variant>.png`` (the seed-0 policies'
+trajectories w/o CBF, sim and "real", F8's table) and ``claims_seeds_<variant>.png`` (the seeds behind each
+verdict); ``claims_samples_<variant>.npz``
 (the rules' samples, which ``scripts/rejudge.py`` re-judges without a rerun); ``claims_<variant>.md`` (the
 claims table; with ``--was``, headed "re-judged after the fact"); ``published_<variant>.json``
 (this checkout's commit and whether it was dirty, untracked files included: the code that checked
@@ -48,6 +50,14 @@ import yaml
 from guardrl.analysis.claims import RULES  # the claims rules this checkout judges with
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: What a variant's publication writes under ``--out``, by kind (the figures drawn from the checked
+#: tables, their PDFs removed: docs/ publishes PNGs).
+PUBLISHED = (("provenance", "provenance_{variant}.csv"), ("provenance_md", "provenance_{variant}.md"),
+           ("rew_ep_length", "rew_ep_length_{variant}.png"), ("value_func", "value_func_{variant}.png"),
+           ("traj", "traj_{variant}.png"), ("claims_seeds", "claims_seeds_{variant}.png"),
+           ("claims_samples", "claims_samples_{variant}.npz"), ("claims", "claims_{variant}.md"),
+           ("published", "published_{variant}.json"))
 
 
 def _sha256(path: Path) -> str:
@@ -291,7 +301,8 @@ class Prepared(NamedTuple):
     read: dict[str, str]
     samples: dict
     sweep: pd.DataFrame | None
-    files: list[Path]
+    traj: pd.DataFrame
+    files: dict[str, Path]
     commit: str | None
     dirty: bool | None
 
@@ -312,48 +323,51 @@ def prepare(argv: list[str] | None = None) -> Prepared:
     sweep = (sweep_rows(args.sweep, scale, name, derived[T.claims], cfg.train.total_steps, args.replace,
                         was=args.was)
              if args.sweep else None)
-    files = [args.out / f for f in (f"provenance_{name}.csv", f"provenance_{name}.md", f"rew_ep_length_{name}.png",
-                                    f"value_func_{name}.png", f"claims_samples_{name}.npz", f"claims_{name}.md",
-                                    f"published_{name}.json")]
-    there = [f for f in files if f.exists()]
+    files = {kind: args.out / pattern.format(variant=name) for kind, pattern in PUBLISHED}
+    there = [f for f in files.values() if f.exists()]
     if there and not args.replace:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
     commit, dirty = git_state(ROOT)  # the code that checked and judged, before this run's own files dirty the tree
     command = [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]
-    return Prepared(args, command, scale, cfg, prov, derived, read, samples, sweep, files, commit, dirty)
+    traj = pd.read_csv(paths("table", T.traj_without_cbf))  # F8's table, its digest in `read`
+    return Prepared(args, command, scale, cfg, prov, derived, read, samples, sweep, traj, files, commit, dirty)
 
 
 def write(p: Prepared) -> None:
     """Write what :func:`prepare` checked."""
-    from guardrl.analysis.claims import markdown, save_samples
+    from guardrl.analysis.claims import markdown, per_seed_table, save_samples
     from guardrl.layout import T
-    from guardrl.plots import rew_ep_length, value_func
+    from guardrl.plots import claims_seeds, rew_ep_length, traj, value_func
 
     args, cfg, files, name = p.args, p.cfg, p.files, p.args.variant_dir.name
+    env, label = cfg.env, f"{p.scale.scale}/{name}"
+    pdf = {kind: path.with_suffix(".pdf") for kind, path in files.items() if path.suffix == ".png"}
     args.out.mkdir(parents=True, exist_ok=True)
-    p.prov.to_csv(files[0], index=False)
+    p.prov.to_csv(files["provenance"], index=False)
     shown = p.prov.assign(outputs_sha256=p.prov["outputs_sha256"].str[:16] + "...")
-    files[1].write_text(shown.to_markdown(index=False) + "\n")
-    label = f"{p.scale.scale}/{name}"
-    rew_ep_length.plot(p.derived[T.eval_summary], files[2].with_suffix(".pdf"), scale=label)
+    files["provenance_md"].write_text(shown.to_markdown(index=False) + "\n")
+    rew_ep_length.plot(p.derived[T.eval_summary], pdf["rew_ep_length"], scale=label)
     values = pd.concat([t for n, t in p.derived.items() if n.startswith("values_")], ignore_index=True)
     steps = cfg.value_steps()  # the heatmap steps (values.fractions of T), as the claims read them
     value_func.plot(values, value_func.panel_list(["cbf_decay", "cbf_filter"], steps, "paper"),
-                    files[3].with_suffix(".pdf"), goal=cfg.values.goal, obstacle=cfg.values.obstacle,
-                    obstacle_radius=cfg.env.obstacle_radius, goal_radius=cfg.env.goal_radius,
-                    half=cfg.env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
-    pdfs = [files[2].with_suffix(".pdf"), files[3].with_suffix(".pdf")]
-    save_samples(p.samples, files[4])  # what the verdicts were computed from: a later round re-judges it, no rerun
-    files[5].write_text(markdown(p.derived[T.claims], preface=remade_preface(args.was)))
-    written = files[:6]
+                    pdf["value_func"], goal=cfg.values.goal, obstacle=cfg.values.obstacle,
+                    obstacle_radius=env.obstacle_radius, goal_radius=env.goal_radius,
+                    half=env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
+    traj.plot(p.traj, pdf["traj"], goal=cfg.values.goal, obstacle=cfg.values.obstacle,
+              obstacle_radius=env.obstacle_radius, collision_distance=env.collision_distance,
+              goal_radius=env.goal_radius, half=env.arena_half_size, scale=label)
+    claims_seeds.plot(per_seed_table(p.samples), p.derived[T.claims], pdf["claims_seeds"], scale=label)
+    save_samples(p.samples, files["claims_samples"])  # what the verdicts were computed from: a later round re-judges it
+    files["claims"].write_text(markdown(p.derived[T.claims], preface=remade_preface(args.was)))
+    written = [f for kind, f in files.items() if kind != "published"]
     if p.sweep is not None:
         written += write_sweep(p.sweep, args.sweep, p.scale.scale)
-    for pdf in pdfs:
-        pdf.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
+    for path in pdf.values():
+        path.unlink(missing_ok=True)  # docs/ publishes the PNGs (the PDFs are the workflow's figures/)
     record = {"variant": label, "commit": p.commit, "dirty": p.dirty, "command": p.command,
               "rules": rules_label(args.was), "runs": len(p.prov), "read": p.read,
               "written": {str(f): _sha256(f) for f in written if f.exists()}}
-    files[6].write_text(json.dumps(record, indent=1) + "\n")
+    files["published"].write_text(json.dumps(record, indent=1) + "\n")
     print(f"published {len(p.prov)} runs of {args.variant_dir} to {args.out}")
 
 

@@ -287,7 +287,9 @@ def toy_checkout(root: Path, scale: dict | None = None, made: tuple[str, ...] = 
         tables = root / layout.table(variant, "")
         tables.mkdir(parents=True)
         traj = root / layout.table(variant, T.traj_without_cbf)
-        traj.write_text("method,plant,start,t,x,y\n")
+        pd.DataFrame([{"method": m, "seed": 0, "plant": plant, "mode": "without_cbf", "start": 0, "t": k, "x": 0.1 * k,
+                       "y": 0.5, "theta": 0.0, "outcome": "goal"}
+                      for m in cfg.methods for plant in ("sim", "real") for k in range(2)]).to_csv(traj, index=False)
         ev = [root / layout.eval_csv(variant, m, s) for m in cfg.methods for s in cfg.seeds]
         eval_tables(ev)[1].to_csv(root / layout.table(variant, T.eval_summary), index=False)
         vals = {m: [root / layout.values_csv(variant, m, s) for s in cfg.seeds] for m in cfg.methods}

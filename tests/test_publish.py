@@ -97,7 +97,10 @@ def test_a_consistent_variant_is_published_with_its_record_and_only_replaced_whe
     assert record["variant"] == "toy/base" and record["runs"] == 4 and len(record["commit"] or "x" * 40) == 40
     assert any(k.endswith("eval/cbf_decay/seed0.csv") for k in record["read"])
     assert {Path(k).name for k in record["written"]} >= {"provenance_base.csv", "value_func_base.png", "budget_sweep.csv",
-                                                         "claims_samples_base.npz", "claims_base.md"}
+                                                         "claims_samples_base.npz", "claims_base.md",
+                                                         "traj_base.png", "claims_seeds_base.png"}
+    assert all((out / f"{kind}_base.png").read_bytes()[:4] == b"\x89PNG" for kind in ("traj", "claims_seeds"))
+    assert not list(out.glob("*.pdf")), "docs/ publishes PNGs only"
     # the rules' samples are published: judged again, they give the variant's claims table
     from guardrl.analysis.claims import CLAIMS, claims, load_samples
 
