@@ -8,7 +8,8 @@ Usage::
 ``OLD`` and ``NEW`` are paths, or ``REV:PATH`` for a file as a commit holds it: claims tables
 (``.csv``), or the ablation's ``claims_by_variant.md`` (its cells carry 3 significant digits and
 no interval method). Rows are matched
-on ``variant`` (where both tables have one: the budget sweep) and ``id``; a row is listed where
+on ``variant`` (where both tables have one: the budget sweep), ``step`` (the along-run table's
+evaluation step) and ``id``; a row is listed where
 its verdict changed, with its value, interval and interval method before and after. The count of
 rows compared and moved is printed under the table.
 """
@@ -70,7 +71,7 @@ def _cell(r: pd.Series) -> str:
 
 def moved(old: pd.DataFrame, new: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     """(the rows whose verdict moved: keys, old cell, new cell; the number of rows compared)."""
-    keys = [k for k in ("variant", "id") if k in old and k in new]
+    keys = [k for k in ("variant", "step", "id") if k in old and k in new]
     both = old.merge(new, on=keys, suffixes=("_old", "_new"))
     both = both[(both["verdict_old"] != "not computed") | (both["verdict_new"] != "not computed")]
     rows = []

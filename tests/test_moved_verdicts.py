@@ -30,6 +30,13 @@ def test_only_the_rows_whose_verdict_moved_are_listed_with_both_cells():
     assert table.loc[0, "new"] == "reproduced, 8.5 [5.3, 9.4] betting"
 
 
+def test_an_along_run_table_is_matched_step_by_step():
+    rows = lambda *verdicts: pd.DataFrame([{"step": s, "id": "F2a", "verdict": v, "value": 8.5, "ci_low": 5.1,  # noqa: E731
+                                            "ci_high": 9.4, "interval": "boot-t"} for s, v in zip((12000, 24000), verdicts)])
+    table, compared = moved_verdicts.moved(rows("inconclusive", "reproduced"), rows("reproduced", "reproduced"))
+    assert compared == 2 and list(table["step"]) == [12000] and list(table.columns) == ["step", "id", "old", "new"]
+
+
 def test_a_table_is_read_from_a_commit_and_a_bad_revision_is_named(tmp_path):
     path = "docs/figures/budget_sweep.csv"
     head = moved_verdicts.read_table(f"HEAD:{path}")
