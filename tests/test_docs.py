@@ -219,6 +219,8 @@ def test_a_scale_page_shows_the_reporting_and_provenance_once_they_are_published
     root = _copy(tmp_path)
     monkeypatch.setattr(docs, "rulegraph", lambda _root: graph)
     target = Path(f"docs/results/{page}.md")
+    for name in ("reporting.md", "performance_profiles.png", "provenance.md"):  # a run not yet re-made
+        (root / pub / name).unlink(missing_ok=True)
     before = docs.render(root)[target]
     assert "are not published for this run yet" in before and "performance_profiles.png" not in before
     (root / pub / "reporting.md").write_text("| method | IQM |\n| --- | --- |\n| cbf_decay | 8.25 |\n")
