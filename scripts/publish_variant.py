@@ -301,7 +301,7 @@ class Prepared(NamedTuple):
     read: dict[str, str]
     samples: dict
     sweep: pd.DataFrame | None
-    traj: pd.DataFrame
+    traj: Path
     files: dict[str, Path]
     commit: str | None
     dirty: bool | None
@@ -329,7 +329,7 @@ def prepare(argv: list[str] | None = None) -> Prepared:
         raise SystemExit(f"{there[0]} is published already ({len(there)} of the files): pass --replace to replace them")
     commit, dirty = git_state(ROOT)  # the code that checked and judged, before this run's own files dirty the tree
     command = [Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]
-    traj = pd.read_csv(paths("table", T.traj_without_cbf))  # F8's table, its digest in `read`
+    traj = paths("table", T.traj_without_cbf)  # F8's table, its digest in `read`
     return Prepared(args, command, scale, cfg, prov, derived, read, samples, sweep, traj, files, commit, dirty)
 
 
@@ -353,9 +353,7 @@ def write(p: Prepared) -> None:
                     pdf["value_func"], goal=cfg.values.goal, obstacle=cfg.values.obstacle,
                     obstacle_radius=env.obstacle_radius, goal_radius=env.goal_radius,
                     half=env.arena_half_size, total_steps=cfg.train.total_steps, scale=label, columns=3)
-    traj.plot(p.traj, pdf["traj"], goal=cfg.values.goal, obstacle=cfg.values.obstacle,
-              obstacle_radius=env.obstacle_radius, collision_distance=env.collision_distance,
-              goal_radius=env.goal_radius, half=env.arena_half_size, scale=label)
+    traj.draw([str(p.traj)], pdf["traj"], cfg, scale=label)
     claims_seeds.plot(per_seed_table(p.samples), p.derived[T.claims], pdf["claims_seeds"], scale=label)
     save_samples(p.samples, files["claims_samples"])  # what the verdicts were computed from: a later round re-judges it
     files["claims"].write_text(markdown(p.derived[T.claims], preface=remade_preface(args.was)))
