@@ -11,7 +11,8 @@ here also the along-run verdicts and the reporting table re-derived from the eva
 and every figure the scale makes there, with its PNG.
 
 Writes under ``--out``: each figure's PNG (the rows of ``guardrl.figures.FIGURES`` drawn from this
-variant's tables), the tables of :data:`TABLES`, ``claims.md`` (with ``--was ROUND``: headed
+variant's tables), the tables of :data:`TABLES` (``claims.csv`` with a ``rules`` column: the round that
+judged it, "re-judged after the fact" with ``--was``, as the budget sweep's rows), ``claims.md`` (with ``--was ROUND``: headed
 "re-judged after the fact", the run's tables having been first published under that round),
 ``provenance.csv`` and ``.md`` (one row per run, as publish_variant's), ``claims_samples.npz`` (the
 rules' samples: ``scripts/rejudge.py`` re-judges them), ``episodes.csv.gz`` (every evaluation
@@ -102,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     for name, path in [*((f"{n}.png", p) for n, p in pngs.items()), *tables.items()]:
         shutil.copyfile(path, args.out / name)
+    # the round that judged it, per row, as the budget sweep's rows carry it (the README's headline reads it)
+    claims = pd.read_csv(tables["claims.csv"], float_precision="round_trip").assign(rules=rules_label(args.was))
+    claims.to_csv(args.out / "claims.csv", index=False)
     (args.out / "claims.md").write_text(markdown(derived[T.claims], preface=remade_preface(args.was)))
     prov.to_csv(args.out / "provenance.csv", index=False)
     shown = prov.assign(outputs_sha256=prov["outputs_sha256"].str[:16] + "...")

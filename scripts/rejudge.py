@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.only:
             sweep = only_rows(pd.read_csv(args.sweep), sweep, args.variant.name, args.only)
     args.out.mkdir(parents=True, exist_ok=True)
-    table.assign(rules=RULES).to_csv(args.out / "claims.csv", index=False)
+    table.assign(rules=rules_label(args.was)).to_csv(args.out / "claims.csv", index=False)
     preface = (f"Judged by the rules of {RULES} (`docs/paper-to-code.md`), **re-judged after the fact**: this run was "
                f"first published under {args.was}, before these rules were fixed; from its stored samples "
                f"(`{args.samples.as_posix()}`).")

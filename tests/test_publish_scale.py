@@ -63,10 +63,14 @@ def test_a_scales_run_is_published_with_its_figures_samples_and_episodes(toy):
     assert len(back) == len(episodes) and (back["return"].to_numpy() == episodes["return"].to_numpy()).all()
     record = json.loads((out / "published.json").read_text())
     assert "re-judged after the fact" in record["rules"] and "episodes.csv.gz" in record["written"]
+    claims, made = pd.read_csv(out / "claims.csv"), pd.read_csv(variant / "tables" / "claims.csv")
+    assert (claims["rules"] == record["rules"]).all()  # the README's headline reads each row's round
+    pd.testing.assert_frame_equal(claims.drop(columns="rules"), made)  # every other value as the workflow wrote it
     with pytest.raises(SystemExit, match="is published already"):
         publish_scale.main([str(variant), *args])
     assert publish_scale.main([str(variant), *args, "--replace"]) == 0
     assert "re-judged" not in (out / "claims.md").read_text()  # judged by the rules it was first published under
+    assert not pd.read_csv(out / "claims.csv")["rules"].str.contains("re-judged").any()
 
 
 @pytest.mark.parametrize("damage", ["along_run", "figure"])

@@ -21,7 +21,8 @@ def test_a_stored_run_is_re_judged_and_says_so(tmp_path):
     text = (tmp_path / "claims.md").read_text()
     assert "re-judged after the fact" in text and "round two" in text and RULES in text
     table = pd.read_csv(tmp_path / "claims.csv").set_index("id")
-    assert list(table.index) == [c.id for c in CLAIMS] and set(table["rules"]) == {RULES}
+    assert list(table.index) == [c.id for c in CLAIMS]
+    assert set(table["rules"]) == {f"{RULES}, re-judged after the fact (first published under round two)"}
     samples = load_samples(shapes)
     assert table.loc["F2a", "verdict"] == judge("F2a", samples["F2a"]).verdict == "reproduced"
     # the published copy is what the script makes from the stored samples
