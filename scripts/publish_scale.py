@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, path in [*((f"{n}.png", p) for n, p in pngs.items()), *tables.items()]:
         shutil.copyfile(path, args.out / name)
     # the round that judged it, per row, as the budget sweep's rows carry it (the README's headline reads it)
-    claims = pd.read_csv(tables["claims.csv"], float_precision="round_trip").assign(rules=rules_label(args.was))
+    claims = pd.read_csv(tables["claims.csv"]).assign(rules=rules_label(args.was))
     claims.to_csv(args.out / "claims.csv", index=False)
     (args.out / "claims.md").write_text(markdown(derived[T.claims], preface=remade_preface(args.was)))
     prov.to_csv(args.out / "provenance.csv", index=False)
