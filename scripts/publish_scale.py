@@ -102,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     # -- writing --
     args.out.mkdir(parents=True, exist_ok=True)
     for name, path in [*((f"{n}.png", p) for n, p in pngs.items()), *tables.items()]:
-        shutil.copyfile(path, args.out / name)
+        if name != "claims.csv":  # written below, with its round
+            shutil.copyfile(path, args.out / name)
     # the round that judged it, per row, as the budget sweep's rows carry it (the README's headline reads it)
     claims = pd.read_csv(tables["claims.csv"]).assign(rules=rules_label(args.was))
     claims.to_csv(args.out / "claims.csv", index=False)
